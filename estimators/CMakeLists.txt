@@ -1,0 +1,14 @@
+# cmn_estimators: the pure cores (no I/O, no threads, no clocks).
+add_library(cmn_estimators
+  coarse_map.cpp
+)
+target_include_directories(cmn_estimators PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE cmn_warnings)
+
+# cmn_map_io: reading and writing maps (files, images, YAML), kept apart from the pure model.
+file(GLOB CMN_MAP_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/map_io/*.cpp)
+add_library(cmn_map_io ${CMN_MAP_IO_SOURCES})
+target_link_libraries(cmn_map_io
+  PUBLIC cmn_estimators opencv_core opencv_imgproc opencv_imgcodecs
+  PRIVATE yaml-cpp cmn_warnings)
+target_include_directories(cmn_map_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

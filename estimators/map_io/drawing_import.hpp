@@ -1,0 +1,59 @@
+#pragma once
+// Turning a photo or scan of a drawn map into a coarse map (seed §2.4, extended): grey, threshold,
+// find and rectify the paper, crop to the drawing, area-downscale to the wanted granularity, then
+// clean up. Every step has a parameter with a default that works on a phone photo of a marker
+// sketch (configs/maps/hand_drawn_exp120.jpg).
+
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+
+#include "estimators/coarse_map.hpp"
+
+namespace cmn {
+
+struct DrawingImportParams {
+  // Threshold on grey (0..255) after normalising the paper: darker is ink. Unset: Otsu.
+  std::optional<int> threshold;
+  // Adaptive (local mean) threshold for uneven lighting; block size in px of the working image.
+  bool adaptive = false;
+  int adaptive_block_px = 51;
+  int adaptive_offset = 15;
+  bool invert = false;          // light-on-dark drawing
+  bool crop = true;             // find the paper and the drawing on it; false: use the whole image
+  // Granularity: cells across the long side of the drawing, or a scale factor (cells per pixel).
+  int cells_across = 80;
+  std::optional<double> scale;
+  // A coarse cell is occupied when at least this fraction of its area is ink.
+  double ink_fraction = 0.2;
+  // Clean-up, in cells of the result.
+  int min_speck_cells = 2;      // occupied components smaller than this become free
+  int max_pinhole_cells = 1;    // free components of at most this size become occupied
+  bool close_walls = true;      // morphological closing of 1-cell gaps in walls
+  bool fill_outside = true;     // free space connected to the border is outside the room
+  bool seal_border = true;      // a 1-cell occupied frame around the map
+  std::optional<double> nominal_cell_size_m;  // recorded as a hint only
+
+  // "key=value ..." for the map's metadata.
+  std::string describe() const;
+};
+
+// Intermediate images, for the tuning GUI and the docs' before/after pictures.
+struct DrawingImportStages {
+  cv::Mat grey;        // the input as 8-bit grey (transparent = white)
+  cv::Mat rectified;   // the paper region, rectified (or the whole grey image without crop)
+  cv::Mat ink;         // 255 = ink, cropped to the drawing
+  std::vector<cv::Point2f> paper_corners;  // in `grey` pixel coordinates; empty if not found
+};
+
+// Throws std::invalid_argument for bad parameters and MapIoError-free std::runtime_error for an
+// image the pipeline cannot use (no free cell left, nothing drawn); callers add the file name.
+CoarseMap import_drawing(const cv::Mat& image, const DrawingImportParams& params,
+                         DrawingImportStages* stages = nullptr);
+
+// Reads the file (PNG / JPEG / PGM / BMP, with alpha) and runs import_drawing. Throws MapIoError.
+CoarseMap import_drawing_file(const std::filesystem::path& path, const DrawingImportParams& params,
+                              DrawingImportStages* stages = nullptr);
+
+}  // namespace cmn
