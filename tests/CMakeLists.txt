@@ -9,7 +9,7 @@ file(GLOB CMN_TEST_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/estimators/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
 add_executable(cmn_tests ${CMN_TEST_SOURCES})
-target_link_libraries(cmn_tests PRIVATE cmn_map_io yaml-cpp GTest::gtest GTest::gtest_main cmn_warnings)
+target_link_libraries(cmn_tests PRIVATE cmn_map_io yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
 target_compile_definitions(cmn_tests PRIVATE ${CMN_TEST_DEFS})
 if(TARGET cmn-map)
   add_dependencies(cmn_tests cmn-map)

@@ -27,12 +27,15 @@ struct DrawingImportParams {
   std::optional<double> scale;
   // A coarse cell is occupied when at least this fraction of its area is ink.
   double ink_fraction = 0.2;
-  // Clean-up, in cells of the result.
-  int min_speck_cells = 2;      // occupied components smaller than this become free
-  int max_pinhole_cells = 1;    // free components of at most this size become occupied
-  bool close_walls = true;      // morphological closing of 1-cell gaps in walls
+  // Clean-up, in cells of the result, in this order:
+  int min_speck_cells = 3;      // occupied 8-connected blobs smaller than this become free
+  bool close_walls = false;     // a free cell between two occupied ones in a row or column
+                                // (a 1-cell break in a drawn wall) becomes occupied
+  bool seal_border = true;      // the outermost ring of cells becomes occupied
   bool fill_outside = true;     // free space connected to the border is outside the room
-  bool seal_border = true;      // a 1-cell occupied frame around the map
+  // Free regions (4-connected) with less than this fraction of all free cells become occupied:
+  // pinholes in walls and islands no robot could be in.
+  double min_region_fraction = 0.02;
   std::optional<double> nominal_cell_size_m;  // recorded as a hint only
 
   // "key=value ..." for the map's metadata.
@@ -45,10 +48,12 @@ struct DrawingImportStages {
   cv::Mat rectified;   // the paper region, rectified (or the whole grey image without crop)
   cv::Mat ink;         // 255 = ink, cropped to the drawing
   std::vector<cv::Point2f> paper_corners;  // in `grey` pixel coordinates; empty if not found
+  cv::Rect drawing_box;                    // the crop, in `rectified` pixel coordinates
+  std::vector<std::string> notes;          // what the pipeline decided that a user should know
 };
 
-// Throws std::invalid_argument for bad parameters and MapIoError-free std::runtime_error for an
-// image the pipeline cannot use (no free cell left, nothing drawn); callers add the file name.
+// Throws std::invalid_argument for bad parameters and std::runtime_error for an image the
+// pipeline cannot use (nothing drawn, no free cell left); the file variant adds the file name.
 CoarseMap import_drawing(const cv::Mat& image, const DrawingImportParams& params,
                          DrawingImportStages* stages = nullptr);
 
