@@ -1,0 +1,155 @@
+// cmn-map convert and cmn-map derive.
+
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "estimators/map_io/atomic_file.hpp"
+#include "estimators/map_io/map_file.hpp"
+#include "estimators/map_io/map_io_error.hpp"
+#include "estimators/map_io/registration.hpp"
+#include "estimators/map_io/render.hpp"
+#include "estimators/map_io/world_map.hpp"
+#include "tools/cmn-map/commands.hpp"
+
+namespace cmn::tools {
+
+namespace {
+
+// An image this small is taken to be a coarse map already (one pixel per cell), unless a
+// granularity is asked for: downscaling a 50x30 GIMP drawing further would ruin it.
+constexpr int kAsIsMaxSidePx = 256;
+
+cv::Size image_size(const std::filesystem::path& path) {
+  const cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  if (img.empty()) throw MapIoError(path, "not a readable image (unknown format or truncated)");
+  return img.size();
+}
+
+void write_stages(const std::filesystem::path& dir, const DrawingImportStages& st,
+                  const CoarseMap& map) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw MapIoError(dir, "cannot create the stages folder: " + ec.message());
+  const auto fit = [](const cv::Mat& m) {
+    const double f = std::min(1.0, 1600.0 / std::max(m.cols, m.rows));
+    cv::Mat out;
+    cv::resize(m, out, cv::Size(), f, f, cv::INTER_AREA);
+    return out;
+  };
+  cv::Mat grey = fit(st.grey);
+  cv::cvtColor(grey, grey, cv::COLOR_GRAY2BGR);
+  if (st.paper_corners.size() == 4) {
+    const double f = static_cast<double>(grey.cols) / st.grey.cols;
+    std::vector<cv::Point> quad;
+    for (const auto& p : st.paper_corners) quad.emplace_back(cv::Point2d(p) * f);
+    cv::polylines(grey, quad, true, cv::Scalar(0, 0, 255), 3);
+  }
+  write_png(dir / "1-input.png", grey);
+  write_png(dir / "2-rectified.png", fit(st.rectified));
+  write_png(dir / "3-ink.png", fit(st.ink));
+  write_png(dir / "4-coarse.png", render_preview(map));
+}
+
+CoarseMap convert_image(const ConvertOptions& o) {
+  bool as_is = o.as_is;
+  if (!as_is && !o.granularity_given) {
+    const cv::Size s = image_size(o.in);
+    if (std::max(s.width, s.height) <= kAsIsMaxSidePx) {
+      std::cerr << "cmn-map: note: " << o.in.string() << " is " << s.width << "x" << s.height
+                << " px, taken as a coarse map one pixel per cell (give --cells-across to run "
+                   "the drawing pipeline)\n";
+      as_is = true;
+    }
+  }
+  if (as_is) return load_coarse_map(o.in);
+  DrawingImportStages st;
+  CoarseMap map = import_drawing_file(o.in, o.drawing, &st);
+  for (const auto& n : st.notes) std::cerr << "cmn-map: note: " << n << "\n";
+  if (!o.stages_dir.empty()) write_stages(o.stages_dir, st, map);
+  return map;
+}
+
+CoarseMap convert_world(const ConvertOptions& o) {
+  if (!o.world_cell_size_m) return load_coarse_map(o.in);
+  DeriveParams p;
+  p.cell_size_m = *o.world_cell_size_m;
+  p.occupied_fraction = o.occupied_fraction;
+  p.world_name = o.in.filename().string();
+  return derive_coarse_map(load_world_map(o.in), p).map;
+}
+
+void remove_quietly(const std::filesystem::path& p) {
+  std::error_code ec;
+  std::filesystem::remove(p, ec);
+}
+
+}  // namespace
+
+std::string summary_line(const CoarseMap& map) {
+  const FreeComponents fc = free_components(map);
+  std::ostringstream s;
+  s.precision(1);
+  s << std::fixed << map.rows() << " rows x " << map.cols() << " cols, "
+    << 100.0 * map.free_fraction() << "% free, " << fc.count() << " free region"
+    << (fc.count() == 1 ? "" : "s");
+  if (map.has_unknown()) s << ", " << map.count(Cell::kUnknown) << " unknown cells";
+  return s.str();
+}
+
+void write_png(const std::filesystem::path& path, const cv::Mat& image) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext != ".png") throw UsageError(path.string() + ": a picture must be written as .png");
+  std::vector<std::uint8_t> bytes;
+  if (!cv::imencode(".png", image, bytes)) throw MapIoError(path, "cannot encode the PNG");
+  write_file_atomically(path, bytes);
+}
+
+std::filesystem::path registration_path_for(const std::filesystem::path& coarse_out) {
+  return coarse_out.parent_path() / (coarse_out.stem().string() + ".reg.yaml");
+}
+
+int run_convert(const ConvertOptions& o) {
+  map_file_kind(o.out);  // an unknown output extension fails before any work
+  CoarseMap map;
+  switch (map_file_kind(o.in)) {
+    case MapFileKind::kCmap: map = load_coarse_map(o.in); break;
+    case MapFileKind::kRosYaml: map = convert_world(o); break;
+    case MapFileKind::kImage: map = convert_image(o); break;
+  }
+  if (o.drawing.nominal_cell_size_m) map.metadata().nominal_cell_size_m = o.drawing.nominal_cell_size_m;
+  save_coarse_map(map, o.out);
+  std::cerr << "cmn-map: wrote " << o.out.string() << ": " << summary_line(map) << "\n";
+  return 0;
+}
+
+int run_derive(const DeriveOptions& o) {
+  map_file_kind(o.out);
+  const WorldMap world = load_world_map(o.world);
+  DeriveParams p = o.params;
+  p.world_name = o.world.filename().string();
+  const DerivedMap derived = derive_coarse_map(world, p);
+
+  Registration reg;
+  reg.world = std::filesystem::absolute(o.world);
+  reg.coarse = std::filesystem::absolute(o.out);
+  reg.affine = derived.affine;
+  const std::filesystem::path reg_path = registration_path_for(o.out);
+  save_coarse_map(derived.map, o.out);
+  try {
+    write_registration(reg, reg_path);
+  } catch (...) {
+    remove_quietly(o.out);  // a coarse map without its registration is not what was asked for
+    throw;
+  }
+  std::cerr << "cmn-map: wrote " << o.out.string() << ": " << summary_line(derived.map) << " at "
+            << o.params.cell_size_m << " m per cell\n"
+            << "cmn-map: wrote " << reg_path.string() << "\n";
+  return 0;
+}
+
+}  // namespace cmn::tools
