@@ -168,6 +168,18 @@ TEST(CmapLayout, HeaderAndLsbFirstPlanesAsDocumented) {
   EXPECT_EQ(std::bit_cast<double>(bits), 0.5);
 }
 
+TEST(CmapLayout, TheDocumentedExampleIsByteExact) {
+  CoarseMap map(1, 10);
+  map.set({0, 0}, Cell::kOccupied);
+  map.set({0, 8}, Cell::kOccupied);
+  map.set({0, 9}, Cell::kUnknown);
+  map.metadata().nominal_cell_size_m = 0.5;
+  const Bytes want = {0x43, 0x4D, 0x41, 0x50, 0x01, 0x01, 0x01, 0x00, 0x0A, 0x00, 0x23, 0x00,
+                      0x00, 0x00, 0x01, 0x01, 0x00, 0x02, 0x01, 0x08, 0x00, 0x00, 0x00, 0x00,
+                      0x00, 0x00, 0x00, 0x00, 0x00, 0xE0, 0x3F, 0xFB, 0xAE, 0x3A, 0x2D};
+  EXPECT_EQ(encode_cmap(map), want);  // docs/cmap-format.md, "Example"
+}
+
 TEST(CmapDecode, UnknownRecordTypesAreSkipped) {
   CoarseMap map(2, 3);
   map.metadata().source = "s";
