@@ -396,7 +396,7 @@ WorldMap load_world_map(const fs::path& yaml_path) {
     if (meta.thesis_format) return transparent ? Cell::kUnknown : classify_thesis(grey, meta);
     return classify_ros(grey, transparent, meta);
   };
-  ClassifiedImage image = read_classified_image(meta.image, classify, kMaxImageSidePx, {}, yaml_path);
+  ClassifiedImage image = read_classified_image(meta.image, classify, kMaxWorldImageSidePx, {}, yaml_path);
   world.width = image.width;
   world.height = image.height;
   world.cells = std::move(image.cells);

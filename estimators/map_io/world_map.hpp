@@ -72,10 +72,10 @@ RosMapYaml read_ros_map_yaml(const std::filesystem::path& yaml_path);
 
 // Loads YAML and image (PNG / PGM / JPEG / BMP; 8- or 16-bit; grey, grey + alpha, BGR or BGRA).
 // Throws MapIoError naming the YAML or the image and the reason (missing, unreadable or truncated
-// image, a side of 0 or over kMaxImageSidePx).
+// image, a side of 0 or over kMaxWorldImageSidePx).
 WorldMap load_world_map(const std::filesystem::path& yaml_path);
 
-inline constexpr int kMaxImageSidePx = 20000;
+inline constexpr int kMaxWorldImageSidePx = 20000;
 
 // Decodes a map image and classifies each pixel with `classify(grey, transparent)`, where grey is the
 // mean of the colour channels in 0..255 and transparent means alpha == 0. Row-major, row 0 at the top.
@@ -89,7 +89,7 @@ struct ClassifiedImage {
 };
 ClassifiedImage read_classified_image(const std::filesystem::path& image_path,
                                       const std::function<Cell(double grey, bool transparent)>& classify,
-                                      int max_side_px = kMaxImageSidePx,
+                                      int max_side_px = kMaxWorldImageSidePx,
                                       const std::string& too_large_hint = {},
                                       const std::filesystem::path& referenced_by = {});
 

@@ -467,8 +467,8 @@ TEST(RosMapErrors, ZeroSizeImage) {
 
 TEST(RosMapErrors, ImageOver20000PxASide) {
   TempDir dir;
-  write_pgm(dir / "wide.pgm", kMaxImageSidePx + 1, 1,
-            std::vector<std::uint8_t>(static_cast<std::size_t>(kMaxImageSidePx) + 1, 254));
+  write_pgm(dir / "wide.pgm", kMaxWorldImageSidePx + 1, 1,
+            std::vector<std::uint8_t>(static_cast<std::size_t>(kMaxWorldImageSidePx) + 1, 254));
   write_text(dir / "m.yaml", ros_yaml("wide.pgm"));
   EXPECT_THAT(load_error(dir / "m.yaml"),
               AllOf(HasSubstr("wide.pgm"), HasSubstr("20001x1 px, over 20000 px a side")));
