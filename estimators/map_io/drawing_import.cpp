@@ -7,14 +7,13 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "estimators/map_io/atomic_file.hpp"
+#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 
 namespace cmn {
 
 namespace {
 
-constexpr int kMaxImageSidePx = 20000;
 constexpr int kPaperSearchLongSidePx = 1024;  // paper is found on a small copy: fast, and blur-free
 constexpr int kWorkLongSidePx = 2048;         // ink is found at this resolution at most
 constexpr float kPaperInset = 0.01f;          // fraction of the paper's half-size dropped at its edge
@@ -390,21 +389,12 @@ CoarseMap import_drawing(const cv::Mat& image, const DrawingImportParams& params
 
 CoarseMap import_drawing_file(const std::filesystem::path& path, const DrawingImportParams& params,
                               DrawingImportStages* stages) {
-  const std::string bytes = read_file(path);
-  const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8U,
-                    const_cast<char*>(bytes.data()));  // imdecode only reads it
-  cv::Mat image;
-  try {
-    image = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw MapIoError(path, std::string("cannot decode the image: ") + e.what());
-  }
-  if (image.empty()) throw MapIoError(path, "not a readable image (unknown format or truncated)");
+  const cv::Mat image = read_image(path);
   try {
     CoarseMap map = import_drawing(image, params, stages);
     map.metadata().source = path.filename().string();
     return map;
-  } catch (const std::invalid_argument& e) {
+  } catch (const std::invalid_argument&) {
     throw;
   } catch (const std::exception& e) {
     throw MapIoError(path, e.what());

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "estimators/map_io/atomic_file.hpp"
+#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 #include "estimators/map_io/registration.hpp"
@@ -22,12 +23,6 @@ namespace {
 // An image this small is taken to be a coarse map already (one pixel per cell), unless a
 // granularity is asked for: downscaling a 50x30 GIMP drawing further would ruin it.
 constexpr int kAsIsMaxSidePx = 256;
-
-cv::Size image_size(const std::filesystem::path& path) {
-  const cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (img.empty()) throw MapIoError(path, "not a readable image (unknown format or truncated)");
-  return img.size();
-}
 
 void write_stages(const std::filesystem::path& dir, const DrawingImportStages& st,
                   const CoarseMap& map) {
@@ -57,7 +52,7 @@ void write_stages(const std::filesystem::path& dir, const DrawingImportStages& s
 CoarseMap convert_image(const ConvertOptions& o) {
   bool as_is = o.as_is;
   if (!as_is && !o.granularity_given) {
-    const cv::Size s = image_size(o.in);
+    const cv::Size s = read_image(o.in).size();
     if (std::max(s.width, s.height) <= kAsIsMaxSidePx) {
       std::cerr << "cmn-map: note: " << o.in.string() << " is " << s.width << "x" << s.height
                 << " px, taken as a coarse map one pixel per cell (give --cells-across to run "

@@ -2,6 +2,7 @@
 // Exit codes (docs/DESIGN.md §6.1): 0 success, 2 bad input or usage, 1 anything else.
 
 #include <CLI/CLI.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <cstdio>
 #include <iostream>
 
@@ -72,7 +73,7 @@ void add_drawing_options(CLI::App& cmd, DrawingImportParams& p, bool* granularit
 }
 
 int dispatch(int argc, char** argv) {
-  CLI::App app{"cmn-map: make and inspect coarse maps for cmn"};
+  CLI::App app{"cmn-map: make and inspect coarse maps for cmn", "cmn-map"};
   app.footer(kFooter);
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "help for every subcommand");
@@ -128,6 +129,15 @@ int dispatch(int argc, char** argv) {
   tune->add_option("--out", tun.out, "where 's' saves (default: IN with .cmap)");
   add_drawing_options(*tune, tun.drawing, nullptr);
 
+  const auto known = [&app](const std::string& name) {
+    for (const CLI::App* sub : app.get_subcommands({}))
+      if (sub->get_name() == name) return true;
+    return false;
+  };
+  if (argc > 1 && argv[1][0] != '-' && !known(argv[1])) {
+    throw UsageError(std::string("unknown subcommand '") + argv[1] +
+                     "' (convert, derive, info, preview, tune; see cmn-map --help)");
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -151,6 +161,8 @@ int dispatch(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // OpenCV's own warnings (e.g. from imread) would be a second, less clear line for one error.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   try {
     return dispatch(argc, argv);
   } catch (const UsageError& e) {

@@ -1,0 +1,17 @@
+#pragma once
+// Reading an image file for any map reader: PNG, JPEG, PGM/PPM, BMP, with alpha, 8 or 16 bit.
+// Truncated files are recognised before decoding, so no decoder prints its own complaint, and
+// every failure is one MapIoError naming the file.
+
+#include <filesystem>
+#include <opencv2/core.hpp>
+
+namespace cmn {
+
+inline constexpr int kMaxImageSidePx = 20000;
+
+// cv::IMREAD_UNCHANGED semantics. Throws MapIoError: no such file, empty, unknown format,
+// truncated, undecodable, or over kMaxImageSidePx a side.
+cv::Mat read_image(const std::filesystem::path& path);
+
+}  // namespace cmn

@@ -1,0 +1,238 @@
+// cmn-map as a user runs it: exit codes (docs/DESIGN.md §6.1), one-line errors naming the file and
+// the reason, and no output left behind when a command fails.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "estimators/map_io/cmap.hpp"
+#include "estimators/map_io/map_file.hpp"
+#include "estimators/map_io/registration.hpp"
+
+namespace cmn {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+const fs::path kBin = fs::path(CMN_BIN_DIR) / "cmn-map";
+const fs::path kMaps = fs::path(CMN_SOURCE_DIR) / "configs/maps";
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class CmnMapCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("cmn_map_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "work");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // Runs cmn-map with no display, so `tune` behaves as on a robot over ssh.
+  Result run(const std::string& args) {
+    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
+    const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + kBin.string() + " " + args +
+                            " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  }
+  fs::path work(const std::string& name) const { return dir_ / "work" / name; }
+  std::vector<std::string> work_files() const {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir_ / "work")) names.push_back(e.path().filename());
+    std::sort(names.begin(), names.end());
+    return names;
+  }
+  // A failed command: exit 2, exactly one line on stderr that names `what`, nothing written.
+  void expect_bad_input(const Result& r, const std::string& what, const std::string& why,
+                        const std::vector<std::string>& files_before) {
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(what));
+    EXPECT_THAT(r.err, HasSubstr(why));
+    EXPECT_EQ(work_files(), files_before);
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(CmnMapCli, HelpEverywhere) {
+  for (const std::string sub : {"", "convert ", "derive ", "info ", "preview ", "tune "}) {
+    const Result r = run(sub + "--help");
+    EXPECT_EQ(r.code, 0) << sub;
+    EXPECT_THAT(r.out, HasSubstr("Usage: cmn-map")) << sub;
+  }
+  EXPECT_THAT(run("convert --help").out, HasSubstr("--cells-across"));
+}
+
+TEST_F(CmnMapCli, ConvertThePhotoThenInfoAndPreview) {
+  const Result c = run("convert " + (kMaps / "hand_drawn_exp120.jpg").string() + " " +
+                       work("room.cmap").string() + " --cells-across 60 --stages " +
+                       work("stages").string());
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_THAT(c.err, HasSubstr("1 free region"));
+  const CoarseMap m = read_cmap(work("room.cmap"));
+  EXPECT_EQ(m.cols(), 60);
+  EXPECT_EQ(free_components(m).count(), 1u);
+  EXPECT_TRUE(fs::exists(work("stages") / "1-input.png"));
+  EXPECT_TRUE(fs::exists(work("stages") / "4-coarse.png"));
+
+  const Result i = run("info " + work("room.cmap").string());
+  ASSERT_EQ(i.code, 0) << i.err;
+  EXPECT_THAT(i.out, HasSubstr("cols"));
+  EXPECT_THAT(i.out, HasSubstr("free regions:  1"));
+  EXPECT_THAT(i.out, HasSubstr("hand_drawn_exp120.jpg"));
+  const Result j = run("info --json " + work("room.cmap").string());
+  ASSERT_EQ(j.code, 0) << j.err;
+  EXPECT_THAT(j.out, HasSubstr("\"cols\":60"));
+
+  const Result p = run("preview " + work("room.cmap").string() + " " + work("room.png").string());
+  ASSERT_EQ(p.code, 0) << p.err;
+  const cv::Mat img = cv::imread(work("room.png").string());
+  ASSERT_FALSE(img.empty());
+  EXPECT_GT(img.cols, 400);
+}
+
+TEST_F(CmnMapCli, SmallImagesAreCoarseMapsAlready) {
+  const Result r = run("convert " + (kMaps / "exp120_v1.png").string() + " " + work("v1.cmap").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("one pixel per cell"));
+  const CoarseMap m = read_cmap(work("v1.cmap"));
+  EXPECT_EQ(m.rows(), 30);
+  EXPECT_EQ(m.cols(), 50);
+  EXPECT_EQ(m, load_coarse_map(kMaps / "exp120_v1.png").with_unknown_as(UnknownPolicy::kKeep));
+}
+
+TEST_F(CmnMapCli, ConvertsBetweenEveryFormat) {
+  ASSERT_EQ(run("convert " + (kMaps / "exp120_v1.png").string() + " " + work("a.cmap").string()).code, 0);
+  for (const std::string ext : {".png", ".pgm", ".bmp", ".yaml"}) {
+    ASSERT_EQ(run("convert " + work("a.cmap").string() + " " + work("b" + ext).string()).code, 0) << ext;
+    ASSERT_EQ(run("convert " + work("b" + ext).string() + " " + work("c.cmap").string()).code, 0) << ext;
+    const CoarseMap a = read_cmap(work("a.cmap")), c = read_cmap(work("c.cmap"));
+    EXPECT_EQ(a.cells(), c.cells()) << ext;
+  }
+}
+
+TEST_F(CmnMapCli, DeriveWritesTheMapAndItsRegistration) {
+  const Result r = run("derive " + (kMaps / "aws_small_house.yaml").string() + " " +
+                       work("house.cmap").string() + " --cell-size-m 0.4");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const CoarseMap m = read_cmap(work("house.cmap"));
+  ASSERT_TRUE(m.metadata().nominal_cell_size_m.has_value());
+  EXPECT_DOUBLE_EQ(*m.metadata().nominal_cell_size_m, 0.4);
+  const Registration reg = read_registration(work("house.reg.yaml"));
+  EXPECT_EQ(fs::canonical(reg.world), fs::canonical(kMaps / "aws_small_house.yaml"));
+  EXPECT_EQ(fs::canonical(reg.coarse), fs::canonical(work("house.cmap")));
+  // 0.4 m cells: 2.5 cells per metre, y flipped (rows grow downwards).
+  EXPECT_DOUBLE_EQ(reg.affine(0, 0), 2.5);
+  EXPECT_DOUBLE_EQ(reg.affine(1, 1), -2.5);
+  // The world origin (-12.5, -12.5) is the image's lower-left corner: the last row, first column
+  // of the uncropped grid; it lies on or outside the cropped map's bottom-left edge.
+  const CellIndex corner = reg.cell_of({-12.5 + 1e-6, -12.5 + 1e-6});
+  EXPECT_LE(corner.col, 0);
+  EXPECT_GE(corner.row, m.rows() - 1);
+}
+
+TEST_F(CmnMapCli, BadInputIsOneLineAndExitTwo) {
+  const auto before = work_files();
+  // Usage.
+  expect_bad_input(run("convert"), "IN", "required", before);
+  expect_bad_input(run("frobnicate"), "frobnicate", "unknown subcommand", before);
+  expect_bad_input(run("convert --cells-across 1 a.png b.cmap"), "--cells-across", "range", before);
+  // Missing, unreadable and truncated inputs.
+  expect_bad_input(run("convert " + work("nope.png").string() + " " + work("o.cmap").string()),
+                   "nope.png", "no such file", before);
+  {
+    std::vector<std::uint8_t> png;
+    cv::imencode(".png", cv::Mat(64, 64, CV_8U, cv::Scalar(200)), png);
+    std::ofstream(dir_ / "trunc.png", std::ios::binary)
+        .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size() / 2));
+    std::ofstream(dir_ / "empty.png", std::ios::binary).flush();
+  }
+  expect_bad_input(run("convert --cells-across 8 " + (dir_ / "trunc.png").string() + " " + work("o.cmap").string()),
+                   "trunc.png", "truncated PNG", before);
+  expect_bad_input(run("convert " + (dir_ / "empty.png").string() + " " + work("o.cmap").string()),
+                   "empty.png", "empty", before);
+  // Absurd sizes: an image over 20,000 px a side, and a result over 4,000 cells a side.
+  {
+    std::ofstream f(dir_ / "wide.pgm", std::ios::binary);
+    f << "P5\n20001 1\n255\n" << std::string(20001, '\xff');
+  }
+  expect_bad_input(run("convert --cells-across 100 " + (dir_ / "wide.pgm").string() + " " + work("o.cmap").string()),
+                   "wide.pgm", "20000", before);
+  cv::imwrite((dir_ / "white.png").string(), cv::Mat(500, 500, CV_8U, cv::Scalar(255)));
+  expect_bad_input(run("convert --no-crop --scale 10 " + (dir_ / "white.png").string() + " " + work("o.cmap").string()),
+                   "4000", "a side", before);
+  // A map with no free cell.
+  cv::imwrite((dir_ / "black.png").string(), cv::Mat(300, 300, CV_8U, cv::Scalar(0)));
+  expect_bad_input(run("convert --no-crop --threshold 128 --cells-across 30 " + (dir_ / "black.png").string() +
+                       " " + work("o.cmap").string()),
+                   "black.png", "no free cell", before);
+  // ROS YAML whose image is missing, and one with a wrong field.
+  std::ofstream(dir_ / "lost.yaml") << "image: lost.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n"
+                                       "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  expect_bad_input(run("derive " + (dir_ / "lost.yaml").string() + " " + work("o.cmap").string() + " --cell-size-m 0.4"),
+                   "lost.pgm", "", before);
+  std::ofstream(dir_ / "neg.yaml") << "image: white.png\nresolution: -1\norigin: [0, 0, 0]\n"
+                                      "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  expect_bad_input(run("convert " + (dir_ / "neg.yaml").string() + " " + work("o.cmap").string()),
+                   "neg.yaml", "resolution", before);
+  // A .cmap with a flipped bit (CRC) and a truncated one.
+  ASSERT_EQ(run("convert " + (kMaps / "exp120_v1.png").string() + " " + (dir_ / "good.cmap").string()).code, 0);
+  std::string bytes = slurp(dir_ / "good.cmap");
+  std::string flipped = bytes;
+  flipped[flipped.size() / 2] = static_cast<char>(flipped[flipped.size() / 2] ^ 0x10);
+  std::ofstream(dir_ / "flipped.cmap", std::ios::binary) << flipped;
+  std::ofstream(dir_ / "short.cmap", std::ios::binary) << bytes.substr(0, bytes.size() - 7);
+  expect_bad_input(run("info " + (dir_ / "flipped.cmap").string()), "flipped.cmap", "CRC", before);
+  expect_bad_input(run("info " + (dir_ / "short.cmap").string()), "short.cmap", "", before);
+  // Outputs that cannot be written, or in a format that does not exist.
+  expect_bad_input(run("convert " + (dir_ / "good.cmap").string() + " " + work("missing/dir/o.cmap").string()),
+                   "o.cmap", "does not exist", before);
+  expect_bad_input(run("convert " + (dir_ / "good.cmap").string() + " " + work("o.txt").string()),
+                   "o.txt", "extension", before);
+  expect_bad_input(run("preview " + (dir_ / "good.cmap").string() + " " + work("o.jpg").string()),
+                   "o.jpg", ".png", before);
+  // tune with no display.
+  expect_bad_input(run("tune " + (kMaps / "hand_drawn_exp120.jpg").string()), "tune", "display", before);
+}
+
+TEST_F(CmnMapCli, FailedDeriveLeavesNeitherFile) {
+  const auto before = work_files();
+  // The registration cannot be written (a folder is in its way): the coarse map goes too.
+  fs::create_directories(work("house.reg.yaml"));
+  const auto with_dir = work_files();
+  const Result r = run("derive " + (kMaps / "aws_small_house.yaml").string() + " " +
+                       work("house.cmap").string() + " --cell-size-m 0.4");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("house.reg.yaml"));
+  EXPECT_EQ(work_files(), with_dir);
+  EXPECT_FALSE(fs::exists(work("house.cmap")));
+  (void)before;
+}
+
+}  // namespace
+}  // namespace cmn
