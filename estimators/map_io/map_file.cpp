@@ -1,6 +1,7 @@
 #include "estimators/map_io/map_file.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <string>

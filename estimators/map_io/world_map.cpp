@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <charconv>
+#include <climits>
 #include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -221,8 +223,8 @@ cv::Mat decode_image(const fs::path& image_path, const fs::path& referenced_by) 
   if (bytes.empty()) throw MapIoError(image_path, "the map image is empty (0 bytes)" + by);
   cv::Mat image;
   try {
-    const cv::Mat raw(1, static_cast<int>(std::min<std::size_t>(bytes.size(), INT32_MAX)), CV_8UC1,
-                      bytes.data());
+    static_assert(kMaxImageFileBytes <= INT_MAX, "cv::Mat sizes are int");
+    const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data());
     image = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw MapIoError(image_path, "cannot decode the map image" + by + ": " + e.what());
@@ -250,7 +252,8 @@ void check_image_size(const cv::Mat& image, const fs::path& image_path, int max_
   }
 }
 
-// One image row as 16-bit samples, so that 8- and 16-bit images share the classification loop.
+// grey = mean of the colour channels scaled to 0..255 by `to_8bit`; the last channel of a 2- or
+// 4-channel image is alpha.
 template <typename T>
 void classify_rows(const cv::Mat& image, double to_8bit,
                    const std::function<Cell(double, bool)>& classify, std::vector<Cell>& out) {

@@ -1,0 +1,1 @@
+{image: map.pgm, resolution: 0.03, origin: [-15.1, -25, 0], negate: 1, occupied_thresh: 0.65, free_thresh: 0.1, mode: raw}
