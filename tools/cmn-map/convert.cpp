@@ -45,7 +45,9 @@ void write_stages(const std::filesystem::path& dir, const DrawingImportStages& s
   }
   write_png(dir / "1-input.png", grey);
   write_png(dir / "2-rectified.png", fit(st.rectified));
-  write_png(dir / "3-ink.png", fit(st.ink));
+  cv::Mat ink_on_white;
+  cv::bitwise_not(fit(st.ink), ink_on_white);  // as drawn: ink dark on white
+  write_png(dir / "3-ink.png", ink_on_white);
   write_png(dir / "4-coarse.png", render_preview(map));
 }
 
