@@ -6,14 +6,13 @@
 #include <array>
 #include <cctype>
 #include <charconv>
-#include <climits>
 #include <cmath>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <system_error>
 
 #include "estimators/map_io/atomic_file.hpp"
+#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 
 namespace cmn {
@@ -25,8 +24,6 @@ namespace {
 // A map YAML is a few hundred bytes; the bound keeps yaml-cpp's recursive parser away from
 // pathological inputs.
 constexpr std::size_t kMaxYamlBytes = 1u << 20;
-// An image file is read whole before decoding; a 20000 x 20000 16-bit RGBA PNG is far below this.
-constexpr std::size_t kMaxImageFileBytes = std::size_t{1} << 30;
 
 constexpr std::array<const char*, 6> kThesisImageExtensions = {".png", ".PNG", ".jpg",
                                                                ".JPG", ".jpeg", ".pgm"};
@@ -212,28 +209,13 @@ Cell classify_thesis(double grey, const RosMapYaml& meta) {
 }
 
 cv::Mat decode_image(const fs::path& image_path, const fs::path& referenced_by) {
-  const std::string by =
-      referenced_by.empty() ? std::string() : " (the image of " + referenced_by.string() + ")";
-  std::string bytes;
   try {
-    bytes = read_file(image_path, kMaxImageFileBytes);
+    return read_image(image_path);
   } catch (const MapIoError& e) {
-    throw MapIoError(image_path, "cannot read the map image" + by + ": " + e.reason());
+    if (referenced_by.empty()) throw;
+    throw MapIoError(image_path, "cannot read the map image of " + referenced_by.string() + ": " +
+                                     e.reason());
   }
-  if (bytes.empty()) throw MapIoError(image_path, "the map image is empty (0 bytes)" + by);
-  cv::Mat image;
-  try {
-    static_assert(kMaxImageFileBytes <= INT_MAX, "cv::Mat sizes are int");
-    const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data());
-    image = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw MapIoError(image_path, "cannot decode the map image" + by + ": " + e.what());
-  }
-  if (image.empty()) {
-    throw MapIoError(image_path, "cannot decode the map image" + by +
-                                     ": not a PNG / PGM / JPEG / BMP image, or truncated");
-  }
-  return image;
 }
 
 void check_image_size(const cv::Mat& image, const fs::path& image_path, int max_side_px,

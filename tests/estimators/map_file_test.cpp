@@ -168,7 +168,7 @@ TEST(MapFileImage, UnreadableImageNamesTheFile) {
   TempDir dir;
   std::ofstream(dir / "junk.png") << "not a png at all";
   EXPECT_THAT(error_of([&] { load_coarse_map(dir / "junk.png"); }),
-              AllOf(HasSubstr("junk.png"), HasSubstr("cannot decode")));
+              AllOf(HasSubstr("junk.png"), HasSubstr("not an image")));
   EXPECT_THAT(error_of([&] { load_coarse_map(dir / "absent.bmp"); }),
               AllOf(HasSubstr("absent.bmp"), HasSubstr("no such file")));
 }

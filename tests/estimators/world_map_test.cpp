@@ -442,7 +442,7 @@ TEST(RosMapErrors, TruncatedPng) {
   std::ofstream(dir / "t.png", std::ios::binary)
       .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
   write_text(dir / "m.yaml", ros_yaml("t.png"));
-  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("t.png"), HasSubstr("truncated")));
+  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("t.png"), HasSubstr("truncated PNG")));
 }
 
 TEST(RosMapErrors, TruncatedPgm) {
@@ -452,17 +452,17 @@ TEST(RosMapErrors, TruncatedPgm) {
     out << "P5\n100 100\n255\n" << std::string(5000, '\xFE');
   }
   write_text(dir / "m.yaml", ros_yaml("t.pgm"));
-  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("t.pgm"), HasSubstr("truncated")));
+  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("t.pgm"), HasSubstr("truncated PGM")));
 }
 
 TEST(RosMapErrors, ZeroSizeImage) {
   TempDir dir;
   write_text(dir / "empty.pgm", "");
   write_text(dir / "m.yaml", ros_yaml("empty.pgm"));
-  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("empty.pgm"), HasSubstr("empty (0 bytes)")));
+  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("empty.pgm"), HasSubstr("m.yaml"), HasSubstr("empty")));
   write_text(dir / "zero.pgm", "P5\n0 0\n255\n");
   write_text(dir / "m.yaml", ros_yaml("zero.pgm"));
-  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("zero.pgm"), HasSubstr("cannot decode")));
+  EXPECT_THAT(load_error(dir / "m.yaml"), AllOf(HasSubstr("zero.pgm"), HasSubstr("0 size")));
 }
 
 TEST(RosMapErrors, ImageOver20000PxASide) {
@@ -471,7 +471,7 @@ TEST(RosMapErrors, ImageOver20000PxASide) {
             std::vector<std::uint8_t>(static_cast<std::size_t>(kMaxWorldImageSidePx) + 1, 254));
   write_text(dir / "m.yaml", ros_yaml("wide.pgm"));
   EXPECT_THAT(load_error(dir / "m.yaml"),
-              AllOf(HasSubstr("wide.pgm"), HasSubstr("20001x1 px, over 20000 px a side")));
+              AllOf(HasSubstr("wide.pgm"), HasSubstr("20001x1 px, over 20000 px a side"), HasSubstr("m.yaml")));
 }
 
 // ---- Export. ----
