@@ -78,8 +78,9 @@ WorldMap load_world_map(const std::filesystem::path& yaml_path);
 // The same bound as read_image (image_file.hpp), which decodes every map image.
 inline constexpr int kMaxWorldImageSidePx = 20000;
 
-// Decodes a map image with read_image (image_file.hpp) and classifies each pixel with `classify(grey, transparent)`, where grey is the
-// mean of the colour channels in 0..255 and transparent means alpha == 0. Row-major, row 0 at the top.
+// Decodes a map image with read_image (image_file.hpp) and classifies each pixel with
+// `classify(grey, transparent)`, where grey is the mean of the colour channels in 0..255 and
+// transparent means alpha == 0. Row-major, row 0 at the top.
 // `referenced_by` (may be empty) names the file that pointed at the image, for the error message.
 // Throws MapIoError naming the image (missing, unreadable, truncated, a side of 0 or over
 // max_side_px; `too_large_hint` is appended to the too-large message).
