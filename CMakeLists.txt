@@ -21,6 +21,11 @@ if(CMN_WERROR)
   target_compile_options(cmn_warnings INTERFACE -Werror)
 endif()
 
+if(CMN_BUILD_FUZZ)
+  # Coverage feedback from the libraries under test, not only from the fuzz targets' own files.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 if(CMN_SANITIZE)
   add_compile_options(-fsanitize=${CMN_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${CMN_SANITIZE})

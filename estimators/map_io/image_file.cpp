@@ -81,16 +81,62 @@ void check_netpbm(const std::filesystem::path& path, std::string_view data) {
   }
 }
 
+void check_side(const std::filesystem::path& path, std::uint64_t w, std::uint64_t h) {
+  if (w == 0 || h == 0) throw MapIoError(path, "image of 0 size");
+  if (w > kMaxImageSidePx || h > kMaxImageSidePx) {
+    throw MapIoError(path, "image is " + std::to_string(w) + "x" + std::to_string(h) + " px, over " +
+                               std::to_string(kMaxImageSidePx) + " px a side");
+  }
+}
+
+std::uint32_t big_endian(std::string_view d, std::size_t at, int bytes) {
+  std::uint32_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | static_cast<std::uint8_t>(d[at + static_cast<std::size_t>(i)]);
+  return v;
+}
+
+// PNG and JPEG state their size in a header: an absurd one is refused before the decoder
+// allocates for it.
+void check_declared_size(const std::filesystem::path& path, std::string_view d) {
+  if (starts_with(d, "\x89PNG\r\n\x1a\n")) {
+    if (d.size() < 24 || d.substr(12, 4) != "IHDR") throw MapIoError(path, "PNG without an IHDR header");
+    check_side(path, big_endian(d, 16, 4), big_endian(d, 20, 4));
+    return;
+  }
+  if (!starts_with(d, "\xff\xd8")) return;
+  // Walk the marker segments up to the first start-of-frame (SOF0..SOF15 but DHT, JPG, DAC).
+  std::size_t i = 2;
+  while (i + 4 <= d.size()) {
+    if (static_cast<std::uint8_t>(d[i]) != 0xff) return;  // let the decoder judge
+    const std::uint8_t marker = static_cast<std::uint8_t>(d[i + 1]);
+    if (marker == 0xff) { ++i; continue; }
+    const std::uint32_t len = big_endian(d, i + 2, 2);
+    const bool sof = marker >= 0xc0 && marker <= 0xcf && marker != 0xc4 && marker != 0xc8 && marker != 0xcc;
+    if (sof) {
+      if (i + 9 > d.size()) throw MapIoError(path, "truncated JPEG header");
+      check_side(path, big_endian(d, i + 7, 2), big_endian(d, i + 5, 2));
+      return;
+    }
+    if (marker == 0xda || len < 2) return;
+    i += 2 + len;
+  }
+}
+
 }  // namespace
 
 cv::Mat read_image(const std::filesystem::path& path) {
   const std::string data = read_file(path);
   check_complete(path, data);
   check_netpbm(path, data);
+  check_declared_size(path, data);
+  // A phone photo is stored as the sensor saw it, with an EXIF tag saying how to turn it; the
+  // user drew and looks at it upright. JPEG has no alpha, so reading it as colour (which applies
+  // the tag) loses nothing; every other format keeps its channels and depth.
+  const int flags = starts_with(data, "\xff\xd8") ? cv::IMREAD_COLOR : cv::IMREAD_UNCHANGED;
   cv::Mat image;
   try {
     const cv::Mat raw(1, static_cast<int>(data.size()), CV_8U, const_cast<char*>(data.data()));
-    image = cv::imdecode(raw, cv::IMREAD_UNCHANGED);  // imdecode only reads `raw`
+    image = cv::imdecode(raw, flags);  // imdecode only reads `raw`
   } catch (const cv::Exception& e) {
     throw MapIoError(path, "cannot decode the image: " + e.msg);
   }

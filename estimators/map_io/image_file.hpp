@@ -10,8 +10,9 @@ namespace cmn {
 
 inline constexpr int kMaxImageSidePx = 20000;
 
-// cv::IMREAD_UNCHANGED semantics. Throws MapIoError: no such file, empty, unknown format,
-// truncated, undecodable, or over kMaxImageSidePx a side.
+// cv::IMREAD_UNCHANGED semantics, except that a JPEG is read as 3-channel colour turned upright
+// per its EXIF orientation. Throws MapIoError: no such file, empty, unknown format, truncated,
+// undecodable, or over kMaxImageSidePx a side (checked from the header, before decoding).
 cv::Mat read_image(const std::filesystem::path& path);
 
 }  // namespace cmn
