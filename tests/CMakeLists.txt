@@ -35,3 +35,11 @@ if(CMN_BUILD_FUZZ)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   endforeach()
 endif()
+
+# The tuning window, driven on a virtual X display (xvfb and xdotool come with tools/setup.sh).
+if(CMN_BUILD_TESTS)
+  add_test(NAME CmnMapTune.WindowSavesAndQuits
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/tune_gui_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(CmnMapTune.WindowSavesAndQuits PROPERTIES TIMEOUT 120)
+endif()

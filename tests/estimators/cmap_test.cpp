@@ -1,3 +1,4 @@
+#include "tests/support/temp_dir.hpp"
 #include "estimators/map_io/cmap.hpp"
 
 #include <gmock/gmock.h>
@@ -27,26 +28,7 @@ constexpr std::size_t kRowsAt = 6;
 constexpr std::size_t kLengthAt = 10;
 constexpr std::size_t kPlaneAt = 14;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "cmn_cmap_test.XXXXXX").string();
-    path_ = ::mkdtemp(tmpl.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-  std::size_t entry_count() const {
-    return static_cast<std::size_t>(std::distance(fs::directory_iterator(path_), fs::directory_iterator()));
-  }
-
- private:
-  fs::path path_;
-};
+using cmn::testing::TempDir;
 
 CoarseMap random_map(std::mt19937& rng, bool with_unknown, bool with_metadata) {
   std::uniform_int_distribution<int> side(1, 70);

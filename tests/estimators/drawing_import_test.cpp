@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "estimators/map_io/map_io_error.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace cmn {
 namespace {
@@ -303,8 +304,8 @@ TEST(DrawingImport, AllInkHasNoFreeCell) {
 }
 
 TEST(DrawingImport, FileErrorsNameTheFile) {
-  const auto dir = std::filesystem::temp_directory_path() / "cmn_drawing_import_test";
-  std::filesystem::create_directories(dir);
+  const cmn::testing::TempDir tmp("cmn_drawing_import_test");
+  const auto& dir = tmp.path();
   try {
     import_drawing_file(dir / "missing.png", {});
     FAIL();
@@ -342,7 +343,6 @@ TEST(DrawingImport, FileErrorsNameTheFile) {
     EXPECT_THAT(e.what(), HasSubstr("black.png: "));
     EXPECT_THAT(e.what(), HasSubstr("no free cell"));
   }
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

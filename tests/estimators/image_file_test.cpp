@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "estimators/map_io/map_io_error.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace cmn {
 namespace {
@@ -17,15 +18,9 @@ using ::testing::HasSubstr;
 
 class ImageFile : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / "cmn_image_file_test";
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   fs::path write(const std::string& name, const std::string& bytes) {
-    std::ofstream(dir_ / name, std::ios::binary) << bytes;
-    return dir_ / name;
+    std::ofstream(tmp_ / name, std::ios::binary) << bytes;
+    return tmp_ / name;
   }
   static std::string encode(const std::string& ext, const cv::Mat& m) {
     std::vector<std::uint8_t> buf;
@@ -41,7 +36,8 @@ class ImageFile : public ::testing::Test {
       EXPECT_THAT(e.what(), HasSubstr(why));
     }
   }
-  fs::path dir_;
+  cmn::testing::TempDir tmp_{"cmn_image_file_test"};
+  const fs::path& dir_ = tmp_.path();
 };
 
 TEST_F(ImageFile, ReadsEveryFormatWithItsChannels) {

@@ -1,4 +1,5 @@
 #include "estimators/map_io/registration.hpp"
+#include "tests/support/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -23,15 +24,6 @@ constexpr double kPi = std::numbers::pi;
 // A fresh folder per test, removed afterwards.
 class RegistrationFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("cmn_registration_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   fs::path write_text(const std::string& name, const std::string& text) const {
     const fs::path p = dir_ / name;
     std::ofstream(p) << text;
@@ -51,7 +43,8 @@ class RegistrationFiles : public ::testing::Test {
     }
   }
 
-  fs::path dir_;
+  cmn::testing::TempDir tmp_{"cmn_registration_test"};
+  const fs::path& dir_ = tmp_.path();
 };
 
 Registration sample_registration(const fs::path& dir) {

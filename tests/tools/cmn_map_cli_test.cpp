@@ -14,6 +14,7 @@
 #include "estimators/map_io/cmap.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/registration.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace cmn {
 namespace {
@@ -39,13 +40,7 @@ std::string slurp(const fs::path& p) {
 
 class CmnMapCli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cmn_map_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_ / "work");
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  void SetUp() override { fs::create_directories(dir_ / "work"); }
 
   // Runs cmn-map with no display, so `tune` behaves as on a robot over ssh.
   Result run(const std::string& args) {
@@ -76,7 +71,8 @@ class CmnMapCli : public ::testing::Test {
     EXPECT_EQ(work_files(), files_before);
   }
 
-  fs::path dir_;
+  cmn::testing::TempDir tmp_{"cmn_map_cli_test"};
+  const fs::path& dir_ = tmp_.path();
 };
 
 TEST_F(CmnMapCli, HelpEverywhere) {
