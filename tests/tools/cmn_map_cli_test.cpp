@@ -187,6 +187,9 @@ TEST_F(CmnMapCli, BadInputIsOneLineAndExitTwo) {
   expect_bad_input(run("convert --no-crop --threshold 128 --cells-across 30 " + (dir_ / "black.png").string() +
                        " " + work("o.cmap").string()),
                    "black.png", "no free cell", before);
+  cv::imwrite((dir_ / "black_small.png").string(), cv::Mat(20, 30, CV_8U, cv::Scalar(0)));
+  expect_bad_input(run("convert " + (dir_ / "black_small.png").string() + " " + work("o.cmap").string()),
+                   "black_small.png", "no free cell", before);
   // ROS YAML whose image is missing, and one with a wrong field.
   std::ofstream(dir_ / "lost.yaml") << "image: lost.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n"
                                        "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";

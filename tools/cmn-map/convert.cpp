@@ -119,6 +119,8 @@ int run_convert(const ConvertOptions& o) {
     case MapFileKind::kImage: map = convert_image(o); break;
   }
   if (o.drawing.nominal_cell_size_m) map.metadata().nominal_cell_size_m = o.drawing.nominal_cell_size_m;
+  // Whatever the input, a map without a free cell is of no use to a robot: refuse to write it.
+  if (map.count(Cell::kFree) == 0) throw MapIoError(o.in, "the map has no free cell");
   save_coarse_map(map, o.out);
   std::cerr << "cmn-map: wrote " << o.out.string() << ": " << summary_line(map) << "\n";
   return 0;
