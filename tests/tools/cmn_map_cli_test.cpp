@@ -188,7 +188,7 @@ TEST_F(CmnMapCli, BadInputIsOneLineAndExitTwo) {
                        " " + work("o.cmap").string()),
                    "black.png", "no free cell", before);
   cv::imwrite((dir_ / "black_small.png").string(), cv::Mat(20, 30, CV_8U, cv::Scalar(0)));
-  expect_bad_input(run("convert " + (dir_ / "black_small.png").string() + " " + work("o.cmap").string()),
+  expect_bad_input(run("convert --as-is " + (dir_ / "black_small.png").string() + " " + work("o.cmap").string()),
                    "black_small.png", "no free cell", before);
   // ROS YAML whose image is missing, and one with a wrong field.
   std::ofstream(dir_ / "lost.yaml") << "image: lost.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n"
