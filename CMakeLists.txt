@@ -41,6 +41,8 @@ find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 
 add_subdirectory(estimators)
+add_subdirectory(hal)
+add_subdirectory(daemon)
 add_subdirectory(tools)
 
 if(CMN_BUILD_TESTS)

@@ -1,7 +1,6 @@
 # cmn_estimators: the pure cores (no I/O, no threads, no clocks).
-add_library(cmn_estimators
-  coarse_map.cpp
-)
+file(GLOB CMN_ESTIMATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(cmn_estimators ${CMN_ESTIMATOR_SOURCES})
 target_include_directories(cmn_estimators PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE cmn_warnings)
 

@@ -8,9 +8,11 @@ set(CMN_TEST_DEFS CMN_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CMN_SHARED_MAPS="${CMN_
 if(CMN_BUILD_TESTS)
   file(GLOB CMN_TEST_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/estimators/*.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/hal/*.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/daemon/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
   add_executable(cmn_tests ${CMN_TEST_SOURCES})
-  target_link_libraries(cmn_tests PRIVATE cmn_map_io yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
+  target_link_libraries(cmn_tests PRIVATE cmn_daemon cmn_hal cmn_map_io yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
   target_compile_definitions(cmn_tests PRIVATE ${CMN_TEST_DEFS})
   if(TARGET cmn-map)
     add_dependencies(cmn_tests cmn-map)
@@ -20,7 +22,8 @@ if(CMN_BUILD_TESTS)
   file(GLOB CMN_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
   if(CMN_BENCH_SOURCES)
     add_executable(cmn_bench ${CMN_BENCH_SOURCES})
-    target_link_libraries(cmn_bench PRIVATE cmn_map_io benchmark::benchmark benchmark::benchmark_main)
+    target_link_libraries(cmn_bench PRIVATE cmn_daemon cmn_hal cmn_map_io benchmark::benchmark
+                          benchmark::benchmark_main)
     target_compile_definitions(cmn_bench PRIVATE ${CMN_TEST_DEFS})
   endif()
 endif()
