@@ -11,20 +11,28 @@
 namespace cmn {
 
 struct ScanOccupancyParams {
-  // Rays drawn this many pixels wide (odd, >= 1), so far pixels between neighbouring rays leave
-  // no free speckle.
+  // Rays drawn this many pixels wide (odd, >= 1; an even value is drawn as the next odd one,
+  // < 1 as 1), so far pixels between neighbouring rays leave no free speckle. The width is
+  // counted along the ray's minor axis (rows for a mostly horizontal ray), which keeps the
+  // offset lines touching; across the ray it is between width / sqrt(2) and width.
   int ray_width_px = 1;
-  // Widen rays with distance instead: each ray covers the angular sector between it and its
-  // neighbours. Overrides ray_width_px when true.
+  // Widen rays with distance instead: each ray covers the angular sector half-way to each of its
+  // neighbours in scan order (at most 5 degrees either side, so a scan gap or unsorted angles
+  // cannot paint a huge wedge), filled from its hit distance outward. Overrides ray_width_px.
   bool conical_rays = false;
 };
 
-// Overwrites every pixel of `out` (keeps its size and resolution). Returns the number of rays
-// used. Allocation-free: safe on a hot path once `out` exists.
+// Overwrites every pixel of `out` (keeps its size and resolution). A valid return (finite, > 0,
+// within [range_min_m, range_max_m]) whose hit pixel lies inside the grid marks its Bresenham
+// line from the hit to the grid edge occupied (0); every other pixel is free (1). Returns the
+// number of rays drawn (returns beyond the grid's reach, ~half its diagonal, are not counted).
+// Beams beyond min(angles_rad.size(), ranges_m.size()) are ignored. Allocation-free: safe on a
+// hot path once `out` exists.
 int scan_to_local_occupancy(const Scan& scan, const ScanOccupancyParams& params, LocalOccupancy& out);
 
-// Fraction of occupied (< 0.5) pixels in the front-centre ninth of the grid: rows in the middle
-// third, cols in the east third.
+// Fraction of occupied (< 0.5) pixels in the front-centre ninth of the grid: with t = size / 3
+// (rounded down), rows [t, size - t) and cols [size - t, size). For 128 px at 0.01 m/px that is
+// 0.22 .. 0.64 m ahead and 0.22 m either side.
 double front_occupied_fraction(const LocalOccupancy& grid);
 
 // "A wall is ahead": the front-centre ninth more than `occupied_fraction` occupied (thesis 0.25).
