@@ -14,7 +14,8 @@ const char* action_name(Action a);
 // `facing`: forward if `next` is ahead, else the turn toward it (turn left for a U-turn).
 Action action_toward(Heading facing, CellIndex from, CellIndex next);
 
-// The heading from a cell to its 4-neighbour.
+// The heading from a cell to its 4-neighbour. Total for other pairs too: the heading of the
+// larger displacement component, the column winning ties (so kEast for to == from).
 Heading heading_between(CellIndex from, CellIndex to);
 
 }  // namespace cmn
