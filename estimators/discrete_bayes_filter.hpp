@@ -17,8 +17,13 @@
 // hold nothing. A pivot rotates the layers. Callers measure, then predict (the thesis applies each
 // measurement one step late and drops it on pivots: study §7 items 1, 4–6).
 //
-// Pure value type: no I/O, no clocks; no heap allocation after construction.
+// Pure value type: no I/O, no clocks; every buffer is sized in the constructor, so measure,
+// predict_*, mix_uniform, best and top_k never allocate (tests count operator new). Not
+// thread-safe: one owner calls everything. Spans returned by belief() / likelihood() stay valid
+// until the next non-const call.
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -59,24 +64,76 @@ class DiscreteBayesFilter {
 
   void reset_uniform();
   // Multiplies by the likelihood of `obs` and normalises. O must be square with a side that is at
-  // least 3 px; throws std::invalid_argument otherwise.
+  // least 3 px (its data() holding size_px² values) and every pixel finite; throws
+  // std::invalid_argument otherwise, leaving the belief unchanged. Pixels are clamped to [0, 1]
+  // first; with `binarize`, a pixel >= 0.5 counts as free (1), anything else as occupied (0).
   void measure(const LocalOccupancy& obs);
+  // One forward action with probability p_move of having crossed into the next cell, in [0, 1];
+  // throws std::invalid_argument otherwise.
   void predict_forward(double p_move);
+  // A 90° pivot: turning left, the mass of layer h moves to layer turned_left(h). No effect with a
+  // known heading (the caller owns the heading then).
   void predict_turn(Turn turn);
-  // belief = (1 - w) belief + w uniform: a robot carried elsewhere can recover.
+  // belief = (1 - w) belief + w uniform: a robot carried elsewhere can recover. w in [0, 1];
+  // throws std::invalid_argument otherwise.
   void mix_uniform(double w);
 
   // The most probable (heading, cell); ties go to the lowest (layer, row, col).
   Hypothesis best() const;
-  // The k most probable, in decreasing order (ties as in best()); writes min(k, states) entries
-  // and returns how many.
+  // The k most probable states (heading, free cell), in decreasing order (ties as in best());
+  // writes min(k, layers() * free cells) entries and returns how many.
   std::size_t top_k(std::span<Hypothesis> out) const;
   double entropy() const;  // nats
-  double mass_of(CellIndex c) const;  // summed over layers
+  double mass_of(CellIndex c) const;  // summed over layers; 0 off the map
 
-  // Layer l's belief, rows*cols row-major; and the likelihood of the last measurement.
+  // Layer l's belief, rows*cols row-major; and the likelihood of the last measurement (all ones
+  // before the first), for every cell including occupied ones. Throw std::out_of_range for a bad l.
   std::span<const double> belief(int layer) const;
   std::span<const double> likelihood(int layer) const;
+
+ private:
+  static constexpr int kMaxLayers = 4;
+  static constexpr int kBlocks = 9;                // 3x3 neighbourhood, block b = 3 * row + col
+  static constexpr int kPatchCodes = 1 << kBlocks;  // bit b set = block b free
+
+  // Per rotation of O, the sums over each of its 9 blocks.
+  struct BlockSums {
+    std::array<double, kBlocks> s1{};    // sum of o
+    std::array<double, kBlocks> s2{};    // sum of o²
+    std::array<double, kBlocks> area{};  // pixel count
+  };
+  using CodeTable = std::array<double, kPatchCodes>;
+
+  // Flags of one (layer, cell) for the forward move along the layer's heading.
+  static constexpr std::uint8_t kMovesOut = 1;  // free, and the next cell is free
+  static constexpr std::uint8_t kReceives = 2;  // free, and the previous cell moves out into it
+
+  std::size_t cell_count() const { return static_cast<std::size_t>(rows_) * cols_; }
+  std::size_t layer_count() const { return static_cast<std::size_t>(layers_); }
+  void check_layer(int layer) const;
+  void build_codes_and_flow(const CoarseMap& map);
+  void block_sums(const LocalOccupancy& obs, std::array<BlockSums, kMaxLayers>& sums) const;
+  void fill_code_table(const BlockSums& sums, double pixels, CodeTable& table) const;
+  // Scales the belief to total 1 (`total` is its current sum), flushing subnormal values to 0
+  // so that long runs keep a bounded cost per step; resets to uniform if the total itself has
+  // underflowed (or is not finite).
+  void normalise(double total);
+  double total_mass() const;
+
+  DbfParams params_;
+  int layers_ = 0;
+  int rows_ = 0;
+  int cols_ = 0;
+  Heading known_ = Heading::kEast;
+  std::size_t free_cells_ = 0;
+  std::vector<std::uint8_t> free_;               // per cell: 1 if free
+  std::vector<std::uint16_t> code_;              // per cell: 9-bit neighbourhood code
+  std::array<std::vector<std::uint8_t>, kMaxLayers> flow_;   // per layer and cell: kMovesOut...
+  std::array<std::ptrdiff_t, kMaxLayers> step_offset_{};     // per layer: index change of a step
+  std::array<std::vector<double>, kMaxLayers> belief_;       // per layer, row-major
+  std::array<std::vector<double>, kMaxLayers> likelihood_;   // per layer, last measurement
+  std::vector<double> scratch_;                  // one layer, for predict_forward
+  std::array<CodeTable, kMaxLayers> code_table_{};  // per layer: likelihood of each patch code
 };
 
 }  // namespace cmn

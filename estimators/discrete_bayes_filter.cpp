@@ -1,0 +1,394 @@
+#include "estimators/discrete_bayes_filter.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace cmn {
+namespace {
+
+void validate(const DbfParams& params, Heading known) {
+  if (!(params.gamma > 0.0) || !std::isfinite(params.gamma)) {
+    throw std::invalid_argument("discrete Bayes filter: gamma must be finite and > 0, got " +
+                                std::to_string(params.gamma));
+  }
+  if (!(params.likelihood_floor > 0.0 && params.likelihood_floor < 1.0)) {
+    throw std::invalid_argument("discrete Bayes filter: likelihood_floor must be in (0, 1), got " +
+                                std::to_string(params.likelihood_floor));
+  }
+  if (params.known_heading && static_cast<int>(known) > 3) {
+    throw std::invalid_argument("discrete Bayes filter: the known heading is not E, N, W or S");
+  }
+}
+
+void check_probability(double v, const char* what) {
+  if (!(v >= 0.0 && v <= 1.0)) {
+    throw std::invalid_argument(std::string("discrete Bayes filter: ") + what +
+                                " must be in [0, 1], got " + std::to_string(v));
+  }
+}
+
+// Block of pixel i of n along one axis: pixel i belongs to block floor(3 i / n).
+int block_of(int i, int n) { return 3 * i / n; }
+
+// Block index (3 * row + col) that O's pixel (r, c) falls in once O is rotated so that the robot's
+// forward (O's +col) points along h: E as is, N 90° counter-clockwise, W 180°, S 90° clockwise.
+int rotated_block(int r, int c, int n, Heading h) {
+  const int fr = n - 1 - r;
+  const int fc = n - 1 - c;
+  switch (h) {
+    case Heading::kEast: return 3 * block_of(r, n) + block_of(c, n);    // (r, c)
+    case Heading::kNorth: return 3 * block_of(fc, n) + block_of(r, n);  // (n-1-c, r)
+    case Heading::kWest: return 3 * block_of(fr, n) + block_of(fc, n);  // (n-1-r, n-1-c)
+    case Heading::kSouth: return 3 * block_of(c, n) + block_of(fr, n);  // (c, n-1-r)
+  }
+  return 0;
+}
+
+// Cuts of one axis into segments on which both block_of(i) and block_of(n-1-i) are constant, so
+// that every rotation maps a whole segment rectangle into a single block. At most 5 segments.
+struct AxisSegments {
+  std::array<int, 6> cut{};  // segment k is [cut[k], cut[k+1])
+  int count = 0;
+};
+
+AxisSegments axis_segments(int n) {
+  AxisSegments s;
+  s.cut[0] = 0;
+  for (int i = 1; i < n; ++i) {
+    const bool changes = block_of(i, n) != block_of(i - 1, n) ||
+                         block_of(n - 1 - i, n) != block_of(n - i, n);
+    if (changes) s.cut[static_cast<std::size_t>(++s.count)] = i;
+  }
+  s.cut[static_cast<std::size_t>(++s.count)] = n;
+  return s;
+}
+
+struct RectSums {
+  double s1 = 0.0;
+  double s2 = 0.0;
+  double raw = 0.0;  // of the unclamped values: non-finite iff some pixel is
+};
+
+RectSums rect_sums(const LocalOccupancy& obs, int r0, int r1, int c0, int c1, bool binarize) {
+  const float* data = obs.data().data();
+  const std::size_t n = static_cast<std::size_t>(obs.size_px());
+  RectSums out;
+  for (int r = r0; r < r1; ++r) {
+    const float* row = data + static_cast<std::size_t>(r) * n;
+    double s1 = 0.0;
+    double s2 = 0.0;
+    double raw = 0.0;
+    for (int c = c0; c < c1; ++c) {
+      const double v = row[c];
+      raw += v;
+      const double o = binarize ? (v >= 0.5 ? 1.0 : 0.0) : std::clamp(v, 0.0, 1.0);
+      s1 += o;
+      s2 += o * o;
+    }
+    out.s1 += s1;
+    out.s2 += s2;
+    out.raw += raw;
+  }
+  return out;
+}
+
+}  // namespace
+
+DiscreteBayesFilter::DiscreteBayesFilter(const CoarseMap& map, const DbfParams& params,
+                                         Heading known)
+    : params_(params),
+      layers_(params.known_heading ? 1 : kMaxLayers),
+      rows_(map.rows()),
+      cols_(map.cols()),
+      known_(known) {
+  validate(params, known);
+  free_.resize(cell_count());
+  for (std::size_t i = 0; i < cell_count(); ++i) {
+    free_[i] = map.cells()[i] == Cell::kFree ? 1 : 0;  // unknown counts as occupied
+    free_cells_ += free_[i];
+  }
+  if (free_cells_ == 0) {
+    throw std::invalid_argument("discrete Bayes filter: the map has no free cell");
+  }
+  build_codes_and_flow(map);
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    belief_[l].assign(cell_count(), 0.0);
+    likelihood_[l].assign(cell_count(), 1.0);
+  }
+  scratch_.assign(cell_count(), 0.0);
+  reset_uniform();
+}
+
+void DiscreteBayesFilter::build_codes_and_flow(const CoarseMap& map) {
+  code_.assign(cell_count(), 0);
+  for (std::size_t l = 0; l < layer_count(); ++l) flow_[l].assign(cell_count(), 0);
+  for (int r = 0; r < rows_; ++r) {
+    for (int c = 0; c < cols_; ++c) {
+      const CellIndex cell{r, c};
+      const std::size_t i = map.index(cell);
+      int code = 0;
+      for (int b = 0; b < kBlocks; ++b) {
+        if (map.is_free({r - 1 + b / 3, c - 1 + b % 3})) code |= 1 << b;
+      }
+      code_[i] = static_cast<std::uint16_t>(code);
+      for (int l = 0; l < layers_; ++l) {
+        const CellIndex next = step(cell, layer_heading(l));
+        if (free_[i] == 0 || !map.is_free(next)) continue;
+        flow_[static_cast<std::size_t>(l)][i] |= kMovesOut;
+        flow_[static_cast<std::size_t>(l)][map.index(next)] |= kReceives;
+      }
+    }
+  }
+  for (int l = 0; l < layers_; ++l) {
+    const CellIndex next = step({0, 0}, layer_heading(l));
+    step_offset_[static_cast<std::size_t>(l)] =
+        static_cast<std::ptrdiff_t>(next.row) * cols_ + next.col;
+  }
+}
+
+int DiscreteBayesFilter::layers() const { return layers_; }
+int DiscreteBayesFilter::rows() const { return rows_; }
+int DiscreteBayesFilter::cols() const { return cols_; }
+
+Heading DiscreteBayesFilter::layer_heading(int l) const {
+  check_layer(l);
+  return params_.known_heading ? known_ : static_cast<Heading>(l);
+}
+
+void DiscreteBayesFilter::check_layer(int layer) const {
+  if (layer < 0 || layer >= layers_) {
+    throw std::out_of_range("discrete Bayes filter: layer " + std::to_string(layer) +
+                            " is outside 0.." + std::to_string(layers_ - 1));
+  }
+}
+
+void DiscreteBayesFilter::reset_uniform() {
+  const double p = 1.0 / (static_cast<double>(free_cells_) * layers_);
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    std::vector<double>& b = belief_[l];
+    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = free_[i] != 0 ? p : 0.0;
+  }
+}
+
+void DiscreteBayesFilter::block_sums(const LocalOccupancy& obs,
+                                     std::array<BlockSums, kMaxLayers>& sums) const {
+  const int n = obs.size_px();
+  const AxisSegments seg = axis_segments(n);
+  double raw = 0.0;
+  for (int sr = 0; sr < seg.count; ++sr) {
+    const int r0 = seg.cut[static_cast<std::size_t>(sr)];
+    const int r1 = seg.cut[static_cast<std::size_t>(sr + 1)];
+    for (int sc = 0; sc < seg.count; ++sc) {
+      const int c0 = seg.cut[static_cast<std::size_t>(sc)];
+      const int c1 = seg.cut[static_cast<std::size_t>(sc + 1)];
+      const RectSums rect = rect_sums(obs, r0, r1, c0, c1, params_.binarize);
+      const double area = static_cast<double>(r1 - r0) * (c1 - c0);
+      raw += rect.raw;
+      for (int l = 0; l < layers_; ++l) {
+        BlockSums& s = sums[static_cast<std::size_t>(l)];
+        const auto b = static_cast<std::size_t>(rotated_block(r0, c0, n, layer_heading(l)));
+        s.s1[b] += rect.s1;
+        s.s2[b] += rect.s2;
+        s.area[b] += area;
+      }
+    }
+  }
+  if (!std::isfinite(raw)) {
+    throw std::invalid_argument(
+        "discrete Bayes filter: the local occupancy has a non-finite pixel");
+  }
+}
+
+// For an upscaled patch u (0/1 per block) the squared error over block b is
+// sum (o - u)² = s2 - 2 u s1 + u area, so a code's error is the sum of s2 plus, for each free
+// block, (area - 2 s1).
+void DiscreteBayesFilter::fill_code_table(const BlockSums& sums, double pixels,
+                                          CodeTable& table) const {
+  std::array<double, kPatchCodes> sse{};
+  double base = 0.0;
+  for (int b = 0; b < kBlocks; ++b) base += sums.s2[static_cast<std::size_t>(b)];
+  sse[0] = base;
+  for (int code = 1; code < kPatchCodes; ++code) {
+    const int low = code & -code;  // lowest set bit; the rest is a smaller, finished code
+    const auto b = static_cast<std::size_t>(std::countr_zero(static_cast<unsigned>(low)));
+    sse[static_cast<std::size_t>(code)] =
+        sse[static_cast<std::size_t>(code ^ low)] + sums.area[b] - 2.0 * sums.s1[b];
+  }
+  for (std::size_t code = 0; code < table.size(); ++code) {
+    const double agreement = std::clamp(1.0 - sse[code] / pixels, 0.0, 1.0);
+    table[code] = std::max(params_.likelihood_floor, std::pow(agreement, params_.gamma));
+  }
+}
+
+void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
+  const int n = obs.size_px();
+  if (n < 3 || obs.data().size() != static_cast<std::size_t>(n) * static_cast<std::size_t>(n)) {
+    throw std::invalid_argument("discrete Bayes filter: the local occupancy must be square with "
+                                "a side of at least 3 px, got size_px " + std::to_string(n));
+  }
+  std::array<BlockSums, kMaxLayers> sums{};
+  block_sums(obs, sums);  // throws before the belief is touched
+  const double pixels = static_cast<double>(n) * n;
+  double total = 0.0;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    fill_code_table(sums[l], pixels, code_table_[l]);
+    const CodeTable& table = code_table_[l];
+    double* b = belief_[l].data();
+    double* lik = likelihood_[l].data();
+    for (std::size_t i = 0; i < cell_count(); ++i) {
+      lik[i] = table[code_[i]];
+      b[i] *= lik[i];
+      total += b[i];
+    }
+  }
+  normalise(total);
+}
+
+void DiscreteBayesFilter::predict_forward(double p_move) {
+  check_probability(p_move, "p_move");
+  const double stay = 1.0 - p_move;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    const double* b = belief_[l].data();
+    const std::uint8_t* flow = flow_[l].data();
+    const std::ptrdiff_t offset = step_offset_[l];
+    double* out = scratch_.data();
+    for (std::size_t i = 0; i < cell_count(); ++i) {
+      double v = (flow[i] & kMovesOut) != 0 ? stay * b[i] : b[i];
+      // kReceives guarantees that the previous cell, i - offset, is on the map.
+      if ((flow[i] & kReceives) != 0) v += p_move * b[static_cast<std::ptrdiff_t>(i) - offset];
+      out[i] = v;
+    }
+    std::swap(scratch_, belief_[l]);
+  }
+  normalise(total_mass());
+}
+
+void DiscreteBayesFilter::predict_turn(Turn turn) {
+  if (params_.known_heading) return;
+  std::array<std::vector<double>, kMaxLayers> turned;  // empty vectors: no allocation
+  for (int l = 0; l < layers_; ++l) {
+    const Heading from = layer_heading(l);
+    const Heading to = turn == Turn::kLeft ? turned_left(from) : turned_right(from);
+    turned[static_cast<std::size_t>(to)] = std::move(belief_[static_cast<std::size_t>(l)]);
+  }
+  belief_ = std::move(turned);
+}
+
+void DiscreteBayesFilter::mix_uniform(double w) {
+  check_probability(w, "the uniform mixing weight");
+  const double u = w / (static_cast<double>(free_cells_) * layers_);
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    std::vector<double>& b = belief_[l];
+    for (std::size_t i = 0; i < cell_count(); ++i) {
+      b[i] = free_[i] != 0 ? (1.0 - w) * b[i] + u : 0.0;
+    }
+  }
+  normalise(total_mass());
+}
+
+double DiscreteBayesFilter::total_mass() const {
+  double total = 0.0;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    for (const double v : belief_[l]) total += v;
+  }
+  return total;
+}
+
+void DiscreteBayesFilter::normalise(double total) {
+  // Below the smallest normal double, 1 / total would overflow: the belief has underflowed.
+  constexpr double kSmallest = std::numeric_limits<double>::min();
+  if (!(total >= kSmallest) || !std::isfinite(total)) {
+    reset_uniform();
+    return;
+  }
+  const double scale = 1.0 / total;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    for (double& v : belief_[l]) {
+      v *= scale;
+      if (v < kSmallest) v = 0.0;
+    }
+  }
+}
+
+Hypothesis DiscreteBayesFilter::best() const {
+  Hypothesis out;
+  out.p = -1.0;
+  for (int l = 0; l < layers_; ++l) {
+    const std::vector<double>& b = belief_[static_cast<std::size_t>(l)];
+    for (std::size_t i = 0; i < cell_count(); ++i) {
+      if (b[i] <= out.p) continue;  // strict: the first maximum in (layer, row, col) order wins
+      out.p = b[i];
+      out.heading = layer_heading(l);
+      out.cell = {static_cast<int>(i / cols_), static_cast<int>(i % cols_)};
+    }
+  }
+  return out;
+}
+
+std::size_t DiscreteBayesFilter::top_k(std::span<Hypothesis> out) const {
+  // Heap of the best k so far with the worst on top, ordered by p then by (layer, row, col).
+  // With a known heading there is one layer, so comparing headings orders layers in both modes.
+  const auto better = [](const Hypothesis& a, const Hypothesis& b) {
+    if (a.p != b.p) return a.p > b.p;
+    if (a.heading != b.heading) return a.heading < b.heading;
+    if (a.cell.row != b.cell.row) return a.cell.row < b.cell.row;
+    return a.cell.col < b.cell.col;
+  };
+  const std::size_t k = std::min(out.size(), free_cells_ * layer_count());
+  if (k == 0) return 0;
+  std::size_t kept = 0;
+  for (int l = 0; l < layers_; ++l) {
+    const std::vector<double>& b = belief_[static_cast<std::size_t>(l)];
+    const Heading heading = layer_heading(l);
+    for (std::size_t i = 0; i < cell_count(); ++i) {
+      if (free_[i] == 0) continue;
+      const Hypothesis h{heading,
+                         {static_cast<int>(i / cols_), static_cast<int>(i % cols_)}, b[i]};
+      if (kept < k) {
+        out[kept++] = h;
+        std::push_heap(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(kept), better);
+      } else if (better(h, out[0])) {
+        std::pop_heap(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(k), better);
+        out[k - 1] = h;
+        std::push_heap(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(k), better);
+      }
+    }
+  }
+  std::sort_heap(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(k), better);
+  return k;
+}
+
+double DiscreteBayesFilter::entropy() const {
+  double h = 0.0;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    for (const double p : belief_[l]) {
+      if (p > 0.0) h -= p * std::log(p);
+    }
+  }
+  return h;
+}
+
+double DiscreteBayesFilter::mass_of(CellIndex c) const {
+  if (c.row < 0 || c.row >= rows_ || c.col < 0 || c.col >= cols_) return 0.0;
+  const std::size_t i = static_cast<std::size_t>(c.row) * cols_ + c.col;
+  double m = 0.0;
+  for (std::size_t l = 0; l < layer_count(); ++l) m += belief_[l][i];
+  return m;
+}
+
+std::span<const double> DiscreteBayesFilter::belief(int layer) const {
+  check_layer(layer);
+  return belief_[static_cast<std::size_t>(layer)];
+}
+
+std::span<const double> DiscreteBayesFilter::likelihood(int layer) const {
+  check_layer(layer);
+  return likelihood_[static_cast<std::size_t>(layer)];
+}
+
+}  // namespace cmn
