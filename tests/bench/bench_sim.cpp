@@ -42,7 +42,7 @@ void BM_WorldSimScan360(benchmark::State& state) {
 }
 BENCHMARK(BM_WorldSimScan360);
 
-// One forward(0.4 m) with default noise (41 collision checks unless it hits something).
+// One forward(0.4 m) with default noise: about 40 collision checks of 1 cm steps.
 void BM_WorldSimForward04(benchmark::State& state) {
   WorldSim sim(small_house(), bench_params(), 1);
   std::mt19937_64 rng(3);
