@@ -130,6 +130,9 @@ void mark_cone(LocalOccupancy& grid, const Scan& scan, std::size_t n, std::size_
 }
 
 bool hit_in_grid(const LocalOccupancy& grid, double range_m, double angle_rad) {
+  // Beyond half the diagonal nothing is inside; checked first so that a huge range (a driver
+  // with range_max = inf) never reaches the float -> int conversion.
+  if (range_m > 0.5 * std::sqrt(2.0) * grid.side_m()) return false;
   const PixelRay ray = pixel_ray(grid, range_m, angle_rad);
   return grid.in_bounds(floor_px(ray.row0), floor_px(ray.col0));
 }

@@ -102,6 +102,17 @@ TEST(ScanOccupancy, InvalidAndOutOfReachReturnsAreDropped) {
   EXPECT_EQ(g.at(64, 113), 1.0f);
 }
 
+TEST(ScanOccupancy, ReachIsTheGridNotAFixedRange) {
+  Scan scan;
+  scan.range_max_m = std::numeric_limits<float>::infinity();  // a driver that does not clip
+  scan.angles_rad = {0.0f, static_cast<float>(kPi / 4), static_cast<float>(kPi / 4)};
+  scan.ranges_m = {1e30f, 0.85f, 0.95f};  // 0.85 m at 45 degrees is still inside 1.28 m
+  LocalOccupancy g;
+  EXPECT_EQ(scan_to_local_occupancy(scan, {}, g), 1);
+  EXPECT_EQ(g.at(3, 124), 0.0f);  // (x, y) = (0.601, 0.601) m
+  EXPECT_EQ(count_free(g, [](int, int) { return true; }), 128 * 128 - 4);  // hit to corner
+}
+
 TEST(ScanOccupancy, BeamsWithoutAnAngleAreIgnored) {
   Scan scan;
   scan.angles_rad = {0.0f};
