@@ -8,6 +8,8 @@
 #include <string>
 #include <utility>
 
+#include <Eigen/Core>
+
 namespace cmn {
 namespace {
 
@@ -74,6 +76,27 @@ struct RectSums {
   double raw = 0.0;  // of the unclamped values: non-finite iff some pixel is
 };
 
+// A belief value below this (about 4e-289) is set to 0. Such a state is gone for good anyway (at
+// the default floor, climbing back takes some 48 perfect measurements), and flushing here keeps
+// every product in measure, predict_forward and mix_uniform clear of subnormal numbers, which
+// cost some CPUs a hundred cycles per operation. Branch-free: which values are tiny is random.
+constexpr double kFlushBelow = std::numeric_limits<double>::min() * 0x1p64;
+
+double flushed(double v) {
+  const std::uint64_t keep = 0 - static_cast<std::uint64_t>(v >= kFlushBelow);
+  return std::bit_cast<double>(std::bit_cast<std::uint64_t>(v) & keep);
+}
+
+using ArrayMap = Eigen::Map<Eigen::ArrayXd>;
+using ConstArrayMap = Eigen::Map<const Eigen::ArrayXd>;
+
+ArrayMap as_array(std::vector<double>& v) {
+  return {v.data(), static_cast<Eigen::Index>(v.size())};
+}
+ConstArrayMap as_array(const std::vector<double>& v) {
+  return {v.data(), static_cast<Eigen::Index>(v.size())};
+}
+
 RectSums rect_sums(const LocalOccupancy& obs, int r0, int r1, int c0, int c1, bool binarize) {
   const float* data = obs.data().data();
   const std::size_t n = static_cast<std::size_t>(obs.size_px());
@@ -115,7 +138,7 @@ DiscreteBayesFilter::DiscreteBayesFilter(const CoarseMap& map, const DbfParams& 
   if (free_cells_ == 0) {
     throw std::invalid_argument("discrete Bayes filter: the map has no free cell");
   }
-  build_codes_and_flow(map);
+  build_codes_and_moves(map);
   for (std::size_t l = 0; l < layer_count(); ++l) {
     belief_[l].assign(cell_count(), 0.0);
     likelihood_[l].assign(cell_count(), 1.0);
@@ -124,9 +147,9 @@ DiscreteBayesFilter::DiscreteBayesFilter(const CoarseMap& map, const DbfParams& 
   reset_uniform();
 }
 
-void DiscreteBayesFilter::build_codes_and_flow(const CoarseMap& map) {
+void DiscreteBayesFilter::build_codes_and_moves(const CoarseMap& map) {
   code_.assign(cell_count(), 0);
-  for (std::size_t l = 0; l < layer_count(); ++l) flow_[l].assign(cell_count(), 0);
+  for (std::size_t l = 0; l < layer_count(); ++l) can_move_[l].assign(cell_count(), 0.0);
   for (int r = 0; r < rows_; ++r) {
     for (int c = 0; c < cols_; ++c) {
       const CellIndex cell{r, c};
@@ -137,10 +160,8 @@ void DiscreteBayesFilter::build_codes_and_flow(const CoarseMap& map) {
       }
       code_[i] = static_cast<std::uint16_t>(code);
       for (int l = 0; l < layers_; ++l) {
-        const CellIndex next = step(cell, layer_heading(l));
-        if (free_[i] == 0 || !map.is_free(next)) continue;
-        flow_[static_cast<std::size_t>(l)][i] |= kMovesOut;
-        flow_[static_cast<std::size_t>(l)][map.index(next)] |= kReceives;
+        const bool moves = free_[i] != 0 && map.is_free(step(cell, layer_heading(l)));
+        can_move_[static_cast<std::size_t>(l)][i] = moves ? 1.0 : 0.0;
       }
     }
   }
@@ -171,7 +192,7 @@ void DiscreteBayesFilter::reset_uniform() {
   const double p = 1.0 / (static_cast<double>(free_cells_) * layers_);
   for (std::size_t l = 0; l < layer_count(); ++l) {
     std::vector<double>& b = belief_[l];
-    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = free_[i] != 0 ? p : 0.0;
+    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = p * free_[i];
   }
 }
 
@@ -234,36 +255,37 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
   std::array<BlockSums, kMaxLayers> sums{};
   block_sums(obs, sums);  // throws before the belief is touched
   const double pixels = static_cast<double>(n) * n;
-  double total = 0.0;
   for (std::size_t l = 0; l < layer_count(); ++l) {
     fill_code_table(sums[l], pixels, code_table_[l]);
     const CodeTable& table = code_table_[l];
-    double* b = belief_[l].data();
     double* lik = likelihood_[l].data();
+    double* b = belief_[l].data();
     for (std::size_t i = 0; i < cell_count(); ++i) {
       lik[i] = table[code_[i]];
-      b[i] *= lik[i];
-      total += b[i];
+      b[i] = flushed(b[i] * lik[i]);
     }
   }
-  normalise(total);
+  normalise(total_mass());
 }
 
+// Branch-free, since on a real map which cells can move is unpredictable: moved = p_move *
+// can_move * belief leaves every cell and lands offset cells further on. A cell with can_move 1
+// has its next cell on the map, so a shifted copy never wraps across a row or off the ends.
 void DiscreteBayesFilter::predict_forward(double p_move) {
   check_probability(p_move, "p_move");
-  const double stay = 1.0 - p_move;
+  const auto n = static_cast<Eigen::Index>(cell_count());
   for (std::size_t l = 0; l < layer_count(); ++l) {
-    const double* b = belief_[l].data();
-    const std::uint8_t* flow = flow_[l].data();
-    const std::ptrdiff_t offset = step_offset_[l];
-    double* out = scratch_.data();
-    for (std::size_t i = 0; i < cell_count(); ++i) {
-      double v = (flow[i] & kMovesOut) != 0 ? stay * b[i] : b[i];
-      // kReceives guarantees that the previous cell, i - offset, is on the map.
-      if ((flow[i] & kReceives) != 0) v += p_move * b[static_cast<std::ptrdiff_t>(i) - offset];
-      out[i] = v;
+    ArrayMap b = as_array(belief_[l]);
+    ArrayMap moved = as_array(scratch_);
+    moved = p_move * as_array(can_move_[l]) * b;
+    b -= moved;
+    const Eigen::Index offset = step_offset_[l];
+    const Eigen::Index kept = n - std::abs(offset);  // cells whose next index is on the array
+    if (offset > 0) {
+      b.tail(kept) += moved.head(kept);
+    } else {
+      b.head(kept) += moved.tail(kept);
     }
-    std::swap(scratch_, belief_[l]);
   }
   normalise(total_mass());
 }
@@ -284,35 +306,26 @@ void DiscreteBayesFilter::mix_uniform(double w) {
   const double u = w / (static_cast<double>(free_cells_) * layers_);
   for (std::size_t l = 0; l < layer_count(); ++l) {
     std::vector<double>& b = belief_[l];
-    for (std::size_t i = 0; i < cell_count(); ++i) {
-      b[i] = free_[i] != 0 ? (1.0 - w) * b[i] + u : 0.0;
-    }
+    // Non-free cells hold 0, so they stay at 0 without a branch.
+    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = (1.0 - w) * b[i] + u * free_[i];
   }
   normalise(total_mass());
 }
 
 double DiscreteBayesFilter::total_mass() const {
   double total = 0.0;
-  for (std::size_t l = 0; l < layer_count(); ++l) {
-    for (const double v : belief_[l]) total += v;
-  }
+  for (std::size_t l = 0; l < layer_count(); ++l) total += as_array(belief_[l]).sum();
   return total;
 }
 
 void DiscreteBayesFilter::normalise(double total) {
   // Below the smallest normal double, 1 / total would overflow: the belief has underflowed.
-  constexpr double kSmallest = std::numeric_limits<double>::min();
-  if (!(total >= kSmallest) || !std::isfinite(total)) {
+  if (!(total >= std::numeric_limits<double>::min()) || !std::isfinite(total)) {
     reset_uniform();
     return;
   }
   const double scale = 1.0 / total;
-  for (std::size_t l = 0; l < layer_count(); ++l) {
-    for (double& v : belief_[l]) {
-      v *= scale;
-      if (v < kSmallest) v = 0.0;
-    }
-  }
+  for (std::size_t l = 0; l < layer_count(); ++l) as_array(belief_[l]) *= scale;
 }
 
 Hypothesis DiscreteBayesFilter::best() const {

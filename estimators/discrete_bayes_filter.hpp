@@ -104,19 +104,14 @@ class DiscreteBayesFilter {
   };
   using CodeTable = std::array<double, kPatchCodes>;
 
-  // Flags of one (layer, cell) for the forward move along the layer's heading.
-  static constexpr std::uint8_t kMovesOut = 1;  // free, and the next cell is free
-  static constexpr std::uint8_t kReceives = 2;  // free, and the previous cell moves out into it
-
   std::size_t cell_count() const { return static_cast<std::size_t>(rows_) * cols_; }
   std::size_t layer_count() const { return static_cast<std::size_t>(layers_); }
   void check_layer(int layer) const;
-  void build_codes_and_flow(const CoarseMap& map);
+  void build_codes_and_moves(const CoarseMap& map);
   void block_sums(const LocalOccupancy& obs, std::array<BlockSums, kMaxLayers>& sums) const;
   void fill_code_table(const BlockSums& sums, double pixels, CodeTable& table) const;
-  // Scales the belief to total 1 (`total` is its current sum), flushing subnormal values to 0
-  // so that long runs keep a bounded cost per step; resets to uniform if the total itself has
-  // underflowed (or is not finite).
+  // Scales the belief to total 1 (`total` is its current sum); resets to uniform if the total
+  // itself has underflowed (or is not finite). measure() flushes tiny values to 0 beforehand.
   void normalise(double total);
   double total_mass() const;
 
@@ -128,11 +123,13 @@ class DiscreteBayesFilter {
   std::size_t free_cells_ = 0;
   std::vector<std::uint8_t> free_;               // per cell: 1 if free
   std::vector<std::uint16_t> code_;              // per cell: 9-bit neighbourhood code
-  std::array<std::vector<std::uint8_t>, kMaxLayers> flow_;   // per layer and cell: kMovesOut...
+  // Per layer and cell: 1 if the cell and the next one along the layer's heading are free, else
+  // 0. Doubles, so that the forward move is branch-free array arithmetic.
+  std::array<std::vector<double>, kMaxLayers> can_move_;
   std::array<std::ptrdiff_t, kMaxLayers> step_offset_{};     // per layer: index change of a step
   std::array<std::vector<double>, kMaxLayers> belief_;       // per layer, row-major
   std::array<std::vector<double>, kMaxLayers> likelihood_;   // per layer, last measurement
-  std::vector<double> scratch_;                  // one layer, for predict_forward
+  std::vector<double> scratch_;                  // one layer: the mass that moves
   std::array<CodeTable, kMaxLayers> code_table_{};  // per layer: likelihood of each patch code
 };
 

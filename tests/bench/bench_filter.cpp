@@ -1,0 +1,92 @@
+// Discrete Bayes filter: one iteration (measure a 128 px local occupancy, then a forward move) on
+// random square maps, 4 heading layers or 1, beside the pixel-by-pixel reference. Targets:
+// 256², 4 layers <= 1 ms; >= 300x faster than the reference on 128². `allocs_per_iter` counts
+// operator new calls on the benchmark thread and must stay 0.
+
+#include <benchmark/benchmark.h>
+
+#include <cstddef>
+#include <random>
+#include <vector>
+
+#include "estimators/discrete_bayes_filter.hpp"
+#include "tests/support/counting_new.hpp"  // the one inclusion in cmn_bench
+#include "tests/support/naive_dbf.hpp"
+
+namespace cmn {
+namespace {
+
+constexpr int kObsSidePx = 128;
+constexpr double kPMove = 0.7;
+
+CoarseMap dbf_bench_map(int side) {
+  std::mt19937 rng(static_cast<unsigned>(side));
+  CoarseMap m(side, side);
+  for (int r = 0; r < side; ++r)
+    for (int c = 0; c < side; ++c)
+      if (rng() % 100u < 30u) m.set({r, c}, Cell::kOccupied);
+  m.set({side / 2, side / 2}, Cell::kFree);
+  return m;
+}
+
+LocalOccupancy dbf_bench_obs() {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  LocalOccupancy o(LocalOccupancyParams{kObsSidePx, 0.01});
+  for (float& v : o.data()) v = u(rng);
+  return o;
+}
+
+void set_counters(benchmark::State& state, int side, int layers, std::size_t allocations) {
+  const auto iterations = static_cast<double>(state.iterations());
+  state.counters["allocs_per_iter"] = static_cast<double>(allocations) / iterations;
+  state.counters["states"] = static_cast<double>(side) * side * layers;
+  state.SetItemsProcessed(state.iterations() * side * side * layers);  // (cell, layer) per s
+}
+
+// Args: map side in cells, layers (4, or 1 for a known heading).
+void BM_DiscreteBayesFilterIteration(benchmark::State& state) {
+  const int side = static_cast<int>(state.range(0));
+  const int layers = static_cast<int>(state.range(1));
+  DbfParams params;
+  params.known_heading = layers == 1;
+  DiscreteBayesFilter filter(dbf_bench_map(side), params);
+  const LocalOccupancy obs = dbf_bench_obs();
+
+  const std::size_t before = testing::allocations_on_this_thread();
+  for (auto _ : state) {
+    filter.measure(obs);
+    filter.predict_forward(kPMove);
+    benchmark::DoNotOptimize(filter.belief(0).data());
+  }
+  set_counters(state, side, layers, testing::allocations_on_this_thread() - before);
+}
+BENCHMARK(BM_DiscreteBayesFilterIteration)
+    ->ArgsProduct({{32, 128, 256, 1024}, {4, 1}})
+    ->Unit(benchmark::kMicrosecond);
+
+// The same iteration from the definition (tests/support/naive_dbf.hpp); allocates freely.
+void BM_DiscreteBayesFilterNaiveIteration(benchmark::State& state) {
+  const int side = static_cast<int>(state.range(0));
+  const int layers = static_cast<int>(state.range(1));
+  const CoarseMap map = dbf_bench_map(side);
+  const LocalOccupancy obs = dbf_bench_obs();
+  const DbfParams params;
+  std::vector<Heading> headings = {Heading::kEast};
+  if (layers == 4) headings = {Heading::kEast, Heading::kNorth, Heading::kWest, Heading::kSouth};
+  testing::NaiveBelief belief = testing::naive_uniform(map, headings);
+
+  const std::size_t before = testing::allocations_on_this_thread();
+  for (auto _ : state) {
+    testing::naive_measure(map, obs, params, belief);
+    testing::naive_predict_forward(map, kPMove, belief);
+    benchmark::DoNotOptimize(belief.layers[0].data());
+  }
+  set_counters(state, side, layers, testing::allocations_on_this_thread() - before);
+}
+BENCHMARK(BM_DiscreteBayesFilterNaiveIteration)
+    ->ArgsProduct({{32, 128}, {4, 1}})
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace cmn
