@@ -1,0 +1,194 @@
+#include "daemon/navigator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace cmn {
+
+namespace {
+
+void validate(const NavigatorParams& p) {
+  const PolicyParams& q = p.policy;
+  if (!(q.explore_below_p >= 0.0 && q.explore_below_p <= 1.0))
+    throw std::invalid_argument("policy explore_below_p must be in [0, 1]");
+  if (!(q.arrive_above_p > 0.0 && q.arrive_above_p <= 1.0))
+    throw std::invalid_argument("policy arrive_above_p must be in (0, 1]");
+  if (!(q.wall_ahead_fraction > 0.0 && q.wall_ahead_fraction < 1.0))
+    throw std::invalid_argument("policy wall_ahead_fraction must be in (0, 1)");
+  if (q.max_consecutive_turns < 1) throw std::invalid_argument("policy max_consecutive_turns must be >= 1");
+  if (!(q.estimate_switch_ratio >= 1.0)) throw std::invalid_argument("policy estimate_switch_ratio must be >= 1");
+  if (!(p.step_m > 0.0)) throw std::invalid_argument("step_m must be > 0");
+  if (!(p.assumed_cell_m > 0.0)) throw std::invalid_argument("assumed_cell_m must be > 0");
+  if (!(p.measure_after_m >= 0.0)) throw std::invalid_argument("measure_after_m must be >= 0");
+  if (!(p.uniform_mix >= 0.0 && p.uniform_mix < 1.0)) throw std::invalid_argument("uniform_mix must be in [0, 1)");
+}
+
+// Occupied fraction of the robot's left (top third of rows) or right (bottom third) side of the
+// local grid, over the middle third of columns.
+double side_occupied_fraction(const LocalOccupancy& g, bool left) {
+  const int n = g.size_px();
+  const int r0 = left ? 0 : 2 * n / 3, r1 = left ? n / 3 : n;
+  int occ = 0, total = 0;
+  for (int r = r0; r < r1; ++r)
+    for (int c = n / 3; c < 2 * n / 3; ++c) {
+      occ += g.at(r, c) < 0.5f ? 1 : 0;
+      ++total;
+    }
+  return total ? static_cast<double>(occ) / total : 0.0;
+}
+
+Action turn_action(Turn t) { return t == Turn::kLeft ? Action::kTurnLeft : Action::kTurnRight; }
+
+}  // namespace
+
+const char* nav_mode_name(NavMode m) {
+  switch (m) {
+    case NavMode::kExploring: return "exploring";
+    case NavMode::kPlanning: return "planning";
+    case NavMode::kArrived: return "arrived";
+    case NavMode::kUnreachable: return "unreachable";
+  }
+  return "?";
+}
+
+DiscreteNavigator::DiscreteNavigator(const CoarseMap& map, const NavigatorParams& params,
+                                     CellIndex goal)
+    : map_(map.with_unknown_as(UnknownPolicy::kAsOccupied)),
+      params_((validate(params), params)),
+      filter_(map_, params.filter),
+      astar_(map_),
+      grid_(params.grid),
+      goal_(goal) {
+  set_goal(goal);
+  path_.reserve(static_cast<std::size_t>(map_.rows() + map_.cols()) * 4);
+}
+
+void DiscreteNavigator::set_goal(CellIndex goal) {
+  if (!map_.is_free(goal)) {
+    throw std::invalid_argument("goal (" + std::to_string(goal.row) + ", " + std::to_string(goal.col) +
+                                ") is not a free cell of the map");
+  }
+  goal_ = goal;
+}
+
+void DiscreteNavigator::relocalize() {
+  filter_.reset_uniform();
+  have_estimate_ = false;
+  since_measure_m_ = 1e9;
+}
+
+// Success is being within one cell of the goal, so arrival is judged on the same area: CMN cannot
+// tell neighbouring cells apart reliably (the robot may be anywhere inside a cell), but it can be
+// sure it is next to the goal.
+bool DiscreteNavigator::near_goal(CellIndex c) const {
+  return std::abs(c.row - goal_.row) <= 1 && std::abs(c.col - goal_.col) <= 1;
+}
+
+double DiscreteNavigator::goal_area_mass() const {
+  double m = 0.0;
+  for (int dr = -1; dr <= 1; ++dr)
+    for (int dc = -1; dc <= 1; ++dc) {
+      const CellIndex c{goal_.row + dr, goal_.col + dc};
+      if (map_.in_bounds(c)) m += filter_.mass_of(c);
+    }
+  return m;
+}
+
+Hypothesis DiscreteNavigator::update_estimate() {
+  const Hypothesis best = filter_.best();
+  if (have_estimate_) {
+    const int layer = [&] {
+      for (int l = 0; l < filter_.layers(); ++l)
+        if (filter_.layer_heading(l) == estimate_.heading) return l;
+      return 0;
+    }();
+    estimate_.p = filter_.belief(layer)[map_.index(estimate_.cell)];
+    if (estimate_.p * params_.policy.estimate_switch_ratio >= best.p) return estimate_;
+  }
+  estimate_ = best;
+  have_estimate_ = true;
+  return estimate_;
+}
+
+Action DiscreteNavigator::turn_toward_open_side() {
+  const double left = side_occupied_fraction(grid_, true);
+  const double right = side_occupied_fraction(grid_, false);
+  Turn t;
+  if (std::abs(left - right) > 0.05) t = left < right ? Turn::kLeft : Turn::kRight;
+  else t = last_turn_;  // keep turning the same way: the side just seen is not looked at again
+  return turn_action(t);
+}
+
+Action DiscreteNavigator::explore_action(bool wall) {
+  if (wall || last_forward_blocked_) return turn_toward_open_side();
+  return Action::kForward;
+}
+
+Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode& mode) {
+  if (!astar_.plan(est.cell, goal_, path_) || path_.size() < 2) {
+    mode = NavMode::kUnreachable;
+    return explore_action(wall);
+  }
+  mode = NavMode::kPlanning;
+  Action a = action_toward(est.heading, path_[0], path_[1]);
+  if (a == Action::kForward && (wall || last_forward_blocked_)) return turn_toward_open_side();
+  // Turning in place between symmetric hypotheses gains nothing: move to see something new.
+  if (a != Action::kForward && consecutive_turns_ >= params_.policy.max_consecutive_turns && !wall &&
+      !last_forward_blocked_)
+    return Action::kForward;
+  return a;
+}
+
+Decision DiscreteNavigator::step(const Scan& scan) {
+  Decision d;
+  scan_to_local_occupancy(scan, params_.rays, grid_);
+  d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction);
+  if (since_measure_m_ >= params_.measure_after_m) {
+    filter_.measure(grid_);
+    since_measure_m_ = 0.0;
+    d.measured = true;
+    if (params_.uniform_mix > 0.0) filter_.mix_uniform(params_.uniform_mix);
+  }
+  d.estimate = update_estimate();
+  d.confidence = filter_.mass_of(d.estimate.cell);
+  path_.clear();
+  if (near_goal(d.estimate.cell) && goal_area_mass() >= params_.policy.arrive_above_p) {
+    d.mode = NavMode::kArrived;
+    return d;
+  }
+  if (d.confidence < params_.policy.explore_below_p) {
+    d.mode = NavMode::kExploring;
+    d.action = explore_action(d.wall_ahead);
+    if (d.action != Action::kForward && consecutive_turns_ >= params_.policy.max_consecutive_turns &&
+        !d.wall_ahead && !last_forward_blocked_)
+      d.action = Action::kForward;
+  } else {
+    d.action = plan_action(d.estimate, d.wall_ahead, d.mode);
+  }
+  return d;
+}
+
+void DiscreteNavigator::executed(Action action, double travelled_m, bool blocked) {
+  if (action == Action::kForward) {
+    const double p_move = std::clamp(travelled_m / params_.assumed_cell_m, 0.0, 1.0);
+    filter_.predict_forward(p_move);
+    since_measure_m_ += std::max(0.0, travelled_m);
+    consecutive_turns_ = 0;
+    last_forward_blocked_ = blocked;
+    if (have_estimate_ && p_move >= 0.5) {
+      const CellIndex ahead = cmn::step(estimate_.cell, estimate_.heading);
+      if (map_.is_free(ahead)) estimate_.cell = ahead;
+    }
+    return;
+  }
+  const Turn t = action == Action::kTurnLeft ? Turn::kLeft : Turn::kRight;
+  filter_.predict_turn(t);
+  last_turn_ = t;
+  ++consecutive_turns_;
+  last_forward_blocked_ = false;
+  if (have_estimate_)
+    estimate_.heading = t == Turn::kLeft ? turned_left(estimate_.heading) : turned_right(estimate_.heading);
+}
+
+}  // namespace cmn

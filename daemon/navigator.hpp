@@ -1,0 +1,108 @@
+#pragma once
+// The discrete CMN loop, one iteration at a time, as pure code (no clocks, no devices): the
+// simulator drives it in lockstep, the daemon's worker drives it from live data.
+//
+//   Decision d = nav.step(scan);     // measure (if the robot has moved since the last one), decide
+//   ... execute d.action ...
+//   nav.executed(d.action, travelled_m, blocked);   // predict with what the robot really did
+//
+// Measure, then predict: the measurement at x_t weights the belief over x_t, and only then does
+// the executed action move the belief to x_{t+1} (the thesis applies it one step late).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "daemon/planning/actions.hpp"
+#include "daemon/planning/astar.hpp"
+#include "estimators/discrete_bayes_filter.hpp"
+#include "estimators/local_occupancy.hpp"
+#include "estimators/scan.hpp"
+#include "estimators/scan_occupancy.hpp"
+
+namespace cmn {
+
+struct PolicyParams {
+  // Below this best-cell probability the robot explores; the planner takes over above it.
+  double explore_below_p = 0.3;
+  // Arrival is declared when the estimate is within one cell of the goal and the belief mass
+  // within one cell of the goal (all headings) is at least this.
+  double arrive_above_p = 0.7;
+  // The front-centre ninth of the local occupancy more than this occupied: a wall is ahead.
+  double wall_ahead_fraction = 0.25;
+  // After this many turns in a row the robot drives forward if it can (no turning in place
+  // between symmetric hypotheses).
+  int max_consecutive_turns = 3;
+  // The estimate changes only when a new cell beats it by this factor (hysteresis).
+  double estimate_switch_ratio = 1.5;
+};
+
+struct NavigatorParams {
+  DbfParams filter;
+  LocalOccupancyParams grid;
+  ScanOccupancyParams rays;
+  PolicyParams policy;
+  // How far one forward action drives, metres. The scale of the map is unknown; CMN assumes the
+  // local grid spans three cells, so one cell is grid side / 3 (0.427 m by default).
+  double step_m = 1.28 / 3.0;
+  // p_move of a forward action = travelled / assumed cell size, clamped to [0, 1].
+  double assumed_cell_m = 1.28 / 3.0;
+  // A scan from the same spot after a pivot is the same evidence counted again: measure only
+  // after the robot has translated at least this far since the last measurement.
+  double measure_after_m = 0.05;
+  double uniform_mix = 0.0;  // per iteration, for recovery from a kidnapping
+};
+
+enum class NavMode : std::uint8_t { kExploring, kPlanning, kArrived, kUnreachable };
+const char* nav_mode_name(NavMode m);
+
+struct Decision {
+  NavMode mode = NavMode::kExploring;
+  Action action = Action::kForward;
+  Hypothesis estimate;
+  double confidence = 0.0;        // mass of the estimate's cell, all headings
+  bool measured = false;          // this iteration's scan was applied to the filter
+  bool wall_ahead = false;
+};
+
+class DiscreteNavigator {
+ public:
+  // Throws std::invalid_argument for bad parameters, a goal that is not a free cell, or a map
+  // with no free cell.
+  DiscreteNavigator(const CoarseMap& map, const NavigatorParams& params, CellIndex goal);
+
+  Decision step(const Scan& scan);
+  void executed(Action action, double travelled_m, bool blocked);
+
+  void set_goal(CellIndex goal);
+  void relocalize();  // back to a uniform belief
+
+  const DiscreteBayesFilter& filter() const { return filter_; }
+  const LocalOccupancy& local_occupancy() const { return grid_; }
+  const std::vector<CellIndex>& path() const { return path_; }
+  CellIndex goal() const { return goal_; }
+
+ private:
+  Hypothesis update_estimate();
+  bool near_goal(CellIndex c) const;
+  double goal_area_mass() const;
+  Action explore_action(bool wall);
+  Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
+  Action turn_toward_open_side();
+
+  CoarseMap map_;
+  NavigatorParams params_;
+  DiscreteBayesFilter filter_;
+  AStar astar_;
+  LocalOccupancy grid_;
+  CellIndex goal_;
+  std::vector<CellIndex> path_;
+  Hypothesis estimate_;
+  bool have_estimate_ = false;
+  double since_measure_m_ = 1e9;  // the first scan is always measured
+  int consecutive_turns_ = 0;
+  bool last_forward_blocked_ = false;
+  Turn last_turn_ = Turn::kLeft;
+};
+
+}  // namespace cmn

@@ -1,0 +1,287 @@
+// cmn-sim: batch simulation of discrete CMN on real building maps, with success statistics.
+// Exit codes (docs/DESIGN.md §6.1): 0 success, 2 bad input or usage, 1 anything else.
+
+#include <CLI/CLI.hpp>
+#include <Eigen/LU>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <numbers>
+#include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
+#include <mutex>
+#include <thread>
+
+#include "estimators/map_io/atomic_file.hpp"
+#include "estimators/map_io/derive.hpp"
+#include "estimators/map_io/map_file.hpp"
+#include "estimators/map_io/map_io_error.hpp"
+#include "tools/cmn-sim/render.hpp"
+#include "tools/cmn-sim/report.hpp"
+#include "tools/cmn-sim/trial.hpp"
+
+namespace {
+
+using namespace cmn;
+using namespace cmn::sim;
+namespace fs = std::filesystem;
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Options {
+  fs::path world, coarse, registration, json, render;
+  std::optional<double> cell_size_m;
+  double occupied_fraction = cmn::DeriveParams{}.occupied_fraction;
+  int trials = 100;
+  std::uint64_t seed = 1;
+  int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int budget = 0;
+  std::vector<int> goal;
+  double pivot_noise_deg = 3.0;
+  double odom_drift_deg = 0.5;
+  bool quiet = false;
+  std::string markdown;  // print a markdown table row labelled with this name
+};
+
+bool same_file(const fs::path& a, const fs::path& b) {
+  std::error_code ea, eb;
+  const fs::path ca = fs::canonical(a, ea), cb = fs::canonical(b, eb);
+  return !ea && !eb && ca == cb;
+}
+
+Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorParams& nav) {
+  Scenario sc;
+  sc.world = load_world_map(o.world);
+  sc.sim = sim;
+  sc.nav = nav;
+  if (o.cell_size_m) {
+    DeriveParams dp;
+    dp.cell_size_m = *o.cell_size_m;
+    dp.occupied_fraction = o.occupied_fraction;
+    dp.world_name = o.world.filename().string();
+    DerivedMap dm = derive_coarse_map(sc.world, dp);
+    sc.coarse = std::move(dm.map);
+    sc.reg.affine = dm.affine;
+    sc.reg.world = o.world;
+  } else {
+    sc.reg = read_registration(o.registration);
+    if (!same_file(sc.reg.world, o.world)) {
+      throw UsageError(o.registration.string() + ": registers the coarse map on " + sc.reg.world.string() +
+                       ", not on --world " + o.world.string());
+    }
+    const fs::path coarse = o.coarse.empty() ? sc.reg.coarse : o.coarse;
+    if (!o.coarse.empty() && !same_file(sc.reg.coarse, o.coarse)) {
+      throw UsageError(o.registration.string() + ": is the registration of " + sc.reg.coarse.string() +
+                       ", not of --coarse " + o.coarse.string());
+    }
+    sc.coarse = load_coarse_map(coarse);
+  }
+  sc.coarse = sc.coarse.with_unknown_as(UnknownPolicy::kAsOccupied);
+  const double det = std::abs(sc.reg.affine.block<2, 2>(0, 0).determinant());
+  sc.cell_size_m = 1.0 / std::sqrt(det);
+  sc.budget = o.budget;
+  sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
+  if (o.goal.size() == 2) {
+    const CellIndex g{o.goal[0], o.goal[1]};
+    if (!sc.coarse.in_bounds(g)) throw UsageError("--goal: (" + std::to_string(g.row) + ", " + std::to_string(g.col) +
+                                                  ") is outside the " + std::to_string(sc.coarse.rows()) + "x" +
+                                                  std::to_string(sc.coarse.cols()) + " coarse map");
+    if (!sc.coarse.is_free(g)) throw UsageError("--goal: (" + std::to_string(g.row) + ", " + std::to_string(g.col) +
+                                                ") is an occupied cell of the coarse map");
+    sc.fixed_goal = g;
+  }
+  if (!prepare_scenario(sc)) {
+    throw UsageError(o.world.string() + ": no two connected free cells of the coarse map have room for a robot of "
+                     "radius " + std::to_string(sim.robot_radius_m) + " m: no trial can be drawn");
+  }
+  if (sc.fixed_goal && !sc.cell_has_room[sc.coarse.index(*sc.fixed_goal)]) {
+    throw UsageError("--goal: no point of that cell has room for the robot in the world");
+  }
+  return sc;
+}
+
+void progress(int done, int total, double elapsed_s) {
+  const int width = 40;
+  const int filled = total ? width * done / total : width;
+  std::fprintf(stderr, "\r[%.*s%*s] %d/%d trials  %.1f s", filled, "========================================",
+               width - filled, "", done, total, elapsed_s);
+  std::fflush(stderr);
+}
+
+std::vector<TrialResult> run_all(const Scenario& sc, const Options& o) {
+  std::vector<TrialResult> results(static_cast<std::size_t>(o.trials));
+  std::atomic<int> next{0}, done{0};
+  std::atomic<bool> failed{false};
+  std::string failure;
+  std::mutex failure_mutex;
+  const auto worker = [&] {
+    for (int i; (i = next.fetch_add(1)) < o.trials && !failed;) {
+      try {
+        results[static_cast<std::size_t>(i)] = run_trial(sc, o.seed + static_cast<std::uint64_t>(i));
+      } catch (const std::exception& e) {
+        std::lock_guard lock(failure_mutex);
+        failure = "trial " + std::to_string(i) + ": " + e.what();
+        failed = true;
+      }
+      ++done;
+    }
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::min(o.jobs, o.trials); ++j) pool.emplace_back(worker);
+  while (done < o.trials && !failed) {
+    if (!o.quiet)
+      progress(done, o.trials, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  for (auto& t : pool) t.join();
+  if (!o.quiet) {
+    progress(done, o.trials, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    std::fputc('\n', stderr);
+  }
+  if (failed) throw std::runtime_error(failure);
+  return results;
+}
+
+nlohmann::json config_json(const Options& o, const Scenario& sc) {
+  nlohmann::json j;
+  j["world"] = o.world.string();
+  j["coarse_rows"] = sc.coarse.rows();
+  j["coarse_cols"] = sc.coarse.cols();
+  j["cell_size_m"] = sc.cell_size_m;
+  j["trials"] = o.trials;
+  j["seed"] = o.seed;
+  j["budget"] = o.budget == 0 ? nlohmann::json("max(500, 4*shortest+200)") : nlohmann::json(o.budget);
+  j["robot_radius_m"] = sc.sim.robot_radius_m;
+  j["lidar_beams"] = sc.sim.lidar.beams;
+  j["lidar_noise_m"] = sc.sim.lidar.range_noise_sigma_m;
+  j["lidar_dropout"] = sc.sim.lidar.dropout_probability;
+  j["forward_noise"] = sc.sim.noise.forward_fraction_sigma;
+  j["pivot_noise_deg"] = o.pivot_noise_deg;
+  j["odom_drift_deg"] = o.odom_drift_deg;
+  j["invisible_fraction"] = sc.sim.invisible_fraction;
+  j["gamma"] = sc.nav.filter.gamma;
+  j["likelihood_floor"] = sc.nav.filter.likelihood_floor;
+  j["binarize"] = sc.nav.filter.binarize;
+  j["explore_below_p"] = sc.nav.policy.explore_below_p;
+  j["arrive_above_p"] = sc.nav.policy.arrive_above_p;
+  j["step_m"] = sc.nav.step_m;
+  j["assumed_cell_m"] = sc.nav.assumed_cell_m;
+  j["measure_after_m"] = sc.nav.measure_after_m;
+  return j;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"cmn-sim: batch simulation of discrete CMN on a world map and a coarse map of it", "cmn-sim"};
+  Options o;
+  SimParams sim;
+  NavigatorParams nav;
+  app.add_option("--world", o.world, "ground-truth world, ROS map_server YAML")->required();
+  auto* coarse = app.add_option("--coarse", o.coarse, "coarse map (.cmap/.png/...); default: the registration's");
+  auto* reg = app.add_option("--registration", o.registration, "where the coarse map lies on the world (.reg.yaml)");
+  auto* cell = app.add_option_function<double>("--cell-size-m", [&o](double s) { o.cell_size_m = s; },
+                                               "derive the coarse map from the world at this cell size instead")
+                   ->check(CLI::PositiveNumber);
+  cell->excludes(coarse)->excludes(reg);
+  app.add_option("--occupied-fraction", o.occupied_fraction,
+                 "with --cell-size-m: a cell is occupied from this fraction of occupied area")
+      ->check(CLI::Range(0.001, 1.0))->capture_default_str();
+  coarse->needs(reg);
+  app.add_option("--trials", o.trials, "number of trials")->check(CLI::Range(1, 1000000))->capture_default_str();
+  app.add_option("--seed", o.seed, "trial i uses seed SEED + i")->capture_default_str();
+  app.add_option("--jobs", o.jobs, "worker threads (results do not depend on it)")
+      ->check(CLI::Range(1, 256))->capture_default_str();
+  app.add_option("--budget", o.budget, "step budget per trial; 0: max(500, 4 x shortest path + 200)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--goal", o.goal, "fixed goal cell ROW COL (default: random per trial)")->expected(2);
+  app.add_option("--json", o.json, "write all results as JSON (docs/DESIGN.md 6.3)");
+  app.add_option("--render", o.render, "draw the first trial (frames over time) into this PNG");
+  app.add_flag("--quiet", o.quiet, "no progress bar");
+  app.add_option("--markdown", o.markdown, "also print the summary as a markdown table row labelled NAME");
+  // World and sensor noise.
+  app.add_option("--robot-radius-m", sim.robot_radius_m, "robot disc radius")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--beams", sim.lidar.beams, "LiDAR beams over 360 degrees")->check(CLI::Range(8, 100000))->capture_default_str();
+  app.add_option("--lidar-noise-m", sim.lidar.range_noise_sigma_m, "LiDAR range noise sigma")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--dropout", sim.lidar.dropout_probability, "LiDAR beam dropout probability")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--invisible-fraction", sim.invisible_fraction, "share of small obstacles the LiDAR misses")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--forward-noise", sim.noise.forward_fraction_sigma, "forward distance error sigma, fraction")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--pivot-noise-deg", o.pivot_noise_deg, "pivot angle error sigma, degrees")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--odom-drift-deg", o.odom_drift_deg, "odometry yaw drift per pivot, degrees sigma")->check(CLI::NonNegativeNumber)->capture_default_str();
+  // Filter and policy.
+  app.add_option("--gamma", nav.filter.gamma, "likelihood exponent")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--likelihood-floor", nav.filter.likelihood_floor, "likelihood floor")->check(CLI::Range(1e-300, 0.999))->capture_default_str();
+  app.add_flag_callback("--soft", [&nav] { nav.filter.binarize = false; }, "compare the soft local occupancy, not binarized");
+  app.add_option("--explore-below-p", nav.policy.explore_below_p, "explore while the estimate's mass is below this")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--arrive-above-p", nav.policy.arrive_above_p, "declare arrival at the goal above this mass")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--measure-after-m", nav.measure_after_m, "measure only after translating this far")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--step-m", nav.step_m, "distance of one forward action")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--assumed-cell-m", nav.assumed_cell_m, "cell size the filter assumes for p_move")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--ray-width", nav.rays.ray_width_px, "LiDAR rays drawn this many px wide")->check(CLI::Range(1, 15))->capture_default_str();
+  app.add_option("--uniform-mix", nav.uniform_mix, "belief mixed with uniform per iteration")->check(CLI::Range(0.0, 0.5))->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "cmn-sim: " << e.what() << " (see cmn-sim --help)\n";
+    return 2;
+  }
+  if (!o.cell_size_m && o.registration.empty())
+    throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
+  sim.noise.pivot_sigma_rad = o.pivot_noise_deg * std::numbers::pi / 180.0;
+
+  const Scenario sc = load_scenario(o, sim, nav);
+  std::cerr << "cmn-sim: " << o.world.filename().string() << ": coarse map " << sc.coarse.rows() << "x"
+            << sc.coarse.cols() << " cells of " << sc.cell_size_m << " m, " << o.trials << " trials, "
+            << o.jobs << " jobs\n";
+  const std::vector<TrialResult> results = run_all(sc, o);
+  const Summary s = summarize(results);
+  std::cout << o.world.filename().string() << ": " << summary_line(s) << "\n";
+  if (!o.markdown.empty()) std::cout << markdown_row(o.markdown, sc.coarse.rows(), sc.coarse.cols(), s) << "\n";
+
+  if (!o.json.empty()) {
+    nlohmann::json j;
+    j["config"] = config_json(o, sc);
+    j["trials"] = nlohmann::json::array();
+    for (const auto& r : results) j["trials"].push_back(trial_json(r));
+    j["summary"] = summary_json(s);
+    const std::string text = j.dump(1) + "\n";
+    write_file_atomically(o.json, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+  }
+  if (!o.render.empty()) {
+    std::vector<TrialFrame> frames;
+    const TrialResult r = run_trial(sc, o.seed, &frames);
+    write_render(o.render, sc, r, frames);
+    std::cerr << "cmn-sim: wrote " << o.render.string() << " (trial seed " << o.seed << ", " << frames.size()
+              << " steps)\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+  cv::setNumThreads(1);  // trials run in parallel already; OpenCV's own pool would compete
+  try {
+    return run(argc, argv);
+  } catch (const UsageError& e) {
+    std::cerr << "cmn-sim: " << e.what() << "\n";
+    return 2;
+  } catch (const MapIoError& e) {
+    std::cerr << "cmn-sim: " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "cmn-sim: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cmn-sim: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,108 @@
+#include "tools/cmn-sim/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace cmn::sim {
+
+std::pair<double, double> wilson_ci95(int k, int n) {
+  if (n <= 0) return {0.0, 1.0};
+  constexpr double z = 1.959963984540054;
+  const double p = static_cast<double>(k) / n;
+  const double z2n = z * z / n;
+  const double centre = (p + z2n / 2.0) / (1.0 + z2n);
+  const double half = z * std::sqrt(p * (1.0 - p) / n + z2n / (4.0 * n)) / (1.0 + z2n);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+Summary summarize(const std::vector<TrialResult>& results) {
+  Summary s;
+  s.trials = static_cast<int>(results.size());
+  if (results.empty()) return s;
+  int succ = 0, loc = 0, false_arr = 0;
+  double spl = 0.0, steps = 0.0;
+  std::vector<int> converge;
+  for (const TrialResult& r : results) {
+    succ += r.success() ? 1 : 0;
+    loc += r.localized ? 1 : 0;
+    false_arr += (r.declared_arrival && !r.reached_goal) ? 1 : 0;
+    spl += r.spl;
+    steps += r.steps;
+    if (r.steps_to_converge) converge.push_back(*r.steps_to_converge);
+  }
+  const double n = s.trials;
+  s.success_rate = succ / n;
+  s.success_ci95 = wilson_ci95(succ, s.trials);
+  s.localization_rate = loc / n;
+  s.false_arrival_rate = false_arr / n;
+  s.mean_spl = spl / n;
+  s.mean_steps = steps / n;
+  if (!converge.empty()) {
+    std::sort(converge.begin(), converge.end());
+    const std::size_t m = converge.size();
+    s.median_steps_to_converge =
+        m % 2 ? converge[m / 2] : 0.5 * (converge[m / 2 - 1] + converge[m / 2]);
+  }
+  return s;
+}
+
+nlohmann::json trial_json(const TrialResult& r) {
+  nlohmann::json j;
+  j["seed"] = r.seed;
+  j["start"] = {r.start.row, r.start.col};
+  j["goal"] = {r.goal.row, r.goal.col};
+  j["start_yaw_rad"] = r.start_yaw_rad;
+  j["start_heading"] = heading_name(r.start_heading);
+  j["shortest_path_cells"] = r.shortest_path_cells;
+  j["budget"] = r.budget;
+  j["reached_goal"] = r.reached_goal;
+  j["declared_arrival"] = r.declared_arrival;
+  j["success"] = r.success();
+  j["localized"] = r.localized;
+  j["steps"] = r.steps;
+  j["steps_to_converge"] = r.steps_to_converge ? nlohmann::json(*r.steps_to_converge) : nlohmann::json();
+  j["distance_m"] = r.distance_m;
+  j["collisions"] = r.collisions;
+  j["spl"] = r.spl;
+  return j;
+}
+
+nlohmann::json summary_json(const Summary& s) {
+  nlohmann::json j;
+  j["trials"] = s.trials;
+  j["success_rate"] = s.success_rate;
+  j["success_ci95"] = {s.success_ci95.first, s.success_ci95.second};
+  j["localization_rate"] = s.localization_rate;
+  j["false_arrival_rate"] = s.false_arrival_rate;
+  j["median_steps_to_converge"] =
+      s.median_steps_to_converge ? nlohmann::json(*s.median_steps_to_converge) : nlohmann::json();
+  j["mean_spl"] = s.mean_spl;
+  j["mean_steps"] = s.mean_steps;
+  return j;
+}
+
+std::string summary_line(const Summary& s) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "success %5.1f%% [%5.1f, %5.1f]  localized %5.1f%%  false arrivals %4.1f%%  "
+                "median converge %s  SPL %.2f  (%d trials)",
+                100 * s.success_rate, 100 * s.success_ci95.first, 100 * s.success_ci95.second,
+                100 * s.localization_rate, 100 * s.false_arrival_rate,
+                s.median_steps_to_converge ? std::to_string(static_cast<int>(*s.median_steps_to_converge)).c_str()
+                                           : "-",
+                s.mean_spl, s.trials);
+  return buf;
+}
+
+std::string markdown_row(const std::string& name, int rows, int cols, const Summary& s) {
+  char buf[400];
+  std::snprintf(buf, sizeof buf, "| %s | %dx%d | %d | %.1f%% [%.1f, %.1f] | %.1f%% | %.1f%% | %s | %.2f | %.0f |",
+                name.c_str(), rows, cols, s.trials, 100 * s.success_rate, 100 * s.success_ci95.first,
+                100 * s.success_ci95.second, 100 * s.localization_rate, 100 * s.false_arrival_rate,
+                s.median_steps_to_converge ? std::to_string(static_cast<int>(*s.median_steps_to_converge)).c_str() : "-",
+                s.mean_spl, s.mean_steps);
+  return buf;
+}
+
+}  // namespace cmn::sim

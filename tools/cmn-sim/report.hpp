@@ -1,0 +1,38 @@
+#pragma once
+// cmn-sim's results: per-trial records and the summary of docs/DESIGN.md §6.3, as JSON and as a
+// one-line table row.
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tools/cmn-sim/trial.hpp"
+
+namespace cmn::sim {
+
+struct Summary {
+  int trials = 0;
+  double success_rate = 0.0;
+  std::pair<double, double> success_ci95{0.0, 0.0};  // Wilson score interval
+  double localization_rate = 0.0;
+  double false_arrival_rate = 0.0;
+  std::optional<double> median_steps_to_converge;
+  double mean_spl = 0.0;
+  double mean_steps = 0.0;
+};
+
+// Wilson score interval for k successes in n trials at z = 1.96.
+std::pair<double, double> wilson_ci95(int k, int n);
+Summary summarize(const std::vector<TrialResult>& results);
+
+nlohmann::json trial_json(const TrialResult& r);
+nlohmann::json summary_json(const Summary& s);
+
+// "success 93.5% [89.3, 96.2]  localized 95.0%  false arrivals 1.0%  median converge 41  SPL 0.61"
+std::string summary_line(const Summary& s);
+// | name | rows x cols | success [ci95] | localized | false arrivals | median converge | SPL |
+std::string markdown_row(const std::string& name, int rows, int cols, const Summary& s);
+
+
+}  // namespace cmn::sim

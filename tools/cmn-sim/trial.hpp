@@ -1,0 +1,72 @@
+#pragma once
+// One cmn-sim trial: a robot dropped at a random pose with an unknown heading on a world map,
+// navigating with the discrete CMN loop on a coarse map of it until it declares arrival or runs
+// out of steps. Deterministic for a seed.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "daemon/navigator.hpp"
+#include "estimators/map_io/registration.hpp"
+#include "estimators/map_io/world_map.hpp"
+#include "hal/sim/world_sim.hpp"
+
+namespace cmn::sim {
+
+// Everything trials share; built once, read by every worker thread.
+struct Scenario {
+  WorldMap world;
+  CoarseMap coarse;       // unknown cells already occupied
+  Registration reg;
+  SimParams sim;
+  NavigatorParams nav;
+  double cell_size_m = 0.0;  // world metres per coarse cell (from the affine), for SPL
+  // Per coarse cell: some world point inside it has room for the robot (a goal must be reachable
+  // in the world, not only on the map).
+  std::vector<std::uint8_t> cell_has_room;
+  std::vector<Eigen::Vector2d> room_points;   // world points (pixel centres) where the robot fits
+  std::vector<CellIndex> room_point_cells;    // the free coarse cell of each
+  std::vector<int> component;                 // free-space component of each coarse cell, -1 if none
+  double odom_yaw_drift_sigma_rad = 0.0087;  // per pivot (0.5 degrees), odometry's own error
+  int budget = 0;                            // 0: max(500, 4 x shortest path + 200)
+  std::optional<CellIndex> fixed_goal;
+};
+
+struct TrialFrame {  // what --render draws
+  int step = 0;
+  Pose2 true_pose;
+  CellIndex true_cell;
+  Decision decision;
+  std::vector<CellIndex> path;
+  std::vector<std::vector<double>> belief;  // per layer
+};
+
+struct TrialResult {
+  std::uint64_t seed = 0;
+  CellIndex start, goal;
+  Heading start_heading = Heading::kEast;
+  double start_yaw_rad = 0.0;
+  int shortest_path_cells = 0;
+  int budget = 0;
+  bool reached_goal = false;
+  bool declared_arrival = false;
+  bool localized = false;
+  int steps = 0;
+  std::optional<int> steps_to_converge;
+  double distance_m = 0.0;
+  int collisions = 0;
+  double spl = 0.0;
+  bool success() const { return reached_goal && declared_arrival; }
+};
+
+// Throws std::runtime_error when no start/goal pair can be drawn (checked up front by callers
+// with `has_reachable_pair`).
+TrialResult run_trial(const Scenario& scenario, std::uint64_t seed,
+                      std::vector<TrialFrame>* frames = nullptr);
+
+// Fills the room and component tables; returns false when no two cells with room are connected
+// on the coarse map (no trial can be drawn).
+bool prepare_scenario(Scenario& scenario);
+
+}  // namespace cmn::sim
