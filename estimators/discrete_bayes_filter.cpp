@@ -18,6 +18,10 @@ void validate(const DbfParams& params, Heading known) {
     throw std::invalid_argument("discrete Bayes filter: gamma must be finite and > 0, got " +
                                 std::to_string(params.gamma));
   }
+  if (!(params.occupied_saturation > 0.0 && params.occupied_saturation <= 1.0)) {
+    throw std::invalid_argument("discrete Bayes filter: occupied_saturation must be in (0, 1], got " +
+                                std::to_string(params.occupied_saturation));
+  }
   if (!(params.likelihood_floor > 0.0 && params.likelihood_floor < 1.0)) {
     throw std::invalid_argument("discrete Bayes filter: likelihood_floor must be in (0, 1), got " +
                                 std::to_string(params.likelihood_floor));
@@ -230,15 +234,25 @@ void DiscreteBayesFilter::block_sums(const LocalOccupancy& obs,
 // block, (area - 2 s1).
 void DiscreteBayesFilter::fill_code_table(const BlockSums& sums, double pixels,
                                           CodeTable& table) const {
-  std::array<double, kPatchCodes> sse{};
+  // Per block: the error if its map cell is occupied (saturated, see the header) and the change
+  // when it is free instead, sum (1 - o)^2 = area - 2 s1 + s2, minus the occupied error.
+  std::array<double, kBlocks> occupied_error{}, free_minus_occupied{};
   double base = 0.0;
-  for (int b = 0; b < kBlocks; ++b) base += sums.s2[static_cast<std::size_t>(b)];
+  for (std::size_t b = 0; b < kBlocks; ++b) {
+    const double area = sums.area[b];
+    const double occupied_fraction = area > 0.0 ? 1.0 - sums.s2[b] / area : 0.0;
+    occupied_error[b] = params_.occupied_saturation >= 1.0
+                            ? sums.s2[b]
+                            : area * std::max(0.0, 1.0 - occupied_fraction / params_.occupied_saturation);
+    free_minus_occupied[b] = area - 2.0 * sums.s1[b] + sums.s2[b] - occupied_error[b];
+    base += occupied_error[b];
+  }
+  std::array<double, kPatchCodes> sse{};
   sse[0] = base;
   for (int code = 1; code < kPatchCodes; ++code) {
     const int low = code & -code;  // lowest set bit; the rest is a smaller, finished code
     const auto b = static_cast<std::size_t>(std::countr_zero(static_cast<unsigned>(low)));
-    sse[static_cast<std::size_t>(code)] =
-        sse[static_cast<std::size_t>(code ^ low)] + sums.area[b] - 2.0 * sums.s1[b];
+    sse[static_cast<std::size_t>(code)] = sse[static_cast<std::size_t>(code ^ low)] + free_minus_occupied[b];
   }
   for (std::size_t code = 0; code < table.size(); ++code) {
     const double agreement = std::clamp(1.0 - sse[code] / pixels, 0.0, 1.0);

@@ -7,7 +7,11 @@
 // 1 free) rotated so that the robot's forward points along h, is compared with the 3x3
 // neighbourhood of c scaled up to O's size by nearest-neighbour blocks (pixel i of N belongs to
 // block floor(3 i / N); cells outside the map count as occupied), by mean squared error:
-//   L(c, h) = max(floor, (1 - MSE)^gamma).
+//   L(c, h) = max(floor, (1 - MSE)^gamma),
+// where, for a block whose map cell is occupied, its squared error (the count of O's free
+// pixels in it, or their sum of squares when soft) is replaced by
+//   area * max(0, 1 - occupied_fraction / occupied_saturation),  occupied_fraction = 1 - sum o² / area
+// (occupied_saturation 1 gives exactly the plain MSE).
 // With `binarize`, O is thresholded at 0.5 first. Computed from per-block sums of O so each (cell,
 // layer) costs O(1) (a lookup by the 9-bit neighbourhood code); equal to the pixel-by-pixel
 // definition to 1e-9 (tests keep the naive reference).
@@ -39,6 +43,14 @@ struct DbfParams {
   double gamma = 2.0;              // likelihood exponent (thesis 1, Xu's RAL code 2), > 0
   double likelihood_floor = 1e-6;  // lower bound of a likelihood, in (0, 1)
   bool binarize = true;            // threshold O at 0.5 before comparing
+  // An occupied map cell is fully matched once this fraction of its block of O is occupied, in
+  // (0, 1]; 1 is the thesis's plain MSE. A LiDAR marks occupied only from a wall outwards, and a
+  // coarse cell is occupied when a wall crosses any part of it, so a true occupied neighbour
+  // typically shows 20-40% occupied in O: under plain MSE that costs the true cell more than an
+  // open cell elsewhere costs. Measured on aws_small_house at 0.4 m cells (scan from random
+  // poses): the true state's rank among all states at the 90th percentile fell from 0.67 (plain
+  // MSE) to 0.04 at 0.1.
+  double occupied_saturation = 0.1;
   bool known_heading = false;      // one layer only: the heading is known
 };
 

@@ -88,10 +88,13 @@ TEST_P(DiscreteBayesFilterMeasure, FastLikelihoodEqualsNaiveForEveryCellAndLayer
   std::mt19937 rng(static_cast<unsigned>(1000 * mc.n + 10 * mc.gamma) + (mc.binarize ? 1 : 0));
   const CoarseMap map = random_map(7, 9, rng);
   const LocalOccupancy obs = random_obs(mc.n, mc.kind, rng);
+  for (const double saturation : {1.0, 0.35, 0.1}) {
+  SCOPED_TRACE("occupied_saturation " + std::to_string(saturation));
   DbfParams params;
   params.gamma = mc.gamma;
   params.binarize = mc.binarize;
   params.likelihood_floor = 1e-9;
+  params.occupied_saturation = saturation;
 
   DiscreteBayesFilter f(map, params);
   f.measure(obs);
@@ -112,6 +115,43 @@ TEST_P(DiscreteBayesFilterMeasure, FastLikelihoodEqualsNaiveForEveryCellAndLayer
       ASSERT_NEAR(belief[i], naive.layers[static_cast<std::size_t>(l)][i], 1e-9);
     }
   }
+  }
+}
+
+// A LiDAR sees a wall as occupied only from the wall outwards: a true occupied neighbour shows
+// partly occupied. With saturation 0.25, a block a quarter occupied fully matches an occupied
+// cell; with plain MSE (1) it costs three quarters of the block.
+TEST(DiscreteBayesFilterSaturation, PartlyOccupiedBlockMatchesAnOccupiedCell) {
+  const CoarseMap map = from_rows({
+      ".....",
+      "..#..",  // cell (2, 2) has an occupied neighbour to its north
+      ".....",
+      ".....",
+      ".....",
+      ".....",
+  });
+  LocalOccupancy obs(LocalOccupancyParams{96, 0.01});
+  // Robot facing east: its left (north on the map for layer E) is rows 0..31; the wall seen in
+  // the middle column block fills the outer quarter of it (rows 0..7).
+  for (int r = 0; r < 8; ++r)
+    for (int c = 32; c < 64; ++c) obs.set(r, c, 0.0f);
+  DbfParams sat;
+  sat.gamma = 1.0;
+  sat.occupied_saturation = 0.25;
+  DiscreteBayesFilter f(map, sat);
+  f.measure(obs);
+  const std::size_t cell = map.index({2, 2});
+  EXPECT_NEAR(f.likelihood(0)[cell], 1.0, 1e-12);  // every block matched
+  DbfParams plain = sat;
+  plain.occupied_saturation = 1.0;
+  DiscreteBayesFilter g(map, plain);
+  g.measure(obs);
+  // Plain MSE: the occupied block's 24 free rows x 32 cols disagree.
+  EXPECT_NEAR(g.likelihood(0)[cell], 1.0 - 24.0 * 32.0 / (96.0 * 96.0), 1e-12);
+  // And the open cell (4, 2), whose patch has no wall, is now the worse match, not the better.
+  const std::size_t open = map.index({4, 2});
+  EXPECT_GT(f.likelihood(0)[cell], f.likelihood(0)[open]);
+  EXPECT_LT(g.likelihood(0)[cell], g.likelihood(0)[open]);
 }
 
 TEST_P(DiscreteBayesFilterMeasure, KnownHeadingUsesThatHeadingsRotation) {
@@ -347,7 +387,11 @@ TEST(DiscreteBayesFilterLoop, PerfectObservationsLocalizeCellAndHeading) {
   });
   for (const double p_move : {1.0, 0.8}) {
     SCOPED_TRACE("p_move " + std::to_string(p_move));
-    DiscreteBayesFilter f(map, DbfParams{});
+    // Perfect views have whole blocks occupied or free: plain MSE is their exact model (the
+    // saturated one is for LiDAR views, which see only a wall's near side).
+    DbfParams params;
+    params.occupied_saturation = 1.0;
+    DiscreteBayesFilter f(map, params);
     CellIndex cell{7, 1};  // a corner that five other (cell, heading) states look exactly like
     Heading heading = Heading::kEast;
     int first_unique = -1;
@@ -549,6 +593,11 @@ TEST(DiscreteBayesFilterBadInput, RejectsBadParams) {
   EXPECT_THROW(DiscreteBayesFilter(map, with(2.0, nan)), std::invalid_argument);
   EXPECT_THROW(DiscreteBayesFilter(map, known(), static_cast<Heading>(4)), std::invalid_argument);
   EXPECT_NO_THROW(DiscreteBayesFilter(map, with(0.5, 0.999)));
+  for (const double bad : {0.0, -0.1, 1.5, nan}) {
+    DbfParams p;
+    p.occupied_saturation = bad;
+    EXPECT_THROW(DiscreteBayesFilter(map, p), std::invalid_argument) << bad;
+  }
 }
 
 TEST(DiscreteBayesFilterBadInput, RejectsAMapWithNoFreeCell) {

@@ -62,12 +62,28 @@ inline void naive_upscale_patch(const CoarseMap& map, CellIndex cell, NaiveImage
     }
 }
 
+// Squared error summed per block; a block whose map cell is occupied (patch value 0) has its
+// error replaced by the saturated one: area * max(0, 1 - occupied fraction / saturation).
 inline double naive_cell_likelihood(const NaiveImage& rotated, const NaiveImage& patch,
                                     const DbfParams& params) {
+  double block_sse[9] = {}, block_area[9] = {};
+  bool block_occupied[9] = {};
+  for (int i = 0; i < rotated.n; ++i)
+    for (int j = 0; j < rotated.n; ++j) {
+      const int b = 3 * (3 * i / rotated.n) + 3 * j / rotated.n;
+      const double d = rotated.at(i, j) - patch.at(i, j);
+      block_sse[b] += d * d;
+      block_area[b] += 1.0;
+      block_occupied[b] = patch.at(i, j) == 0.0;
+    }
   double sse = 0.0;
-  for (std::size_t k = 0; k < rotated.px.size(); ++k) {
-    const double d = rotated.px[k] - patch.px[k];
-    sse += d * d;
+  for (int b = 0; b < 9; ++b) {
+    if (block_occupied[b] && params.occupied_saturation < 1.0 && block_area[b] > 0.0) {
+      // With u = 0 the squared error is sum o^2, so the occupied fraction is 1 - that / area.
+      const double occupied_fraction = 1.0 - block_sse[b] / block_area[b];
+      block_sse[b] = block_area[b] * std::max(0.0, 1.0 - occupied_fraction / params.occupied_saturation);
+    }
+    sse += block_sse[b];
   }
   const double mse = sse / static_cast<double>(rotated.px.size());
   return std::max(params.likelihood_floor, std::pow(std::max(0.0, 1.0 - mse), params.gamma));
