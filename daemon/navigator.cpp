@@ -22,6 +22,11 @@ void validate(const NavigatorParams& p) {
   if (!(p.assumed_cell_m > 0.0)) throw std::invalid_argument("assumed_cell_m must be > 0");
   if (!(p.measure_after_m >= 0.0)) throw std::invalid_argument("measure_after_m must be >= 0");
   if (!(p.uniform_mix >= 0.0 && p.uniform_mix < 1.0)) throw std::invalid_argument("uniform_mix must be in [0, 1)");
+  if (!(p.robot_radius_m > 0.0)) throw std::invalid_argument("robot_radius_m must be > 0");
+  if (!(p.clearance_margin_m >= 0.0)) throw std::invalid_argument("clearance_margin_m must be >= 0");
+  if (!(p.blocked_below_fraction >= 0.0 && p.blocked_below_fraction <= 1.0))
+    throw std::invalid_argument("blocked_below_fraction must be in [0, 1]");
+  if (p.blocked_memory_steps < 0) throw std::invalid_argument("blocked_memory_steps must be >= 0");
 }
 
 // Occupied fraction of the robot's left (top third of rows) or right (bottom third) side of the
@@ -57,7 +62,8 @@ DiscreteNavigator::DiscreteNavigator(const CoarseMap& map, const NavigatorParams
     : map_(map.with_unknown_as(UnknownPolicy::kAsOccupied)),
       params_((validate(params), params)),
       filter_(map_, params.filter),
-      astar_(map_),
+      plan_map_(map_),
+      astar_(plan_map_),
       grid_(params.grid),
       goal_(goal) {
   set_goal(goal);
@@ -120,6 +126,36 @@ Action DiscreteNavigator::turn_toward_open_side() {
   return turn_action(t);
 }
 
+bool DiscreteNavigator::forward_clear(const Scan& scan) const {
+  const double half_width = params_.robot_radius_m + params_.clearance_margin_m;
+  const double reach = params_.step_m + params_.robot_radius_m;
+  const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const float r = scan.ranges_m[i];
+    if (!std::isfinite(r) || r < scan.range_min_m || r > scan.range_max_m) continue;
+    const double x = r * std::cos(scan.angles_rad[i]), y = r * std::sin(scan.angles_rad[i]);
+    if (x > 0.0 && x < reach && std::abs(y) < half_width) return false;
+  }
+  return true;
+}
+
+void DiscreteNavigator::remember_blocked(CellIndex c) {
+  if (!map_.is_free(c) || c == goal_ || params_.blocked_memory_steps == 0) return;
+  plan_map_.set(c, Cell::kOccupied);
+  blocked_.push_back({c, params_.blocked_memory_steps});
+  astar_ = AStar(plan_map_);
+}
+
+void DiscreteNavigator::age_blocked() {
+  bool changed = false;
+  for (auto& b : blocked_) changed |= --b.steps_left == 0;
+  if (!changed) return;
+  std::erase_if(blocked_, [](const Blocked& b) { return b.steps_left <= 0; });
+  plan_map_ = map_;
+  for (const auto& b : blocked_) plan_map_.set(b.cell, Cell::kOccupied);
+  astar_ = AStar(plan_map_);
+}
+
 Action DiscreteNavigator::explore_action(bool wall) {
   if (wall || last_forward_blocked_) return turn_toward_open_side();
   return Action::kForward;
@@ -132,7 +168,12 @@ Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode&
   }
   mode = NavMode::kPlanning;
   Action a = action_toward(est.heading, path_[0], path_[1]);
-  if (a == Action::kForward && (wall || last_forward_blocked_)) return turn_toward_open_side();
+  if (a == Action::kForward && (wall || last_forward_blocked_)) {
+    // The map says the way is free and the scan says it is not: plan around it for a while,
+    // or the planner would point straight back at it after the turn.
+    remember_blocked(path_[1]);
+    return turn_toward_open_side();
+  }
   // Turning in place between symmetric hypotheses gains nothing: move to see something new.
   if (a != Action::kForward && consecutive_turns_ >= params_.policy.max_consecutive_turns && !wall &&
       !last_forward_blocked_)
@@ -143,7 +184,8 @@ Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode&
 Decision DiscreteNavigator::step(const Scan& scan) {
   Decision d;
   scan_to_local_occupancy(scan, params_.rays, grid_);
-  d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction);
+  d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction) || !forward_clear(scan);
+  age_blocked();
   if (since_measure_m_ >= params_.measure_after_m) {
     filter_.measure(grid_);
     since_measure_m_ = 0.0;
@@ -176,6 +218,8 @@ void DiscreteNavigator::executed(Action action, double travelled_m, bool blocked
     since_measure_m_ += std::max(0.0, travelled_m);
     consecutive_turns_ = 0;
     last_forward_blocked_ = blocked;
+    if (blocked && travelled_m < params_.blocked_below_fraction * params_.step_m && have_estimate_)
+      remember_blocked(cmn::step(estimate_.cell, estimate_.heading));
     if (have_estimate_ && p_move >= 0.5) {
       const CellIndex ahead = cmn::step(estimate_.cell, estimate_.heading);
       if (map_.is_free(ahead)) estimate_.cell = ahead;

@@ -51,6 +51,14 @@ struct NavigatorParams {
   // after the robot has translated at least this far since the last measurement.
   double measure_after_m = 0.05;
   double uniform_mix = 0.0;  // per iteration, for recovery from a kidnapping
+  // The robot's footprint radius: a forward action is only taken when the scan shows the corridor
+  // it would sweep (one step plus the radius ahead, the radius plus this margin to each side) clear.
+  double robot_radius_m = 0.18;
+  double clearance_margin_m = 0.03;
+  // A forward move that ends this short of the step (a bump) marks the cell ahead as blocked for
+  // the planner for `blocked_memory_steps` iterations: the map said free, the world did not.
+  double blocked_below_fraction = 0.5;
+  int blocked_memory_steps = 60;
 };
 
 enum class NavMode : std::uint8_t { kExploring, kPlanning, kArrived, kUnreachable };
@@ -62,7 +70,7 @@ struct Decision {
   Hypothesis estimate;
   double confidence = 0.0;        // mass of the estimate's cell, all headings
   bool measured = false;          // this iteration's scan was applied to the filter
-  bool wall_ahead = false;
+  bool wall_ahead = false;         // the forward corridor is not clear
 };
 
 class DiscreteNavigator {
@@ -89,10 +97,19 @@ class DiscreteNavigator {
   Action explore_action(bool wall);
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
   Action turn_toward_open_side();
+  bool forward_clear(const Scan& scan) const;
+  void remember_blocked(CellIndex c);
+  void age_blocked();
 
   CoarseMap map_;
   NavigatorParams params_;
   DiscreteBayesFilter filter_;
+  CoarseMap plan_map_;  // map_ with the cells found blocked; the planner's view
+  struct Blocked {
+    CellIndex cell;
+    int steps_left;
+  };
+  std::vector<Blocked> blocked_;
   AStar astar_;
   LocalOccupancy grid_;
   CellIndex goal_;

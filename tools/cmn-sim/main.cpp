@@ -235,6 +235,7 @@ int run(int argc, char** argv) {
   if (!o.cell_size_m && o.registration.empty())
     throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
   sim.noise.pivot_sigma_rad = o.pivot_noise_deg * std::numbers::pi / 180.0;
+  nav.robot_radius_m = sim.robot_radius_m;  // the robot knows its own footprint
 
   const Scenario sc = load_scenario(o, sim, nav);
   std::cerr << "cmn-sim: " << o.world.filename().string() << ": coarse map " << sc.coarse.rows() << "x"

@@ -64,6 +64,7 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["steps_to_converge"] = r.steps_to_converge ? nlohmann::json(*r.steps_to_converge) : nlohmann::json();
   j["distance_m"] = r.distance_m;
   j["collisions"] = r.collisions;
+  j["steps_off_map"] = r.steps_off_map;
   j["spl"] = r.spl;
   return j;
 }

@@ -141,6 +141,7 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
     sim.scan(scan);
     d = nav.step(scan);
     const bool loc = localized_at(sc, d, sim.pose());
+    res.steps_off_map += sc.coarse.is_free(sc.reg.cell_of(sim.pose().position_m)) ? 0 : 1;
     converged_since = loc ? (converged_since < 0 ? step : converged_since) : -1;
     if (frames) frames->push_back(frame_of(step, sim, sc, d, nav));
     if (d.mode == NavMode::kArrived) {

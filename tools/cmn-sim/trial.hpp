@@ -56,6 +56,9 @@ struct TrialResult {
   std::optional<int> steps_to_converge;
   double distance_m = 0.0;
   int collisions = 0;
+  // Steps at which the robot stood in a cell the coarse map calls occupied (the filter cannot
+  // hold it there): a measure of how well the coarse map fits the world.
+  int steps_off_map = 0;
   double spl = 0.0;
   bool success() const { return reached_goal && declared_arrival; }
 };
