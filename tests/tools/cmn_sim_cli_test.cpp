@@ -1,0 +1,132 @@
+// cmn-sim as a user runs it: the JSON contract of docs/DESIGN.md §6.3, results independent of
+// --jobs, and bad input answered with one line and exit code 2.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "tests/support/temp_dir.hpp"
+
+namespace cmn {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const fs::path kSim = fs::path(CMN_BIN_DIR) / "cmn-sim";
+const fs::path kMapTool = fs::path(CMN_BIN_DIR) / "cmn-map";
+const fs::path kHouse = fs::path(CMN_SOURCE_DIR) / "configs/maps/aws_small_house.yaml";
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class CmnSimCli : public ::testing::Test {
+ protected:
+  Result run(const fs::path& bin, const std::string& args) {
+    const fs::path out = tmp_ / "stdout", err = tmp_ / "stderr";
+    const std::string cmd = bin.string() + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  }
+  void expect_bad_input(const Result& r, const std::string& what) {
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(what));
+  }
+  cmn::testing::TempDir tmp_{"cmn_sim_cli_test"};
+};
+
+TEST_F(CmnSimCli, Help) {
+  const Result r = run(kSim, "--help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("--world"));
+  EXPECT_THAT(r.out, HasSubstr("--trials"));
+}
+
+TEST_F(CmnSimCli, JsonFollowsTheContractAndJobsDoNotChangeResults) {
+  const std::string common = "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 6 --seed 7 --budget 120 --quiet";
+  const Result one = run(kSim, common + " --jobs 1 --json " + (tmp_ / "one.json").string());
+  ASSERT_EQ(one.code, 0) << one.err;
+  const Result two = run(kSim, common + " --jobs 3 --json " + (tmp_ / "two.json").string());
+  ASSERT_EQ(two.code, 0) << two.err;
+  const auto a = nlohmann::json::parse(slurp(tmp_ / "one.json"));
+  const auto b = nlohmann::json::parse(slurp(tmp_ / "two.json"));
+  EXPECT_EQ(a["trials"], b["trials"]);
+  EXPECT_EQ(a["summary"], b["summary"]);
+  ASSERT_EQ(a["trials"].size(), 6u);
+  for (const auto& t : a["trials"]) {
+    for (const char* key : {"seed", "start", "goal", "reached_goal", "declared_arrival", "localized", "steps",
+                            "steps_to_converge", "distance_m", "collisions", "spl"})
+      EXPECT_TRUE(t.contains(key)) << key;
+    EXPECT_EQ(t["start"].size(), 2u);
+    EXPECT_LE(t["steps"].get<int>(), 120);
+    EXPECT_GE(t["spl"].get<double>(), 0.0);
+    EXPECT_LE(t["spl"].get<double>(), 1.0);
+  }
+  for (const char* key : {"trials", "success_rate", "success_ci95", "localization_rate", "false_arrival_rate",
+                          "median_steps_to_converge", "mean_spl"})
+    EXPECT_TRUE(a["summary"].contains(key)) << key;
+  EXPECT_EQ(a["summary"]["trials"], 6);
+  const auto ci = a["summary"]["success_ci95"];
+  EXPECT_LE(ci[0].get<double>(), a["summary"]["success_rate"].get<double>());
+  EXPECT_GE(ci[1].get<double>(), a["summary"]["success_rate"].get<double>());
+  EXPECT_THAT(one.out, HasSubstr("success"));
+}
+
+TEST_F(CmnSimCli, RegistrationFromCmnMapDeriveWorks) {
+  ASSERT_EQ(run(kMapTool, "derive " + kHouse.string() + " " + (tmp_ / "house.cmap").string() + " --cell-size-m 0.4").code, 0);
+  const Result r = run(kSim, "--world " + kHouse.string() + " --coarse " + (tmp_ / "house.cmap").string() +
+                                 " --registration " + (tmp_ / "house.reg.yaml").string() +
+                                 " --trials 2 --budget 40 --quiet --render " + (tmp_ / "trial.png").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(tmp_ / "trial.png"));
+}
+
+TEST_F(CmnSimCli, BadInputIsOneLineAndExitTwo) {
+  expect_bad_input(run(kSim, "--trials 3"), "--world");
+  expect_bad_input(run(kSim, "--world " + kHouse.string()), "--registration");
+  expect_bad_input(run(kSim, "--world " + (tmp_ / "nope.yaml").string() + " --cell-size-m 0.4"), "nope.yaml");
+  expect_bad_input(run(kSim, "--world " + kHouse.string() + " --registration " + (tmp_ / "nope.reg.yaml").string()),
+                   "nope.reg.yaml");
+  // A registration of another world.
+  ASSERT_EQ(run(kMapTool, "derive " + kHouse.string() + " " + (tmp_ / "house.cmap").string() + " --cell-size-m 0.4").code, 0);
+  fs::copy_file(kHouse, tmp_ / "other.yaml");
+  fs::copy_file(kHouse.parent_path() / "aws_small_house.pgm", tmp_ / "aws_small_house.pgm");
+  expect_bad_input(run(kSim, "--world " + (tmp_ / "other.yaml").string() + " --registration " +
+                                 (tmp_ / "house.reg.yaml").string()),
+                   "not on --world");
+  // A goal in a wall (cell (0, 0) of a derived map is its occupied margin), and outside the map.
+  expect_bad_input(run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --goal 0 0"), "occupied");
+  expect_bad_input(run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --goal 999 3"), "outside");
+  // A world with no room for the robot anywhere: a 1 m x 1 m box with a huge robot.
+  {
+    std::ofstream(tmp_ / "box.pgm", std::ios::binary) << "P5\n20 20\n255\n" << std::string(400, '\xfe');
+    std::ofstream(tmp_ / "box.yaml") << "image: box.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                                        "occupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  }
+  expect_bad_input(run(kSim, "--world " + (tmp_ / "box.yaml").string() + " --cell-size-m 0.2 --robot-radius-m 2"),
+                   "room");
+  expect_bad_input(run(kSim, "--world " + kHouse.string() + " --cell-size-m -1"), "--cell-size-m");
+}
+
+}  // namespace
+}  // namespace cmn
