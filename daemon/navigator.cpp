@@ -17,6 +17,7 @@ void validate(const NavigatorParams& p) {
   if (!(q.wall_ahead_fraction > 0.0 && q.wall_ahead_fraction < 1.0))
     throw std::invalid_argument("policy wall_ahead_fraction must be in (0, 1)");
   if (q.max_consecutive_turns < 1) throw std::invalid_argument("policy max_consecutive_turns must be >= 1");
+  if (q.arrival_confirmations < 1) throw std::invalid_argument("policy arrival_confirmations must be >= 1");
   if (!(q.estimate_switch_ratio >= 1.0)) throw std::invalid_argument("policy estimate_switch_ratio must be >= 1");
   if (!(p.step_m > 0.0)) throw std::invalid_argument("step_m must be > 0");
   if (!(p.assumed_cell_m > 0.0)) throw std::invalid_argument("assumed_cell_m must be > 0");
@@ -46,6 +47,14 @@ double side_occupied_fraction(const LocalOccupancy& g, bool left) {
 Action turn_action(Turn t) { return t == Turn::kLeft ? Action::kTurnLeft : Action::kTurnRight; }
 
 }  // namespace
+
+NavigatorParams scaled_to_cell(NavigatorParams params, double cell_m) {
+  if (!(cell_m > 0.0) || !std::isfinite(cell_m)) throw std::invalid_argument("scale hint: cell size must be > 0");
+  params.grid.m_per_px = 3.0 * cell_m / params.grid.size_px;
+  params.step_m = cell_m;
+  params.assumed_cell_m = cell_m;
+  return params;
+}
 
 const char* nav_mode_name(NavMode m) {
   switch (m) {
@@ -80,6 +89,7 @@ void DiscreteNavigator::set_goal(CellIndex goal) {
 
 void DiscreteNavigator::relocalize() {
   filter_.reset_uniform();
+  arrival_votes_ = 0;
   have_estimate_ = false;
   since_measure_m_ = 1e9;
 }
@@ -87,10 +97,6 @@ void DiscreteNavigator::relocalize() {
 // Success is being within one cell of the goal, so arrival is judged on the same area: CMN cannot
 // tell neighbouring cells apart reliably (the robot may be anywhere inside a cell), but it can be
 // sure it is next to the goal.
-bool DiscreteNavigator::near_goal(CellIndex c) const {
-  return std::abs(c.row - goal_.row) <= 1 && std::abs(c.col - goal_.col) <= 1;
-}
-
 double DiscreteNavigator::goal_area_mass() const {
   double m = 0.0;
   for (int dr = -1; dr <= 1; ++dr)
@@ -195,8 +201,19 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   d.estimate = update_estimate();
   d.confidence = filter_.mass_of(d.estimate.cell);
   path_.clear();
-  if (near_goal(d.estimate.cell) && goal_area_mass() >= params_.policy.arrive_above_p) {
+  // The estimate itself must be the goal: tracking is often one cell off, and the goal area's
+  // mass then still vouches for the robot being within one cell of the goal.
+  const bool at_goal = d.estimate.cell == goal_ && goal_area_mass() >= params_.policy.arrive_above_p;
+  if (!at_goal) arrival_votes_ = 0;
+  else if (d.measured) ++arrival_votes_;
+  if (at_goal && arrival_votes_ >= params_.policy.arrival_confirmations) {
     d.mode = NavMode::kArrived;
+    return d;
+  }
+  if (at_goal) {
+    // Confirm from another spot: one step on (or a turn, then a step), then measure again.
+    d.mode = NavMode::kPlanning;
+    d.action = explore_action(d.wall_ahead);
     return d;
   }
   if (d.confidence < params_.policy.explore_below_p) {

@@ -28,8 +28,8 @@ struct PolicyParams {
   // estimate leads the robot away from where it could learn more (cmn-sim, aws_small_house and
   // brsu_c069_lab, 40 trials: 0.3 -> 0.6 raised success from 30% to 50% and 25% to 22-25%).
   double explore_below_p = 0.6;
-  // Arrival is declared when the estimate is within one cell of the goal and the belief mass
-  // within one cell of the goal (all headings) is at least this.
+  // Arrival is declared when the estimate is the goal cell and the belief mass within one cell
+  // of the goal (all headings) is at least this.
   double arrive_above_p = 0.9;
   // The front-centre ninth of the local occupancy more than this occupied: a wall is ahead.
   double wall_ahead_fraction = 0.25;
@@ -38,6 +38,9 @@ struct PolicyParams {
   int max_consecutive_turns = 3;
   // The estimate changes only when a new cell beats it by this factor (hysteresis).
   double estimate_switch_ratio = 1.5;
+  // Arrival must hold on this many measurements from different spots (the robot moves on once
+  // between them): one scan that happens to fit the goal area is not enough.
+  int arrival_confirmations = 1;
 };
 
 // The filter's defaults, tuned for LiDAR local occupancy: a sharper likelihood (gamma 4, the
@@ -72,6 +75,12 @@ struct NavigatorParams {
   int blocked_memory_steps = 60;
 };
 
+// The same parameters with a scale hint: the local grid is made to span three cells of
+// `cell_m` (keeping its pixel count) and one forward action drives one cell. CMN's comparison
+// assumes exactly that; with the default 1.28 m grid it breaks once the map's cells are more
+// than about 25% off 0.43 m (docs/accuracy.md, cell-size sweep).
+NavigatorParams scaled_to_cell(NavigatorParams params, double cell_m);
+
 enum class NavMode : std::uint8_t { kExploring, kPlanning, kArrived, kUnreachable };
 const char* nav_mode_name(NavMode m);
 
@@ -103,7 +112,6 @@ class DiscreteNavigator {
 
  private:
   Hypothesis update_estimate();
-  bool near_goal(CellIndex c) const;
   double goal_area_mass() const;
   Action explore_action(bool wall);
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
@@ -129,6 +137,7 @@ class DiscreteNavigator {
   bool have_estimate_ = false;
   double since_measure_m_ = 1e9;  // the first scan is always measured
   int consecutive_turns_ = 0;
+  int arrival_votes_ = 0;  // measurements in a row that put the robot at the goal
   bool last_forward_blocked_ = false;
   Turn last_turn_ = Turn::kLeft;
 };

@@ -44,6 +44,7 @@ struct Options {
   double pivot_noise_deg = 3.0;
   double odom_drift_deg = 0.5;
   bool quiet = false;
+  bool scale_hint = false;
   std::string markdown;  // print a markdown table row labelled with this name
 };
 
@@ -81,6 +82,11 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
     sc.coarse = load_coarse_map(coarse);
   }
   sc.coarse = sc.coarse.with_unknown_as(UnknownPolicy::kAsOccupied);
+  if (o.scale_hint) {
+    const auto hint = sc.coarse.metadata().nominal_cell_size_m;
+    if (!hint) throw UsageError("--scale-hint: the coarse map has no nominal cell size (set one with cmn-map --cell-size-m)");
+    sc.nav = scaled_to_cell(sc.nav, *hint);
+  }
   const double det = std::abs(sc.reg.affine.block<2, 2>(0, 0).determinant());
   sc.cell_size_m = 1.0 / std::sqrt(det);
   sc.budget = o.budget;
@@ -172,6 +178,8 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["step_m"] = sc.nav.step_m;
   j["assumed_cell_m"] = sc.nav.assumed_cell_m;
   j["measure_after_m"] = sc.nav.measure_after_m;
+  j["grid_side_m"] = sc.nav.grid.m_per_px * sc.nav.grid.size_px;
+  j["scale_hint"] = o.scale_hint;
   return j;
 }
 
@@ -201,6 +209,8 @@ int run(int argc, char** argv) {
   app.add_option("--json", o.json, "write all results as JSON (docs/DESIGN.md 6.3)");
   app.add_option("--render", o.render, "draw the first trial (frames over time) into this PNG");
   app.add_flag("--quiet", o.quiet, "no progress bar");
+  app.add_flag("--scale-hint", o.scale_hint,
+               "the robot uses the coarse map's nominal cell size: local grid = 3 cells, one step = one cell");
   app.add_option("--markdown", o.markdown, "also print the summary as a markdown table row labelled NAME");
   // World and sensor noise.
   app.add_option("--robot-radius-m", sim.robot_radius_m, "robot disc radius")->check(CLI::PositiveNumber)->capture_default_str();
@@ -217,9 +227,14 @@ int run(int argc, char** argv) {
   app.add_flag_callback("--soft", [&nav] { nav.filter.binarize = false; }, "compare the soft local occupancy, not binarized");
   app.add_option("--explore-below-p", nav.policy.explore_below_p, "explore while the estimate's mass is below this")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--arrive-above-p", nav.policy.arrive_above_p, "declare arrival at the goal above this mass")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--arrival-confirmations", nav.policy.arrival_confirmations,
+                 "measurements from different spots that must agree before arrival")
+      ->check(CLI::Range(1, 10))->capture_default_str();
   app.add_option("--measure-after-m", nav.measure_after_m, "measure only after translating this far")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--step-m", nav.step_m, "distance of one forward action")->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--assumed-cell-m", nav.assumed_cell_m, "cell size the filter assumes for p_move")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--grid-m-per-px", nav.grid.m_per_px, "local occupancy resolution (grid side = 128 px x this)")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--ray-width", nav.rays.ray_width_px, "LiDAR rays drawn this many px wide")->check(CLI::Range(1, 15))->capture_default_str();
   app.add_option("--uniform-mix", nav.uniform_mix, "belief mixed with uniform per iteration")->check(CLI::Range(0.0, 0.5))->capture_default_str();
 
