@@ -50,7 +50,7 @@ Action turn_action(Turn t) { return t == Turn::kLeft ? Action::kTurnLeft : Actio
 
 NavigatorParams scaled_to_cell(NavigatorParams params, double cell_m) {
   if (!(cell_m > 0.0) || !std::isfinite(cell_m)) throw std::invalid_argument("scale hint: cell size must be > 0");
-  params.grid.m_per_px = 3.0 * cell_m / params.grid.size_px;
+  params.grid.m_per_px = params.filter.patch_cells * cell_m / params.grid.size_px;
   params.step_m = cell_m;
   params.assumed_cell_m = cell_m;
   return params;

@@ -75,8 +75,9 @@ struct NavigatorParams {
   int blocked_memory_steps = 60;
 };
 
-// The same parameters with a scale hint: the local grid is made to span three cells of
-// `cell_m` (keeping its pixel count) and one forward action drives one cell. CMN's comparison
+// The same parameters with a scale hint: the local grid is made to span the filter's patch
+// (three cells of `cell_m` by default; keeping its pixel count) and one forward action drives one
+// cell. CMN's comparison
 // assumes exactly that; with the default 1.28 m grid it breaks once the map's cells are more
 // than about 25% off 0.43 m (docs/accuracy.md, cell-size sweep).
 NavigatorParams scaled_to_cell(NavigatorParams params, double cell_m);

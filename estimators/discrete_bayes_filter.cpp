@@ -26,6 +26,10 @@ void validate(const DbfParams& params, Heading known) {
     throw std::invalid_argument("discrete Bayes filter: likelihood_floor must be in (0, 1), got " +
                                 std::to_string(params.likelihood_floor));
   }
+  if (params.patch_cells != 3 && params.patch_cells != 5 && params.patch_cells != 7) {
+    throw std::invalid_argument("discrete Bayes filter: patch_cells must be 3, 5 or 7, got " +
+                                std::to_string(params.patch_cells));
+  }
   if (params.known_heading && static_cast<int>(known) > 3) {
     throw std::invalid_argument("discrete Bayes filter: the known heading is not E, N, W or S");
   }
@@ -38,36 +42,37 @@ void check_probability(double v, const char* what) {
   }
 }
 
-// Block of pixel i of n along one axis: pixel i belongs to block floor(3 i / n).
-int block_of(int i, int n) { return 3 * i / n; }
+// Block of pixel i of n along one axis, for a k x k patch: pixel i belongs to block floor(k i / n).
+int block_of(int i, int n, int k) { return k * i / n; }
 
-// Block index (3 * row + col) that O's pixel (r, c) falls in once O is rotated so that the robot's
-// forward (O's +col) points along h: E as is, N 90° counter-clockwise, W 180°, S 90° clockwise.
-int rotated_block(int r, int c, int n, Heading h) {
+// Block index (k * row + col) that O's pixel (r, c) falls in once O is rotated so that the
+// robot's forward (O's +col) points along h: E as is, N 90° counter-clockwise, W 180°, S 90°
+// clockwise.
+int rotated_block(int r, int c, int n, int k, Heading h) {
   const int fr = n - 1 - r;
   const int fc = n - 1 - c;
   switch (h) {
-    case Heading::kEast: return 3 * block_of(r, n) + block_of(c, n);    // (r, c)
-    case Heading::kNorth: return 3 * block_of(fc, n) + block_of(r, n);  // (n-1-c, r)
-    case Heading::kWest: return 3 * block_of(fr, n) + block_of(fc, n);  // (n-1-r, n-1-c)
-    case Heading::kSouth: return 3 * block_of(c, n) + block_of(fr, n);  // (c, n-1-r)
+    case Heading::kEast: return k * block_of(r, n, k) + block_of(c, n, k);    // (r, c)
+    case Heading::kNorth: return k * block_of(fc, n, k) + block_of(r, n, k);  // (n-1-c, r)
+    case Heading::kWest: return k * block_of(fr, n, k) + block_of(fc, n, k);  // (n-1-r, n-1-c)
+    case Heading::kSouth: return k * block_of(c, n, k) + block_of(fr, n, k);  // (c, n-1-r)
   }
   return 0;
 }
 
 // Cuts of one axis into segments on which both block_of(i) and block_of(n-1-i) are constant, so
-// that every rotation maps a whole segment rectangle into a single block. At most 5 segments.
+// that every rotation maps a whole segment rectangle into a single block. At most 2k - 1 segments.
 struct AxisSegments {
-  std::array<int, 6> cut{};  // segment k is [cut[k], cut[k+1])
+  std::array<int, 2 * 7> cut{};  // segment j is [cut[j], cut[j+1]); k <= 7
   int count = 0;
 };
 
-AxisSegments axis_segments(int n) {
+AxisSegments axis_segments(int n, int k) {
   AxisSegments s;
   s.cut[0] = 0;
   for (int i = 1; i < n; ++i) {
-    const bool changes = block_of(i, n) != block_of(i - 1, n) ||
-                         block_of(n - 1 - i, n) != block_of(n - i, n);
+    const bool changes = block_of(i, n, k) != block_of(i - 1, n, k) ||
+                         block_of(n - 1 - i, n, k) != block_of(n - i, n, k);
     if (changes) s.cut[static_cast<std::size_t>(++s.count)] = i;
   }
   s.cut[static_cast<std::size_t>(++s.count)] = n;
@@ -158,11 +163,12 @@ void DiscreteBayesFilter::build_codes_and_moves(const CoarseMap& map) {
     for (int c = 0; c < cols_; ++c) {
       const CellIndex cell{r, c};
       const std::size_t i = map.index(cell);
-      int code = 0;
-      for (int b = 0; b < kBlocks; ++b) {
-        if (map.is_free({r - 1 + b / 3, c - 1 + b % 3})) code |= 1 << b;
+      const int k = params_.patch_cells, half = k / 2;
+      std::uint64_t code = 0;
+      for (int b = 0; b < k * k; ++b) {
+        if (map.is_free({r - half + b / k, c - half + b % k})) code |= std::uint64_t{1} << b;
       }
-      code_[i] = static_cast<std::uint16_t>(code);
+      code_[i] = code;
       for (int l = 0; l < layers_; ++l) {
         const bool moves = free_[i] != 0 && map.is_free(step(cell, layer_heading(l)));
         can_move_[static_cast<std::size_t>(l)][i] = moves ? 1.0 : 0.0;
@@ -203,7 +209,8 @@ void DiscreteBayesFilter::reset_uniform() {
 void DiscreteBayesFilter::block_sums(const LocalOccupancy& obs,
                                      std::array<BlockSums, kMaxLayers>& sums) const {
   const int n = obs.size_px();
-  const AxisSegments seg = axis_segments(n);
+  const int k = params_.patch_cells;
+  const AxisSegments seg = axis_segments(n, k);
   double raw = 0.0;
   for (int sr = 0; sr < seg.count; ++sr) {
     const int r0 = seg.cut[static_cast<std::size_t>(sr)];
@@ -216,7 +223,7 @@ void DiscreteBayesFilter::block_sums(const LocalOccupancy& obs,
       raw += rect.raw;
       for (int l = 0; l < layers_; ++l) {
         BlockSums& s = sums[static_cast<std::size_t>(l)];
-        const auto b = static_cast<std::size_t>(rotated_block(r0, c0, n, layer_heading(l)));
+        const auto b = static_cast<std::size_t>(rotated_block(r0, c0, n, k, layer_heading(l)));
         s.s1[b] += rect.s1;
         s.s2[b] += rect.s2;
         s.area[b] += area;
@@ -232,32 +239,47 @@ void DiscreteBayesFilter::block_sums(const LocalOccupancy& obs,
 // For an upscaled patch u (0/1 per block) the squared error over block b is
 // sum (o - u)² = s2 - 2 u s1 + u area, so a code's error is the sum of s2 plus, for each free
 // block, (area - 2 s1).
-void DiscreteBayesFilter::fill_code_table(const BlockSums& sums, double pixels,
-                                          CodeTable& table) const {
-  // Per block: the error if its map cell is occupied (saturated, see the header) and the change
-  // when it is free instead, sum (1 - o)^2 = area - 2 s1 + s2, minus the occupied error.
-  std::array<double, kBlocks> occupied_error{}, free_minus_occupied{};
-  double base = 0.0;
-  for (std::size_t b = 0; b < kBlocks; ++b) {
+// Per block: the error if its map cell is occupied (saturated, see the header) and the change
+// when it is free instead, sum (1 - o)^2 = area - 2 s1 + s2, minus the occupied error. A patch's
+// squared error is then `base` plus the deltas of its free blocks.
+void DiscreteBayesFilter::block_errors(const BlockSums& sums, BlockErrors& out) const {
+  out.base = 0.0;
+  for (std::size_t b = 0; b < static_cast<std::size_t>(blocks()); ++b) {
     const double area = sums.area[b];
     const double occupied_fraction = area > 0.0 ? 1.0 - sums.s2[b] / area : 0.0;
-    occupied_error[b] = params_.occupied_saturation >= 1.0
-                            ? sums.s2[b]
-                            : area * std::max(0.0, 1.0 - occupied_fraction / params_.occupied_saturation);
-    free_minus_occupied[b] = area - 2.0 * sums.s1[b] + sums.s2[b] - occupied_error[b];
-    base += occupied_error[b];
+    const double occupied_error =
+        params_.occupied_saturation >= 1.0
+            ? sums.s2[b]
+            : area * std::max(0.0, 1.0 - occupied_fraction / params_.occupied_saturation);
+    out.free_minus_occupied[b] = area - 2.0 * sums.s1[b] + sums.s2[b] - occupied_error;
+    out.base += occupied_error;
   }
+}
+
+double DiscreteBayesFilter::likelihood_of_error(double sse, double pixels) const {
+  const double agreement = std::clamp(1.0 - sse / pixels, 0.0, 1.0);
+  return std::max(params_.likelihood_floor, std::pow(agreement, params_.gamma));
+}
+
+// 3x3 patches have 512 codes: score each once, then a lookup per cell.
+void DiscreteBayesFilter::fill_code_table(const BlockErrors& err, double pixels,
+                                          CodeTable& table) const {
   std::array<double, kPatchCodes> sse{};
-  sse[0] = base;
+  sse[0] = err.base;
   for (int code = 1; code < kPatchCodes; ++code) {
     const int low = code & -code;  // lowest set bit; the rest is a smaller, finished code
     const auto b = static_cast<std::size_t>(std::countr_zero(static_cast<unsigned>(low)));
-    sse[static_cast<std::size_t>(code)] = sse[static_cast<std::size_t>(code ^ low)] + free_minus_occupied[b];
+    sse[static_cast<std::size_t>(code)] = sse[static_cast<std::size_t>(code ^ low)] + err.free_minus_occupied[b];
   }
-  for (std::size_t code = 0; code < table.size(); ++code) {
-    const double agreement = std::clamp(1.0 - sse[code] / pixels, 0.0, 1.0);
-    table[code] = std::max(params_.likelihood_floor, std::pow(agreement, params_.gamma));
-  }
+  for (std::size_t code = 0; code < table.size(); ++code) table[code] = likelihood_of_error(sse[code], pixels);
+}
+
+// Wider patches have too many codes for a table: each cell sums the deltas of its free blocks.
+double DiscreteBayesFilter::wide_patch_likelihood(const BlockErrors& err, std::uint64_t code,
+                                                  double pixels) const {
+  double sse = err.base;
+  for (; code != 0; code &= code - 1) sse += err.free_minus_occupied[static_cast<std::size_t>(std::countr_zero(code))];
+  return likelihood_of_error(sse, pixels);
 }
 
 void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
@@ -270,14 +292,18 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
   block_sums(obs, sums);  // throws before the belief is touched
   const double pixels = static_cast<double>(n) * n;
   for (std::size_t l = 0; l < layer_count(); ++l) {
-    fill_code_table(sums[l], pixels, code_table_[l]);
-    const CodeTable& table = code_table_[l];
+    BlockErrors err;
+    block_errors(sums[l], err);
     double* lik = likelihood_[l].data();
     double* b = belief_[l].data();
-    for (std::size_t i = 0; i < cell_count(); ++i) {
-      lik[i] = table[code_[i]];
-      b[i] = flushed(b[i] * lik[i]);
+    if (params_.patch_cells == 3) {
+      fill_code_table(err, pixels, code_table_[l]);
+      const CodeTable& table = code_table_[l];
+      for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = table[code_[i]];
+    } else {
+      for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = wide_patch_likelihood(err, code_[i], pixels);
     }
+    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = flushed(b[i] * lik[i]);
   }
   normalise(total_mass());
 }

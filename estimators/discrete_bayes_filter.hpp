@@ -4,16 +4,18 @@
 // when the heading is known).
 //
 // Measurement: for each cell c and layer h, the local occupancy O (robot-centred, facing east,
-// 1 free) rotated so that the robot's forward points along h, is compared with the 3x3
-// neighbourhood of c scaled up to O's size by nearest-neighbour blocks (pixel i of N belongs to
-// block floor(3 i / N); cells outside the map count as occupied), by mean squared error:
+// 1 free) rotated so that the robot's forward points along h, is compared with the k x k
+// neighbourhood of c (k = patch_cells, 3 in the thesis) scaled up to O's size by nearest-neighbour
+// blocks (pixel i of N belongs to block floor(k i / N); cells outside the map count as occupied),
+// by mean squared error:
 //   L(c, h) = max(floor, (1 - MSE)^gamma),
 // where, for a block whose map cell is occupied, its squared error (the count of O's free
 // pixels in it, or their sum of squares when soft) is replaced by
 //   area * max(0, 1 - occupied_fraction / occupied_saturation),  occupied_fraction = 1 - sum o² / area
 // (occupied_saturation 1 gives exactly the plain MSE).
 // With `binarize`, O is thresholded at 0.5 first. Computed from per-block sums of O so each (cell,
-// layer) costs O(1) (a lookup by the 9-bit neighbourhood code); equal to the pixel-by-pixel
+// layer) costs O(1) for k = 3 (a lookup by the 9-bit neighbourhood code) and O(k^2) otherwise;
+// equal to the pixel-by-pixel
 // definition to 1e-9 (tests keep the naive reference).
 //
 // Prediction: a forward move splits each layer's mass between staying (1 - p_move) and moving one
@@ -51,6 +53,10 @@ struct DbfParams {
   // poses): the true state's rank among all states at the 90th percentile fell from 0.67 (plain
   // MSE) to 0.04 at 0.1.
   double occupied_saturation = 0.1;
+  // Side of the neighbourhood compared with O, in cells: 3 (the thesis), 5 or 7. O is taken to
+  // span that many cells. A wider patch sees more structure per scan (fewer open-space states
+  // tie with the true one) at O(k^2) instead of O(1) per (cell, layer).
+  int patch_cells = 3;
   bool known_heading = false;      // one layer only: the heading is known
 };
 
@@ -105,23 +111,31 @@ class DiscreteBayesFilter {
 
  private:
   static constexpr int kMaxLayers = 4;
-  static constexpr int kBlocks = 9;                // 3x3 neighbourhood, block b = 3 * row + col
-  static constexpr int kPatchCodes = 1 << kBlocks;  // bit b set = block b free
+  static constexpr int kMaxBlocks = 49;         // up to a 7x7 neighbourhood, block b = k * row + col
+  static constexpr int kPatchCodes = 1 << 9;    // 3x3 patch codes: bit b set = block b free
 
-  // Per rotation of O, the sums over each of its 9 blocks.
+  // Per rotation of O, the sums over each of its k x k blocks.
   struct BlockSums {
-    std::array<double, kBlocks> s1{};    // sum of o
-    std::array<double, kBlocks> s2{};    // sum of o²
-    std::array<double, kBlocks> area{};  // pixel count
+    std::array<double, kMaxBlocks> s1{};    // sum of o
+    std::array<double, kMaxBlocks> s2{};    // sum of o²
+    std::array<double, kMaxBlocks> area{};  // pixel count
+  };
+  struct BlockErrors {
+    double base = 0.0;                                     // every block occupied
+    std::array<double, kMaxBlocks> free_minus_occupied{};  // change when block b is free
   };
   using CodeTable = std::array<double, kPatchCodes>;
+  int blocks() const { return params_.patch_cells * params_.patch_cells; }
 
   std::size_t cell_count() const { return static_cast<std::size_t>(rows_) * cols_; }
   std::size_t layer_count() const { return static_cast<std::size_t>(layers_); }
   void check_layer(int layer) const;
   void build_codes_and_moves(const CoarseMap& map);
   void block_sums(const LocalOccupancy& obs, std::array<BlockSums, kMaxLayers>& sums) const;
-  void fill_code_table(const BlockSums& sums, double pixels, CodeTable& table) const;
+  void block_errors(const BlockSums& sums, BlockErrors& out) const;
+  double likelihood_of_error(double sse, double pixels) const;
+  void fill_code_table(const BlockErrors& err, double pixels, CodeTable& table) const;
+  double wide_patch_likelihood(const BlockErrors& err, std::uint64_t code, double pixels) const;
   // Scales the belief to total 1 (`total` is its current sum); resets to uniform if the total
   // itself has underflowed (or is not finite). measure() flushes tiny values to 0 beforehand.
   void normalise(double total);
@@ -134,7 +148,7 @@ class DiscreteBayesFilter {
   Heading known_ = Heading::kEast;
   std::size_t free_cells_ = 0;
   std::vector<std::uint8_t> free_;               // per cell: 1 if free
-  std::vector<std::uint16_t> code_;              // per cell: 9-bit neighbourhood code
+  std::vector<std::uint64_t> code_;              // per cell: k*k-bit neighbourhood code
   // Per layer and cell: 1 if the cell and the next one along the layer's heading are free, else
   // 0. Doubles, so that the forward move is branch-free array arithmetic.
   std::array<std::vector<double>, kMaxLayers> can_move_;

@@ -88,13 +88,15 @@ TEST_P(DiscreteBayesFilterMeasure, FastLikelihoodEqualsNaiveForEveryCellAndLayer
   std::mt19937 rng(static_cast<unsigned>(1000 * mc.n + 10 * mc.gamma) + (mc.binarize ? 1 : 0));
   const CoarseMap map = random_map(7, 9, rng);
   const LocalOccupancy obs = random_obs(mc.n, mc.kind, rng);
+  for (const int patch : {3, 5, 7})
   for (const double saturation : {1.0, 0.35, 0.1}) {
-  SCOPED_TRACE("occupied_saturation " + std::to_string(saturation));
+  SCOPED_TRACE("patch_cells " + std::to_string(patch) + ", occupied_saturation " + std::to_string(saturation));
   DbfParams params;
   params.gamma = mc.gamma;
   params.binarize = mc.binarize;
   params.likelihood_floor = 1e-9;
   params.occupied_saturation = saturation;
+  params.patch_cells = patch;
 
   DiscreteBayesFilter f(map, params);
   f.measure(obs);
@@ -593,6 +595,11 @@ TEST(DiscreteBayesFilterBadInput, RejectsBadParams) {
   EXPECT_THROW(DiscreteBayesFilter(map, with(2.0, nan)), std::invalid_argument);
   EXPECT_THROW(DiscreteBayesFilter(map, known(), static_cast<Heading>(4)), std::invalid_argument);
   EXPECT_NO_THROW(DiscreteBayesFilter(map, with(0.5, 0.999)));
+  for (const int bad : {0, 1, 2, 4, 9}) {
+    DbfParams p;
+    p.patch_cells = bad;
+    EXPECT_THROW(DiscreteBayesFilter(map, p), std::invalid_argument) << bad;
+  }
   for (const double bad : {0.0, -0.1, 1.5, nan}) {
     DbfParams p;
     p.occupied_saturation = bad;

@@ -54,10 +54,10 @@ inline NaiveImage naive_rotate_to(const NaiveImage& in, Heading h) {
 
 // The 3x3 neighbourhood of `cell` in map orientation, scaled to n x n by nearest-neighbour blocks
 // (pixel i in block floor(3 i / n)); off-map and non-free cells are 0.
-inline void naive_upscale_patch(const CoarseMap& map, CellIndex cell, NaiveImage& out) {
+inline void naive_upscale_patch(const CoarseMap& map, CellIndex cell, NaiveImage& out, int k = 3) {
   for (int i = 0; i < out.n; ++i)
     for (int j = 0; j < out.n; ++j) {
-      const CellIndex m{cell.row - 1 + 3 * i / out.n, cell.col - 1 + 3 * j / out.n};
+      const CellIndex m{cell.row - k / 2 + k * i / out.n, cell.col - k / 2 + k * j / out.n};
       out.at(i, j) = map.is_free(m) ? 1.0 : 0.0;
     }
 }
@@ -66,18 +66,19 @@ inline void naive_upscale_patch(const CoarseMap& map, CellIndex cell, NaiveImage
 // error replaced by the saturated one: area * max(0, 1 - occupied fraction / saturation).
 inline double naive_cell_likelihood(const NaiveImage& rotated, const NaiveImage& patch,
                                     const DbfParams& params) {
-  double block_sse[9] = {}, block_area[9] = {};
-  bool block_occupied[9] = {};
+  const int k = params.patch_cells;
+  std::vector<double> block_sse(static_cast<std::size_t>(k * k)), block_area(block_sse.size());
+  std::vector<bool> block_occupied(block_sse.size());
   for (int i = 0; i < rotated.n; ++i)
     for (int j = 0; j < rotated.n; ++j) {
-      const int b = 3 * (3 * i / rotated.n) + 3 * j / rotated.n;
+      const auto b = static_cast<std::size_t>(k * (k * i / rotated.n) + k * j / rotated.n);
       const double d = rotated.at(i, j) - patch.at(i, j);
       block_sse[b] += d * d;
       block_area[b] += 1.0;
       block_occupied[b] = patch.at(i, j) == 0.0;
     }
   double sse = 0.0;
-  for (int b = 0; b < 9; ++b) {
+  for (std::size_t b = 0; b < block_sse.size(); ++b) {
     if (block_occupied[b] && params.occupied_saturation < 1.0 && block_area[b] > 0.0) {
       // With u = 0 the squared error is sum o^2, so the occupied fraction is 1 - that / area.
       const double occupied_fraction = 1.0 - block_sse[b] / block_area[b];
@@ -97,7 +98,7 @@ inline std::vector<double> naive_likelihood(const CoarseMap& map, const LocalOcc
   std::vector<double> out;
   for (int r = 0; r < map.rows(); ++r)
     for (int c = 0; c < map.cols(); ++c) {
-      naive_upscale_patch(map, {r, c}, patch);
+      naive_upscale_patch(map, {r, c}, patch, params.patch_cells);
       out.push_back(naive_cell_likelihood(rotated, patch, params));
     }
   return out;

@@ -179,6 +179,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["assumed_cell_m"] = sc.nav.assumed_cell_m;
   j["measure_after_m"] = sc.nav.measure_after_m;
   j["grid_side_m"] = sc.nav.grid.m_per_px * sc.nav.grid.size_px;
+  j["patch_cells"] = sc.nav.filter.patch_cells;
   j["scale_hint"] = o.scale_hint;
   return j;
 }
@@ -233,6 +234,8 @@ int run(int argc, char** argv) {
   app.add_option("--measure-after-m", nav.measure_after_m, "measure only after translating this far")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--step-m", nav.step_m, "distance of one forward action")->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--assumed-cell-m", nav.assumed_cell_m, "cell size the filter assumes for p_move")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--patch-cells", nav.filter.patch_cells, "neighbourhood compared with the local grid: 3, 5 or 7 cells")
+      ->check(CLI::IsMember({3, 5, 7}))->capture_default_str();
   app.add_option("--grid-m-per-px", nav.grid.m_per_px, "local occupancy resolution (grid side = 128 px x this)")
       ->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--ray-width", nav.rays.ray_width_px, "LiDAR rays drawn this many px wide")->check(CLI::Range(1, 15))->capture_default_str();
