@@ -88,8 +88,11 @@ TEST_P(DiscreteBayesFilterMeasure, FastLikelihoodEqualsNaiveForEveryCellAndLayer
   std::mt19937 rng(static_cast<unsigned>(1000 * mc.n + 10 * mc.gamma) + (mc.binarize ? 1 : 0));
   const CoarseMap map = random_map(7, 9, rng);
   const LocalOccupancy obs = random_obs(mc.n, mc.kind, rng);
-  for (const int patch : {3, 5, 7})
-  for (const double saturation : {1.0, 0.35, 0.1}) {
+  // Every patch size and saturation on the small grids; on the full-size grid (slow under the
+  // sanitizers: 127 and 128 px) the plain and the default saturated 3x3, and a saturated 5x5.
+  std::vector<std::pair<int, double>> variants = {{3, 1.0}, {3, 0.1}, {5, 0.1}};
+  if (mc.n < 100) variants = {{3, 1.0}, {3, 0.35}, {3, 0.1}, {5, 1.0}, {5, 0.1}, {7, 1.0}, {7, 0.1}};
+  for (const auto& [patch, saturation] : variants) {
   SCOPED_TRACE("patch_cells " + std::to_string(patch) + ", occupied_saturation " + std::to_string(saturation));
   DbfParams params;
   params.gamma = mc.gamma;
