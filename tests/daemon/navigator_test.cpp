@@ -2,20 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/map_text.hpp"
+
 #include <cmath>
 #include <numbers>
 
 namespace cmn {
 namespace {
 
-CoarseMap from_rows(const std::vector<std::string>& rows) {
-  CoarseMap m(static_cast<int>(rows.size()), static_cast<int>(rows[0].size()));
-  for (int r = 0; r < m.rows(); ++r)
-    for (int c = 0; c < m.cols(); ++c)
-      m.set({r, c}, rows[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == '#' ? Cell::kOccupied
-                                                                                          : Cell::kFree);
-  return m;
-}
+using cmn::testing::from_rows;
 
 // A 360-beam scan of a point obstacle set: beams hitting nothing return +inf.
 Scan scan_with_returns(const std::vector<std::pair<double, double>>& angle_range) {

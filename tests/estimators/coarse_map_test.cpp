@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/map_text.hpp"
+
 #include <stdexcept>
 
 #include "estimators/local_occupancy.hpp"
@@ -10,15 +12,7 @@
 namespace cmn {
 namespace {
 
-CoarseMap from_rows(const std::vector<std::string>& rows) {
-  CoarseMap m(static_cast<int>(rows.size()), static_cast<int>(rows[0].size()));
-  for (int r = 0; r < m.rows(); ++r)
-    for (int c = 0; c < m.cols(); ++c) {
-      const char ch = rows[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)];
-      m.set({r, c}, ch == '#' ? Cell::kOccupied : ch == '?' ? Cell::kUnknown : Cell::kFree);
-    }
-  return m;
-}
+using cmn::testing::from_rows;
 
 TEST(CoarseMap, HeadingsFollowTheDesignConventions) {
   const CellIndex c{5, 5};

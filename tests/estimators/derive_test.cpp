@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/map_text.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -110,15 +112,7 @@ void expect_matches_reference(const WorldMap& w, const DeriveParams& params) {
   EXPECT_GT(compared, rows * cols / 2);
 }
 
-CoarseMap from_rows(const std::vector<std::string>& rows) {
-  CoarseMap m(static_cast<int>(rows.size()), static_cast<int>(rows[0].size()));
-  for (int r = 0; r < m.rows(); ++r)
-    for (int c = 0; c < m.cols(); ++c)
-      m.set({r, c}, rows[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == '#'
-                        ? Cell::kOccupied
-                        : Cell::kFree);
-  return m;
-}
+using cmn::testing::from_rows;
 
 Registration registration_of(const DerivedMap& d) {
   Registration reg;

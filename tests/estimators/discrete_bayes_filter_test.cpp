@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/map_text.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -25,15 +27,7 @@ using testing::naive_robot_view;
 constexpr std::array<Heading, 4> kHeadings = {Heading::kEast, Heading::kNorth, Heading::kWest,
                                               Heading::kSouth};
 
-CoarseMap from_rows(const std::vector<std::string>& rows) {
-  CoarseMap m(static_cast<int>(rows.size()), static_cast<int>(rows[0].size()));
-  for (int r = 0; r < m.rows(); ++r)
-    for (int c = 0; c < m.cols(); ++c) {
-      const char ch = rows[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)];
-      m.set({r, c}, ch == '#' ? Cell::kOccupied : ch == '?' ? Cell::kUnknown : Cell::kFree);
-    }
-  return m;
-}
+using cmn::testing::from_rows;
 
 // Mostly free, with occupied and unknown cells anywhere, the border included.
 CoarseMap random_map(int rows, int cols, std::mt19937& rng) {

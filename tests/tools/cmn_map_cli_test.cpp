@@ -14,6 +14,7 @@
 #include "estimators/map_io/cmap.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/registration.hpp"
+#include "tests/support/run_binary.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace cmn {
@@ -26,17 +27,8 @@ using ::testing::Not;
 const fs::path kBin = fs::path(CMN_BIN_DIR) / "cmn-map";
 const fs::path kMaps = fs::path(CMN_SOURCE_DIR) / "configs/maps";
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using Result = cmn::testing::RunResult;
+using cmn::testing::slurp;
 
 class CmnMapCli : public ::testing::Test {
  protected:
@@ -44,15 +36,7 @@ class CmnMapCli : public ::testing::Test {
 
   // Runs cmn-map with no display, so `tune` behaves as on a robot over ssh.
   Result run(const std::string& args) {
-    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
-    const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + kBin.string() + " " + args +
-                            " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
+    return cmn::testing::run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + kBin.string() + " " + args, dir_);
   }
   fs::path work(const std::string& name) const { return dir_ / "work" / name; }
   std::vector<std::string> work_files() const {

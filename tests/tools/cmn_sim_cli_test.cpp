@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/support/run_binary.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace cmn {
@@ -23,29 +24,13 @@ const fs::path kSim = fs::path(CMN_BIN_DIR) / "cmn-sim";
 const fs::path kMapTool = fs::path(CMN_BIN_DIR) / "cmn-map";
 const fs::path kHouse = fs::path(CMN_SOURCE_DIR) / "configs/maps/aws_small_house.yaml";
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using Result = cmn::testing::RunResult;
+using cmn::testing::slurp;
 
 class CmnSimCli : public ::testing::Test {
  protected:
   Result run(const fs::path& bin, const std::string& args) {
-    const fs::path out = tmp_ / "stdout", err = tmp_ / "stderr";
-    const std::string cmd = bin.string() + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
+    return cmn::testing::run_command(bin.string() + " " + args, tmp_.path());
   }
   void expect_bad_input(const Result& r, const std::string& what) {
     EXPECT_EQ(r.code, 2) << r.err;
