@@ -228,6 +228,9 @@ int run(int argc, char** argv) {
   app.add_flag_callback("--soft", [&nav] { nav.filter.binarize = false; }, "compare the soft local occupancy, not binarized");
   app.add_option("--explore-below-p", nav.policy.explore_below_p, "explore while the estimate's mass is below this")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--arrive-above-p", nav.policy.arrive_above_p, "declare arrival at the goal above this mass")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--estimate-switch-ratio", nav.policy.estimate_switch_ratio,
+                 "the estimate moves to a new state only when it is this many times more probable")
+      ->check(CLI::Range(1.0, 100.0))->capture_default_str();
   app.add_option("--arrival-confirmations", nav.policy.arrival_confirmations,
                  "measurements from different spots that must agree before arrival")
       ->check(CLI::Range(1, 10))->capture_default_str();
