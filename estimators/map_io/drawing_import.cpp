@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -389,7 +388,11 @@ CoarseMap import_drawing(const cv::Mat& image, const DrawingImportParams& params
 
 CoarseMap import_drawing_file(const std::filesystem::path& path, const DrawingImportParams& params,
                               DrawingImportStages* stages) {
-  const cv::Mat image = read_image(path);
+  return import_drawing_file(path, read_image(path), params, stages);
+}
+
+CoarseMap import_drawing_file(const std::filesystem::path& path, const cv::Mat& image,
+                              const DrawingImportParams& params, DrawingImportStages* stages) {
   try {
     CoarseMap map = import_drawing(image, params, stages);
     map.metadata().source = path.filename().string();

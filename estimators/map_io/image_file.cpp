@@ -124,6 +124,15 @@ void check_declared_size(const std::filesystem::path& path, std::string_view d) 
 
 }  // namespace
 
+void write_png(const std::filesystem::path& path, const cv::Mat& image) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext != ".png") throw MapIoError(path, "a picture must be written as .png");
+  std::vector<std::uint8_t> bytes;
+  if (!cv::imencode(".png", image, bytes)) throw MapIoError(path, "cannot encode the PNG");
+  write_file_atomically(path, bytes);
+}
+
 cv::Mat read_image(const std::filesystem::path& path) {
   const std::string data = read_file(path);
   check_complete(path, data);

@@ -15,4 +15,8 @@ inline constexpr int kMaxImageSidePx = 20000;
 // undecodable, or over kMaxImageSidePx a side (checked from the header, before decoding).
 cv::Mat read_image(const std::filesystem::path& path);
 
+// Writes `image` (8-bit, 1/3/4 channels) as a PNG, atomically (nothing left behind on failure).
+// Throws MapIoError, also when `path` does not end in .png.
+void write_png(const std::filesystem::path& path, const cv::Mat& image);
+
 }  // namespace cmn

@@ -10,12 +10,10 @@
 
 #include "estimators/map_io/derive.hpp"
 #include "estimators/map_io/drawing_import.hpp"
+#include "tools/cli_main.hpp"
 
 namespace cmn::tools {
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 struct ConvertOptions {
   std::filesystem::path in, out;
@@ -52,7 +50,6 @@ int run_tune(const TuneOptions& o);
 
 // Shared by the subcommands.
 std::string summary_line(const CoarseMap& map);
-void write_png(const std::filesystem::path& path, const cv::Mat& image);
 std::filesystem::path registration_path_for(const std::filesystem::path& coarse_out);
 
 }  // namespace cmn::tools

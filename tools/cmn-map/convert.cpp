@@ -3,11 +3,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "estimators/map_io/atomic_file.hpp"
 #include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
@@ -52,19 +50,16 @@ void write_stages(const std::filesystem::path& dir, const DrawingImportStages& s
 }
 
 CoarseMap convert_image(const ConvertOptions& o) {
-  bool as_is = o.as_is;
-  if (!as_is && !o.granularity_given) {
-    const cv::Size s = read_image(o.in).size();
-    if (std::max(s.width, s.height) <= kAsIsMaxSidePx) {
-      std::cerr << "cmn-map: note: " << o.in.string() << " is " << s.width << "x" << s.height
-                << " px, taken as a coarse map one pixel per cell (give --cells-across to run "
-                   "the drawing pipeline)\n";
-      as_is = true;
-    }
+  if (o.as_is) return load_coarse_map(o.in);
+  const cv::Mat image = read_image(o.in);
+  if (!o.granularity_given && std::max(image.cols, image.rows) <= kAsIsMaxSidePx) {
+    std::cerr << "cmn-map: note: " << o.in.string() << " is " << image.cols << "x" << image.rows
+              << " px, taken as a coarse map one pixel per cell (give --cells-across to run "
+                 "the drawing pipeline)\n";
+    return load_coarse_map(o.in);  // a small image: reading it again costs nothing
   }
-  if (as_is) return load_coarse_map(o.in);
   DrawingImportStages st;
-  CoarseMap map = import_drawing_file(o.in, o.drawing, &st);
+  CoarseMap map = import_drawing_file(o.in, image, o.drawing, &st);
   for (const auto& n : st.notes) std::cerr << "cmn-map: note: " << n << "\n";
   if (!o.stages_dir.empty()) write_stages(o.stages_dir, st, map);
   return map;
@@ -95,15 +90,6 @@ std::string summary_line(const CoarseMap& map) {
     << (fc.count() == 1 ? "" : "s");
   if (map.has_unknown()) s << ", " << map.count(Cell::kUnknown) << " unknown cells";
   return s.str();
-}
-
-void write_png(const std::filesystem::path& path, const cv::Mat& image) {
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (ext != ".png") throw UsageError(path.string() + ": a picture must be written as .png");
-  std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", image, bytes)) throw MapIoError(path, "cannot encode the PNG");
-  write_file_atomically(path, bytes);
 }
 
 std::filesystem::path registration_path_for(const std::filesystem::path& coarse_out) {

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/render.hpp"
 #include "tools/cmn-map/commands.hpp"

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <iostream>
 
-#include "estimators/map_io/map_io_error.hpp"
+#include "tools/cli_main.hpp"
 #include "tools/cmn-map/commands.hpp"
 
 namespace {
@@ -163,19 +163,5 @@ int dispatch(int argc, char** argv) {
 int main(int argc, char** argv) {
   // OpenCV's own warnings (e.g. from imread) would be a second, less clear line for one error.
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
-  try {
-    return dispatch(argc, argv);
-  } catch (const UsageError& e) {
-    std::cerr << "cmn-map: " << e.what() << "\n";
-    return 2;
-  } catch (const MapIoError& e) {
-    std::cerr << "cmn-map: " << e.what() << "\n";
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "cmn-map: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "cmn-map: " << e.what() << "\n";
-    return 1;
-  }
+  return guarded_main("cmn-map", [&] { return dispatch(argc, argv); });
 }

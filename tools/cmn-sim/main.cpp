@@ -17,7 +17,7 @@
 #include "estimators/map_io/atomic_file.hpp"
 #include "estimators/map_io/derive.hpp"
 #include "estimators/map_io/map_file.hpp"
-#include "estimators/map_io/map_io_error.hpp"
+#include "tools/cli_main.hpp"
 #include "tools/cmn-sim/render.hpp"
 #include "tools/cmn-sim/report.hpp"
 #include "tools/cmn-sim/trial.hpp"
@@ -28,9 +28,7 @@ using namespace cmn;
 using namespace cmn::sim;
 namespace fs = std::filesystem;
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using cmn::tools::UsageError;
 
 struct Options {
   fs::path world, coarse, registration, json, render;
@@ -291,19 +289,5 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   cv::setNumThreads(1);  // trials run in parallel already; OpenCV's own pool would compete
-  try {
-    return run(argc, argv);
-  } catch (const UsageError& e) {
-    std::cerr << "cmn-sim: " << e.what() << "\n";
-    return 2;
-  } catch (const MapIoError& e) {
-    std::cerr << "cmn-sim: " << e.what() << "\n";
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "cmn-sim: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "cmn-sim: " << e.what() << "\n";
-    return 1;
-  }
+  return cmn::tools::guarded_main("cmn-sim", [&] { return run(argc, argv); });
 }

@@ -2,11 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
 #include <Eigen/LU>
 #include <opencv2/imgproc.hpp>
 
-#include "estimators/map_io/atomic_file.hpp"
+#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 
 namespace cmn::sim {
@@ -190,9 +189,7 @@ void write_render(const std::filesystem::path& png, const Scenario& sc, const Tr
                 result.success() ? "success" : (result.declared_arrival ? "false arrival" : "not arrived"));
   cv::copyMakeBorder(strip, strip, 0, 28, 0, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
   cv::putText(strip, legend, {10, strip.rows - 9}, cv::FONT_HERSHEY_SIMPLEX, 0.5, kInk, 1, cv::LINE_AA);
-  std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", strip, bytes)) throw MapIoError(png, "cannot encode the PNG");
-  write_file_atomically(png, bytes);
+  write_png(png, strip);
 }
 
 }  // namespace cmn::sim
