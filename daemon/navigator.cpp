@@ -21,6 +21,8 @@ void validate(const NavigatorParams& p) {
   if (!(q.estimate_switch_ratio >= 1.0)) throw std::invalid_argument("policy estimate_switch_ratio must be >= 1");
   if (!(p.step_m > 0.0)) throw std::invalid_argument("step_m must be > 0");
   if (!(p.assumed_cell_m > 0.0)) throw std::invalid_argument("assumed_cell_m must be > 0");
+  if (!(p.odometry_sigma_fraction >= 0.0 && p.odometry_sigma_fraction <= 1.0))
+    throw std::invalid_argument("odometry_sigma_fraction must be in [0, 1]");
   if (!(p.measure_after_m >= 0.0)) throw std::invalid_argument("measure_after_m must be >= 0");
   if (!(p.uniform_mix >= 0.0 && p.uniform_mix < 1.0)) throw std::invalid_argument("uniform_mix must be in [0, 1)");
   if (!(p.robot_radius_m > 0.0)) throw std::invalid_argument("robot_radius_m must be > 0");
@@ -230,8 +232,9 @@ Decision DiscreteNavigator::step(const Scan& scan) {
 
 void DiscreteNavigator::executed(Action action, double travelled_m, bool blocked) {
   if (action == Action::kForward) {
-    const double p_move = std::clamp(travelled_m / params_.assumed_cell_m, 0.0, 1.0);
-    filter_.predict_forward(p_move);
+    const double cells = std::clamp(travelled_m / params_.assumed_cell_m, 0.0, DiscreteBayesFilter::kMaxTravelCells);
+    filter_.predict_travel(cells, params_.odometry_sigma_fraction);
+    const double p_move = std::min(cells, 1.0);
     since_measure_m_ += std::max(0.0, travelled_m);
     consecutive_turns_ = 0;
     last_forward_blocked_ = blocked;

@@ -59,8 +59,10 @@ struct NavigatorParams {
   // How far one forward action drives, metres. The scale of the map is unknown; CMN assumes the
   // local grid spans three cells, so one cell is grid side / 3 (0.427 m by default).
   double step_m = 1.28 / 3.0;
-  // p_move of a forward action = travelled / assumed cell size, clamped to [0, 1].
+  // A forward action moves the belief by travelled / assumed cell size cells.
   double assumed_cell_m = 1.28 / 3.0;
+  // The odometry's distance error, sigma as a fraction of the distance, for the prediction.
+  double odometry_sigma_fraction = 0.03;
   // A scan from the same spot after a pivot is the same evidence counted again: measure only
   // after the robot has translated at least this far since the last measurement.
   double measure_after_m = 0.05;

@@ -30,6 +30,14 @@ void validate(const DbfParams& params, Heading known) {
     throw std::invalid_argument("discrete Bayes filter: patch_cells must be 3, 5 or 7, got " +
                                 std::to_string(params.patch_cells));
   }
+  if (params.subcells < 1 || params.subcells > 4) {
+    throw std::invalid_argument("discrete Bayes filter: subcells must be 1..4, got " +
+                                std::to_string(params.subcells));
+  }
+  if (params.subcells > 1 && params.patch_cells > 5) {
+    throw std::invalid_argument("discrete Bayes filter: sub-cells need patch_cells 3 or 5, got " +
+                                std::to_string(params.patch_cells));
+  }
   if (params.known_heading && static_cast<int>(known) > 3) {
     throw std::invalid_argument("discrete Bayes filter: the known heading is not E, N, W or S");
   }
@@ -44,6 +52,19 @@ void check_probability(double v, const char* what) {
 
 // Block of pixel i of n along one axis, for a k x k patch: pixel i belongs to block floor(k i / n).
 int block_of(int i, int n, int k) { return k * i / n; }
+
+// The smallest pixel i with k i >= j n: where block j starts (j may be negative).
+int first_pixel_of_block(int j, int n, int k) {
+  const int a = j * n;
+  return a >= 0 ? (a + k - 1) / k : -((-a) / k);
+}
+
+// The pixel shift of sub-cell q of s along one axis: its centre's offset from the cell centre,
+// (q + 0.5) / s - 0.5 cells, in pixels of an n-pixel grid spanning k cells.
+int subcell_shift_px(int q, int s, int n, int k) {
+  const double offset_cells = (q + 0.5) / s - 0.5;
+  return static_cast<int>(std::lround(offset_cells * n / k));
+}
 
 // Block index (k * row + col) that O's pixel (r, c) falls in once O is rotated so that the
 // robot's forward (O's +col) points along h: E as is, N 90° counter-clockwise, W 180°, S 90°
@@ -139,46 +160,77 @@ DiscreteBayesFilter::DiscreteBayesFilter(const CoarseMap& map, const DbfParams& 
       cols_(map.cols()),
       known_(known) {
   validate(params, known);
-  free_.resize(cell_count());
+  const int s = params_.subcells;
+  frows_ = rows_ * s;
+  fcols_ = cols_ * s;
+  coarse_free_.resize(cell_count());
   for (std::size_t i = 0; i < cell_count(); ++i) {
-    free_[i] = map.cells()[i] == Cell::kFree ? 1 : 0;  // unknown counts as occupied
-    free_cells_ += free_[i];
+    coarse_free_[i] = map.cells()[i] == Cell::kFree ? 1 : 0;  // unknown counts as occupied
+    coarse_free_cells_ += coarse_free_[i];
   }
-  if (free_cells_ == 0) {
+  if (coarse_free_cells_ == 0) {
     throw std::invalid_argument("discrete Bayes filter: the map has no free cell");
   }
+  free_.resize(fine_count());
+  for (int r = 0; r < frows_; ++r)
+    for (int c = 0; c < fcols_; ++c)
+      free_[static_cast<std::size_t>(r) * fcols_ + c] =
+          coarse_free_[static_cast<std::size_t>(r / s) * cols_ + c / s];
+  free_cells_ = coarse_free_cells_ * static_cast<std::size_t>(s * s);
   build_codes_and_moves(map);
   for (std::size_t l = 0; l < layer_count(); ++l) {
-    belief_[l].assign(cell_count(), 0.0);
-    likelihood_[l].assign(cell_count(), 1.0);
+    belief_[l].assign(fine_count(), 0.0);
+    likelihood_[l].assign(fine_count(), 1.0);
+    if (s > 1) {
+      coarse_belief_[l].assign(cell_count(), 0.0);
+      coarse_likelihood_[l].assign(cell_count(), 1.0);
+    }
   }
-  scratch_.assign(cell_count(), 0.0);
+  scratch_.assign(fine_count(), 0.0);
+  if (s > 1) {
+    const std::size_t side = static_cast<std::size_t>(LocalOccupancyParams{}.size_px) + 1;
+    integral1_.reserve(side * side);
+    integral2_.reserve(side * side);
+  }
   reset_uniform();
 }
 
 void DiscreteBayesFilter::build_codes_and_moves(const CoarseMap& map) {
   code_.assign(cell_count(), 0);
-  for (std::size_t l = 0; l < layer_count(); ++l) can_move_[l].assign(cell_count(), 0.0);
+  const int w = window(), half = w / 2;
   for (int r = 0; r < rows_; ++r) {
     for (int c = 0; c < cols_; ++c) {
-      const CellIndex cell{r, c};
-      const std::size_t i = map.index(cell);
-      const int k = params_.patch_cells, half = k / 2;
       std::uint64_t code = 0;
-      for (int b = 0; b < k * k; ++b) {
-        if (map.is_free({r - half + b / k, c - half + b % k})) code |= std::uint64_t{1} << b;
+      for (int b = 0; b < w * w; ++b) {
+        if (map.is_free({r - half + b / w, c - half + b % w})) code |= std::uint64_t{1} << b;
       }
-      code_[i] = code;
-      for (int l = 0; l < layers_; ++l) {
-        const bool moves = free_[i] != 0 && map.is_free(step(cell, layer_heading(l)));
-        can_move_[static_cast<std::size_t>(l)][i] = moves ? 1.0 : 0.0;
-      }
+      code_[map.index({r, c})] = code;
     }
   }
+  const auto fine_free = [&](int r, int c) {
+    return r >= 0 && c >= 0 && r < frows_ && c < fcols_ &&
+           free_[static_cast<std::size_t>(r) * fcols_ + c] != 0;
+  };
   for (int l = 0; l < layers_; ++l) {
+    const auto li = static_cast<std::size_t>(l);
     const CellIndex next = step({0, 0}, layer_heading(l));
-    step_offset_[static_cast<std::size_t>(l)] =
-        static_cast<std::ptrdiff_t>(next.row) * cols_ + next.col;
+    const std::ptrdiff_t offset = static_cast<std::ptrdiff_t>(next.row) * fcols_ + next.col;
+    step_offset_[li] = offset;
+    can_move_[li].assign(fine_count(), 0.0);
+    run_[li].assign(fine_count(), 0);
+    // Visit each state after the one ahead of it, so that run = 1 + the run of the next state.
+    const auto visit = [&](std::size_t i) {
+      const int r = static_cast<int>(i) / fcols_, c = static_cast<int>(i) % fcols_;
+      if (!fine_free(r, c) || !fine_free(r + next.row, c + next.col)) return;
+      can_move_[li][i] = 1.0;
+      const auto ahead = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(i) + offset);
+      run_[li][i] = static_cast<std::uint8_t>(std::min(kMaxMoveStates, 1 + run_[li][ahead]));
+    };
+    if (offset > 0) {
+      for (std::size_t i = fine_count(); i-- > 0;) visit(i);
+    } else {
+      for (std::size_t i = 0; i < fine_count(); ++i) visit(i);
+    }
   }
 }
 
@@ -202,7 +254,23 @@ void DiscreteBayesFilter::reset_uniform() {
   const double p = 1.0 / (static_cast<double>(free_cells_) * layers_);
   for (std::size_t l = 0; l < layer_count(); ++l) {
     std::vector<double>& b = belief_[l];
-    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = p * free_[i];
+    for (std::size_t i = 0; i < fine_count(); ++i) b[i] = p * free_[i];
+  }
+  update_marginals();
+}
+
+void DiscreteBayesFilter::update_marginals() {
+  const int s = params_.subcells;
+  if (s == 1) return;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    const std::vector<double>& fine = belief_[l];
+    std::vector<double>& coarse = coarse_belief_[l];
+    std::fill(coarse.begin(), coarse.end(), 0.0);
+    for (int r = 0; r < frows_; ++r) {
+      const double* row = fine.data() + static_cast<std::size_t>(r) * fcols_;
+      double* out = coarse.data() + static_cast<std::size_t>(r / s) * cols_;
+      for (int c = 0; c < fcols_; ++c) out[c / s] += row[c];
+    }
   }
 }
 
@@ -242,9 +310,9 @@ void DiscreteBayesFilter::block_sums(const LocalOccupancy& obs,
 // Per block: the error if its map cell is occupied (saturated, see the header) and the change
 // when it is free instead, sum (1 - o)^2 = area - 2 s1 + s2, minus the occupied error. A patch's
 // squared error is then `base` plus the deltas of its free blocks.
-void DiscreteBayesFilter::block_errors(const BlockSums& sums, BlockErrors& out) const {
+void DiscreteBayesFilter::block_errors(const BlockSums& sums, int count, BlockErrors& out) const {
   out.base = 0.0;
-  for (std::size_t b = 0; b < static_cast<std::size_t>(blocks()); ++b) {
+  for (std::size_t b = 0; b < static_cast<std::size_t>(count); ++b) {
     const double area = sums.area[b];
     const double occupied_fraction = area > 0.0 ? 1.0 - sums.s2[b] / area : 0.0;
     const double occupied_error =
@@ -288,12 +356,16 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
     throw std::invalid_argument("discrete Bayes filter: the local occupancy must be square with "
                                 "a side of at least 3 px, got size_px " + std::to_string(n));
   }
+  if (params_.subcells > 1) {
+    measure_subcells(obs);
+    return;
+  }
   std::array<BlockSums, kMaxLayers> sums{};
   block_sums(obs, sums);  // throws before the belief is touched
   const double pixels = static_cast<double>(n) * n;
   for (std::size_t l = 0; l < layer_count(); ++l) {
     BlockErrors err;
-    block_errors(sums[l], err);
+    block_errors(sums[l], blocks(), err);
     double* lik = likelihood_[l].data();
     double* b = belief_[l].data();
     if (params_.patch_cells == 3) {
@@ -308,12 +380,120 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
   normalise(total_mass());
 }
 
+// Prefix sums of o and o² over O (as compared: clamped or thresholded), (n + 1)² each, so that any
+// rectangle's sums cost four lookups.
+void DiscreteBayesFilter::integral_images(const LocalOccupancy& obs) {
+  const int n = obs.size_px();
+  const auto side = static_cast<std::size_t>(n) + 1;
+  integral1_.assign(side * side, 0.0);  // no allocation once the capacity is there
+  integral2_.assign(side * side, 0.0);
+  const float* data = obs.data().data();
+  double raw = 0.0;
+  for (int r = 0; r < n; ++r) {
+    double row1 = 0.0;
+    double row2 = 0.0;
+    for (int c = 0; c < n; ++c) {
+      const double v = data[static_cast<std::size_t>(r) * n + c];
+      raw += v;
+      const double o = params_.binarize ? (v >= 0.5 ? 1.0 : 0.0) : std::clamp(v, 0.0, 1.0);
+      row1 += o;
+      row2 += o * o;
+      const std::size_t at = (static_cast<std::size_t>(r) + 1) * side + c + 1;
+      integral1_[at] = integral1_[at - side] + row1;
+      integral2_[at] = integral2_[at - side] + row2;
+    }
+  }
+  if (!std::isfinite(raw)) {
+    throw std::invalid_argument(
+        "discrete Bayes filter: the local occupancy has a non-finite pixel");
+  }
+}
+
+// The sums of O over each block of the (k + 2)² window for one heading and sub-cell shift. Block
+// (jr, jc) holds the pixels of the rotated O (map frame, M) whose cell is (jr - 1, jc - 1) of the
+// k x k patch: along an axis, pixel i is in cell floor(k (i + d) / n). The M rectangle is mapped
+// back to O's frame (the inverse of rotated_block) and summed from the prefix sums.
+void DiscreteBayesFilter::subcell_block_sums(int n, Heading h, int shift_r, int shift_c,
+                                             BlockSums& out) const {
+  const int k = params_.patch_cells, w = window();
+  const auto side = static_cast<std::size_t>(n) + 1;
+  const auto rect = [&](const std::vector<double>& ii, int r0, int r1, int c0, int c1) {
+    const auto at = [&](int r, int c) { return ii[static_cast<std::size_t>(r) * side + static_cast<std::size_t>(c)]; };
+    return at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
+  };
+  const auto span_of = [&](int j, int shift, int& lo, int& hi) {
+    lo = std::clamp(first_pixel_of_block(j - 1, n, k) - shift, 0, n);
+    hi = std::clamp(first_pixel_of_block(j, n, k) - shift, 0, n);
+  };
+  for (int jr = 0; jr < w; ++jr) {
+    int a0 = 0, a1 = 0;
+    span_of(jr, shift_r, a0, a1);
+    for (int jc = 0; jc < w; ++jc) {
+      int b0 = 0, b1 = 0;
+      span_of(jc, shift_c, b0, b1);
+      const auto b = static_cast<std::size_t>(w * jr + jc);
+      out.s1[b] = out.s2[b] = out.area[b] = 0.0;
+      if (a1 <= a0 || b1 <= b0) continue;
+      int r0 = a0, r1 = a1, c0 = b0, c1 = b1;  // East: M is O
+      switch (h) {
+        case Heading::kEast: break;
+        case Heading::kNorth: r0 = b0, r1 = b1, c0 = n - a1, c1 = n - a0; break;
+        case Heading::kWest: r0 = n - a1, r1 = n - a0, c0 = n - b1, c1 = n - b0; break;
+        case Heading::kSouth: r0 = n - b1, r1 = n - b0, c0 = a0, c1 = a1; break;
+      }
+      out.s1[b] = rect(integral1_, r0, r1, c0, c1);
+      out.s2[b] = rect(integral2_, r0, r1, c0, c1);
+      out.area[b] = static_cast<double>(a1 - a0) * (b1 - b0);
+    }
+  }
+}
+
+void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs) {
+  integral_images(obs);  // throws before the belief is touched
+  const int n = obs.size_px(), k = params_.patch_cells, s = params_.subcells, w = window();
+  const double pixels = static_cast<double>(n) * n;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    double* lik = likelihood_[l].data();
+    for (int qr = 0; qr < s; ++qr) {
+      for (int qc = 0; qc < s; ++qc) {
+        BlockSums sums;
+        subcell_block_sums(n, layer_heading(static_cast<int>(l)), subcell_shift_px(qr, s, n, k),
+                           subcell_shift_px(qc, s, n, k), sums);
+        BlockErrors err;
+        block_errors(sums, w * w, err);
+        for (int r = 0; r < rows_; ++r) {
+          double* out = lik + static_cast<std::size_t>(r * s + qr) * fcols_ + qc;
+          const std::uint64_t* codes = code_.data() + static_cast<std::size_t>(r) * cols_;
+          for (int c = 0; c < cols_; ++c) out[c * s] = wide_patch_likelihood(err, codes[c], pixels);
+        }
+      }
+    }
+    double* b = belief_[l].data();
+    for (std::size_t i = 0; i < fine_count(); ++i) b[i] = flushed(b[i] * lik[i]);
+    std::vector<double>& best = coarse_likelihood_[l];
+    std::fill(best.begin(), best.end(), 0.0);
+    for (int r = 0; r < frows_; ++r)
+      for (int c = 0; c < fcols_; ++c) {
+        double& m = best[static_cast<std::size_t>(r / s) * cols_ + c / s];
+        m = std::max(m, lik[static_cast<std::size_t>(r) * fcols_ + c]);
+      }
+  }
+  normalise(total_mass());
+}
+
 // Branch-free, since on a real map which cells can move is unpredictable: moved = p_move *
 // can_move * belief leaves every cell and lands offset cells further on. A cell with can_move 1
 // has its next cell on the map, so a shifted copy never wraps across a row or off the ends.
 void DiscreteBayesFilter::predict_forward(double p_move) {
   check_probability(p_move, "p_move");
-  const auto n = static_cast<Eigen::Index>(cell_count());
+  if (params_.subcells > 1) {
+    std::fill(move_p_.begin(), move_p_.end(), 0.0);
+    move_p_[0] = 1.0 - p_move;
+    move_p_[static_cast<std::size_t>(params_.subcells)] = p_move;
+    scatter_moves(params_.subcells);
+    return;
+  }
+  const auto n = static_cast<Eigen::Index>(fine_count());
   for (std::size_t l = 0; l < layer_count(); ++l) {
     ArrayMap b = as_array(belief_[l]);
     ArrayMap moved = as_array(scratch_);
@@ -330,6 +510,66 @@ void DiscreteBayesFilter::predict_forward(double p_move) {
   normalise(total_mass());
 }
 
+void DiscreteBayesFilter::predict_travel(double cells, double sigma_fraction) {
+  if (!(cells >= 0.0 && cells <= kMaxTravelCells)) {
+    throw std::invalid_argument("discrete Bayes filter: a forward travel must be in [0, " +
+                                std::to_string(kMaxTravelCells) + "] cells, got " + std::to_string(cells));
+  }
+  if (!(sigma_fraction >= 0.0) || !std::isfinite(sigma_fraction)) {
+    throw std::invalid_argument("discrete Bayes filter: the travel noise must be finite and >= 0, got " +
+                                std::to_string(sigma_fraction));
+  }
+  const double x = cells * params_.subcells;  // in states
+  const double sigma = sigma_fraction * x;
+  const int longest = std::min(kMaxMoveStates, static_cast<int>(std::ceil(x + 4.0 * sigma)) + 1);
+  std::fill(move_p_.begin(), move_p_.end(), 0.0);
+  // A position uniform over the start state, moved by y: it ends in state floor(y) with
+  // probability 1 - frac(y) and floor(y) + 1 with frac(y). y is x, or x plus Gaussian noise
+  // integrated on a fixed grid of +-4 sigma.
+  const auto add = [&](double y, double weight) {
+    y = std::clamp(y, 0.0, static_cast<double>(longest));
+    const double lo = std::floor(y);
+    const double frac = y - lo;
+    const auto m = static_cast<std::size_t>(lo);
+    move_p_[m] += weight * (1.0 - frac);
+    if (frac > 0.0) move_p_[std::min(m + 1, static_cast<std::size_t>(longest))] += weight * frac;
+  };
+  if (sigma == 0.0) {
+    add(x, 1.0);
+  } else {
+    constexpr int kNodes = 33;
+    double total = 0.0;
+    for (int j = 0; j < kNodes; ++j) total += std::exp(-0.5 * std::pow(-4.0 + 8.0 * j / (kNodes - 1), 2));
+    for (int j = 0; j < kNodes; ++j) {
+      const double t = -4.0 + 8.0 * j / (kNodes - 1);
+      add(x + sigma * t, std::exp(-0.5 * t * t) / total);
+    }
+  }
+  scatter_moves(longest);
+}
+
+// Each state sends move_p_[m] of its mass m states ahead, or as far as the free states go.
+void DiscreteBayesFilter::scatter_moves(int longest) {
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    const std::vector<double>& b = belief_[l];
+    const std::uint8_t* run = run_[l].data();
+    const std::ptrdiff_t offset = step_offset_[l];
+    std::fill(scratch_.begin(), scratch_.end(), 0.0);
+    for (std::size_t i = 0; i < fine_count(); ++i) {
+      const double mass = b[i];
+      if (mass == 0.0) continue;
+      for (int m = 0; m <= longest; ++m) {
+        const double p = move_p_[static_cast<std::size_t>(m)];
+        if (p == 0.0) continue;
+        const std::ptrdiff_t to = static_cast<std::ptrdiff_t>(i) + std::min<std::ptrdiff_t>(m, run[i]) * offset;
+        scratch_[static_cast<std::size_t>(to)] += p * mass;
+      }
+    }
+    belief_[l].swap(scratch_);
+  }
+  normalise(total_mass());
+}
+
 void DiscreteBayesFilter::predict_turn(Turn turn) {
   if (params_.known_heading) return;
   std::array<std::vector<double>, kMaxLayers> turned;  // empty vectors: no allocation
@@ -339,6 +579,7 @@ void DiscreteBayesFilter::predict_turn(Turn turn) {
     turned[static_cast<std::size_t>(to)] = std::move(belief_[static_cast<std::size_t>(l)]);
   }
   belief_ = std::move(turned);
+  update_marginals();
 }
 
 void DiscreteBayesFilter::mix_uniform(double w) {
@@ -347,7 +588,7 @@ void DiscreteBayesFilter::mix_uniform(double w) {
   for (std::size_t l = 0; l < layer_count(); ++l) {
     std::vector<double>& b = belief_[l];
     // Non-free cells hold 0, so they stay at 0 without a branch.
-    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = (1.0 - w) * b[i] + u * free_[i];
+    for (std::size_t i = 0; i < fine_count(); ++i) b[i] = (1.0 - w) * b[i] + u * free_[i];
   }
   normalise(total_mass());
 }
@@ -366,13 +607,18 @@ void DiscreteBayesFilter::normalise(double total) {
   }
   const double scale = 1.0 / total;
   for (std::size_t l = 0; l < layer_count(); ++l) as_array(belief_[l]) *= scale;
+  update_marginals();
+}
+
+const std::vector<double>& DiscreteBayesFilter::coarse_layer(std::size_t l) const {
+  return params_.subcells == 1 ? belief_[l] : coarse_belief_[l];
 }
 
 Hypothesis DiscreteBayesFilter::best() const {
   Hypothesis out;
   out.p = -1.0;
   for (int l = 0; l < layers_; ++l) {
-    const std::vector<double>& b = belief_[static_cast<std::size_t>(l)];
+    const std::vector<double>& b = coarse_layer(static_cast<std::size_t>(l));
     for (std::size_t i = 0; i < cell_count(); ++i) {
       if (b[i] <= out.p) continue;  // strict: the first maximum in (layer, row, col) order wins
       out.p = b[i];
@@ -392,14 +638,14 @@ std::size_t DiscreteBayesFilter::top_k(std::span<Hypothesis> out) const {
     if (a.cell.row != b.cell.row) return a.cell.row < b.cell.row;
     return a.cell.col < b.cell.col;
   };
-  const std::size_t k = std::min(out.size(), free_cells_ * layer_count());
+  const std::size_t k = std::min(out.size(), coarse_free_cells_ * layer_count());
   if (k == 0) return 0;
   std::size_t kept = 0;
   for (int l = 0; l < layers_; ++l) {
-    const std::vector<double>& b = belief_[static_cast<std::size_t>(l)];
+    const std::vector<double>& b = coarse_layer(static_cast<std::size_t>(l));
     const Heading heading = layer_heading(l);
     for (std::size_t i = 0; i < cell_count(); ++i) {
-      if (free_[i] == 0) continue;
+      if (coarse_free_[i] == 0) continue;
       const Hypothesis h{heading,
                          {static_cast<int>(i / cols_), static_cast<int>(i % cols_)}, b[i]};
       if (kept < k) {
@@ -419,7 +665,7 @@ std::size_t DiscreteBayesFilter::top_k(std::span<Hypothesis> out) const {
 double DiscreteBayesFilter::entropy() const {
   double h = 0.0;
   for (std::size_t l = 0; l < layer_count(); ++l) {
-    for (const double p : belief_[l]) {
+    for (const double p : coarse_layer(l)) {
       if (p > 0.0) h -= p * std::log(p);
     }
   }
@@ -430,16 +676,27 @@ double DiscreteBayesFilter::mass_of(CellIndex c) const {
   if (c.row < 0 || c.row >= rows_ || c.col < 0 || c.col >= cols_) return 0.0;
   const std::size_t i = static_cast<std::size_t>(c.row) * cols_ + c.col;
   double m = 0.0;
-  for (std::size_t l = 0; l < layer_count(); ++l) m += belief_[l][i];
+  for (std::size_t l = 0; l < layer_count(); ++l) m += coarse_layer(l)[i];
   return m;
 }
 
 std::span<const double> DiscreteBayesFilter::belief(int layer) const {
   check_layer(layer);
-  return belief_[static_cast<std::size_t>(layer)];
+  return coarse_layer(static_cast<std::size_t>(layer));
 }
 
 std::span<const double> DiscreteBayesFilter::likelihood(int layer) const {
+  check_layer(layer);
+  const auto l = static_cast<std::size_t>(layer);
+  return params_.subcells == 1 ? likelihood_[l] : coarse_likelihood_[l];
+}
+
+std::span<const double> DiscreteBayesFilter::fine_belief(int layer) const {
+  check_layer(layer);
+  return belief_[static_cast<std::size_t>(layer)];
+}
+
+std::span<const double> DiscreteBayesFilter::fine_likelihood(int layer) const {
   check_layer(layer);
   return likelihood_[static_cast<std::size_t>(layer)];
 }

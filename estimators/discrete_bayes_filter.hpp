@@ -18,9 +18,22 @@
 // equal to the pixel-by-pixel
 // definition to 1e-9 (tests keep the naive reference).
 //
+// Sub-cells (`subcells` s > 1): the robot can stand anywhere inside a cell, and a patch centred
+// on the cell then fits the true cell poorly. The filter then tracks the position to 1/s of a
+// cell: each cell holds s x s sub-cell states, and sub-cell (qr, qc) compares O with the map
+// shifted by d = round(((q + 0.5) / s - 0.5) n / k) pixels per axis (pixel i of the rotated O lies
+// in the cell floor(k (i + d) / n) of the patch, which may be one past either edge: the block
+// decomposition runs over a (k + 2) x (k + 2) neighbourhood). Saturation and gamma as above, per
+// block = per map cell. Forward moves are then counted in sub-cells (predict_travel), so the
+// sub-cell position follows odometry from step to step. belief(), best(), top_k(), entropy() and
+// mass_of() report the cell marginal (sum over the cell's sub-cells); fine_belief() has the states.
+//
 // Prediction: a forward move splits each layer's mass between staying (1 - p_move) and moving one
 // cell along the layer's heading (p_move); mass whose next cell is occupied stays; occupied cells
-// hold nothing. A pivot rotates the layers. Callers measure, then predict (the thesis applies each
+// hold nothing. predict_travel(cells) generalises it to an odometry distance: the number of
+// (sub-)cells crossed is that of a uniform position inside the start state plus the distance with
+// Gaussian noise, and mass stops at the last free state before an occupied one. A pivot rotates
+// the layers. Callers measure, then predict (the thesis applies each
 // measurement one step late and drops it on pivots: study §7 items 1, 4–6).
 //
 // Pure value type: no I/O, no clocks; every buffer is sized in the constructor, so measure,
@@ -58,6 +71,9 @@ struct DbfParams {
   // tie with the true one) at O(k^2) instead of O(1) per (cell, layer).
   int patch_cells = 3;
   bool known_heading = false;      // one layer only: the heading is known
+  // Sub-cell states per cell and axis, 1..4 (1: the thesis's one state per cell). More than 1
+  // needs patch_cells <= 5.
+  int subcells = 1;
 };
 
 struct Hypothesis {
@@ -75,8 +91,9 @@ class DiscreteBayesFilter {
                       Heading known = Heading::kEast);
 
   int layers() const;
-  int rows() const;
+  int rows() const;  // of the coarse map
   int cols() const;
+  int subcells() const { return params_.subcells; }
   // The heading of layer index l (0..layers()-1).
   Heading layer_heading(int l) const;
 
@@ -89,6 +106,12 @@ class DiscreteBayesFilter {
   // One forward action with probability p_move of having crossed into the next cell, in [0, 1];
   // throws std::invalid_argument otherwise.
   void predict_forward(double p_move);
+  // A forward action that travelled `cells` cells by odometry (>= 0, at most kMaxTravelCells),
+  // with a Gaussian error of sigma_fraction * cells (>= 0). Throws std::invalid_argument
+  // otherwise. With subcells 1 and sigma 0 it equals predict_forward(min(cells, 1)) up to
+  // cells = 1 and moves some mass two cells beyond.
+  void predict_travel(double cells, double sigma_fraction);
+  static constexpr double kMaxTravelCells = 8.0;
   // A 90° pivot: turning left, the mass of layer h moves to layer turned_left(h). No effect with a
   // known heading (the caller owns the heading then).
   void predict_turn(Turn turn);
@@ -105,13 +128,19 @@ class DiscreteBayesFilter {
   double mass_of(CellIndex c) const;  // summed over layers; 0 off the map
 
   // Layer l's belief, rows*cols row-major; and the likelihood of the last measurement (all ones
-  // before the first), for every cell including occupied ones. Throw std::out_of_range for a bad l.
+  // before the first; with sub-cells, the best of the cell's sub-cells), for every cell including
+  // occupied ones. Throw std::out_of_range for a bad l.
   std::span<const double> belief(int layer) const;
   std::span<const double> likelihood(int layer) const;
+  // The same over the sub-cell states: (rows*s) x (cols*s) row-major, sub-cell (qr, qc) of cell
+  // (r, c) at row r*s + qr, column c*s + qc. Equal to belief()/likelihood() when s = 1.
+  std::span<const double> fine_belief(int layer) const;
+  std::span<const double> fine_likelihood(int layer) const;
 
  private:
   static constexpr int kMaxLayers = 4;
-  static constexpr int kMaxBlocks = 49;         // up to a 7x7 neighbourhood, block b = k * row + col
+  static constexpr int kMaxBlocks = 49;         // up to a 7x7 neighbourhood, block b = w * row + col
+  static constexpr int kMaxMoveStates = 255;    // longest move in fine states of one action
   static constexpr int kPatchCodes = 1 << 9;    // 3x3 patch codes: bit b set = block b free
 
   // Per rotation of O, the sums over each of its k x k blocks.
@@ -126,13 +155,22 @@ class DiscreteBayesFilter {
   };
   using CodeTable = std::array<double, kPatchCodes>;
   int blocks() const { return params_.patch_cells * params_.patch_cells; }
+  // Side of the neighbourhood a sub-cell's comparison can reach: k, or k + 2 with sub-cells.
+  int window() const { return params_.subcells > 1 ? params_.patch_cells + 2 : params_.patch_cells; }
 
   std::size_t cell_count() const { return static_cast<std::size_t>(rows_) * cols_; }
+  std::size_t fine_count() const { return static_cast<std::size_t>(frows_) * fcols_; }
   std::size_t layer_count() const { return static_cast<std::size_t>(layers_); }
   void check_layer(int layer) const;
   void build_codes_and_moves(const CoarseMap& map);
   void block_sums(const LocalOccupancy& obs, std::array<BlockSums, kMaxLayers>& sums) const;
-  void block_errors(const BlockSums& sums, BlockErrors& out) const;
+  void block_errors(const BlockSums& sums, int count, BlockErrors& out) const;
+  void measure_subcells(const LocalOccupancy& obs);
+  void integral_images(const LocalOccupancy& obs);
+  void subcell_block_sums(int n, Heading h, int shift_r, int shift_c, BlockSums& out) const;
+  void update_marginals();
+  void scatter_moves(int longest);
+  const std::vector<double>& coarse_layer(std::size_t l) const;
   double likelihood_of_error(double sse, double pixels) const;
   void fill_code_table(const BlockErrors& err, double pixels, CodeTable& table) const;
   double wide_patch_likelihood(const BlockErrors& err, std::uint64_t code, double pixels) const;
@@ -145,18 +183,29 @@ class DiscreteBayesFilter {
   int layers_ = 0;
   int rows_ = 0;
   int cols_ = 0;
+  int frows_ = 0;  // fine states: rows_ * subcells
+  int fcols_ = 0;
   Heading known_ = Heading::kEast;
-  std::size_t free_cells_ = 0;
-  std::vector<std::uint8_t> free_;               // per cell: 1 if free
-  std::vector<std::uint64_t> code_;              // per cell: k*k-bit neighbourhood code
-  // Per layer and cell: 1 if the cell and the next one along the layer's heading are free, else
-  // 0. Doubles, so that the forward move is branch-free array arithmetic.
+  std::size_t free_cells_ = 0;                   // fine states that are free
+  std::size_t coarse_free_cells_ = 0;
+  std::vector<std::uint8_t> free_;               // per fine state: 1 if its cell is free
+  std::vector<std::uint8_t> coarse_free_;        // per cell
+  std::vector<std::uint64_t> code_;              // per cell: window()²-bit neighbourhood code
+  // Per layer and fine state: 1 if the state and the next one along the layer's heading are free,
+  // else 0. Doubles, so that the forward move is branch-free array arithmetic.
   std::array<std::vector<double>, kMaxLayers> can_move_;
+  // Per layer and fine state: how many free states follow along the heading (capped).
+  std::array<std::vector<std::uint8_t>, kMaxLayers> run_;
   std::array<std::ptrdiff_t, kMaxLayers> step_offset_{};     // per layer: index change of a step
-  std::array<std::vector<double>, kMaxLayers> belief_;       // per layer, row-major
-  std::array<std::vector<double>, kMaxLayers> likelihood_;   // per layer, last measurement
+  std::array<std::vector<double>, kMaxLayers> belief_;       // per layer, fine, row-major
+  std::array<std::vector<double>, kMaxLayers> likelihood_;   // per layer, fine, last measurement
+  // With sub-cells: the cell marginals of belief_ and the best sub-cell likelihood per cell.
+  std::array<std::vector<double>, kMaxLayers> coarse_belief_;
+  std::array<std::vector<double>, kMaxLayers> coarse_likelihood_;
   std::vector<double> scratch_;                  // one layer: the mass that moves
   std::array<CodeTable, kMaxLayers> code_table_{};  // per layer: likelihood of each patch code
+  std::vector<double> integral1_, integral2_;    // (n + 1)² prefix sums of o and o², sub-cells only
+  std::array<double, kMaxMoveStates + 1> move_p_{};  // predict_travel: P(move m states)
 };
 
 }  // namespace cmn

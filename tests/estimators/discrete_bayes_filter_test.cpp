@@ -643,6 +643,219 @@ TEST(DiscreteBayesFilterBadInput, RejectsMalformedOrNonFiniteObservationsUntouch
   EXPECT_EQ(flatten(a), flatten(b));
 }
 
+// --- Sub-cells ---------------------------------------------------------------------------------
+
+struct SubcellCase {
+  int n;
+  int subcells;
+  int patch;
+  ObsKind kind;
+  bool binarize;
+};
+
+class DiscreteBayesFilterSubcells : public ::testing::TestWithParam<SubcellCase> {};
+
+TEST_P(DiscreteBayesFilterSubcells, FineLikelihoodEqualsNaiveAndTheCellViewsAreItsMarginals) {
+  const SubcellCase sc = GetParam();
+  std::mt19937 rng(static_cast<unsigned>(97 * sc.n + 7 * sc.subcells + sc.patch));
+  const CoarseMap map = random_map(6, 7, rng);
+  const LocalOccupancy obs = random_obs(sc.n, sc.kind, rng);
+  for (const double saturation : {1.0, 0.1}) {
+    SCOPED_TRACE("occupied_saturation " + std::to_string(saturation));
+    DbfParams params;
+    params.gamma = 3.0;
+    params.binarize = sc.binarize;
+    params.likelihood_floor = 1e-9;
+    params.occupied_saturation = saturation;
+    params.patch_cells = sc.patch;
+    params.subcells = sc.subcells;
+    DiscreteBayesFilter f(map, params);
+    f.measure(obs);
+    const int s = sc.subcells, fcols = map.cols() * s;
+    double fine_total = 0.0;
+    std::vector<std::vector<double>> expected(4);
+    for (int l = 0; l < 4; ++l) {
+      expected[static_cast<std::size_t>(l)] = testing::naive_fine_likelihood(map, obs, params, f.layer_heading(l));
+      const auto got = f.fine_likelihood(l);
+      ASSERT_EQ(got.size(), expected[static_cast<std::size_t>(l)].size());
+      for (std::size_t i = 0; i < got.size(); ++i)
+        ASSERT_NEAR(got[i], expected[static_cast<std::size_t>(l)][i], 1e-9) << "layer " << l << " state " << i;
+      // Uniform prior over free states: the posterior is the likelihood on free states.
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        const CellIndex cell{static_cast<int>(i) / fcols / s, static_cast<int>(i) % fcols / s};
+        if (map.is_free(cell)) fine_total += got[i];
+      }
+    }
+    for (int l = 0; l < 4; ++l) {
+      const auto fine = f.fine_belief(l);
+      const auto coarse = f.belief(l);
+      const auto coarse_lik = f.likelihood(l);
+      const std::vector<double>& lik = expected[static_cast<std::size_t>(l)];
+      for (int r = 0; r < map.rows(); ++r)
+        for (int c = 0; c < map.cols(); ++c) {
+          double mass = 0.0, best = 0.0, naive_mass = 0.0;
+          for (int q = 0; q < s * s; ++q) {
+            const std::size_t i = static_cast<std::size_t>((r * s + q / s) * fcols + c * s + q % s);
+            mass += fine[i];
+            best = std::max(best, lik[i]);
+            naive_mass += map.is_free({r, c}) ? lik[i] / fine_total : 0.0;
+          }
+          const std::size_t ci = map.index({r, c});
+          ASSERT_NEAR(coarse[ci], mass, 1e-12);
+          ASSERT_NEAR(coarse[ci], naive_mass, 1e-9);
+          ASSERT_NEAR(coarse_lik[ci], best, 1e-9);
+        }
+    }
+  }
+}
+
+std::vector<SubcellCase> subcell_cases() {
+  std::vector<SubcellCase> out;
+  for (const int n : {16, 33})
+    for (const int s : {2, 3, 4})
+      for (const int k : {3, 5}) {
+        out.push_back({n, s, k, ObsKind::kSoft, false});
+        out.push_back({n, s, k, ObsKind::kBinary, true});
+      }
+  out.push_back({128, 3, 5, ObsKind::kBinary, true});
+  return out;
+}
+
+std::string subcell_case_name(const ::testing::TestParamInfo<SubcellCase>& info) {
+  const SubcellCase& c = info.param;
+  return "N" + std::to_string(c.n) + "_s" + std::to_string(c.subcells) + "_k" + std::to_string(c.patch) +
+         (c.kind == ObsKind::kSoft ? "_soft" : "_binary");
+}
+
+INSTANTIATE_TEST_SUITE_P(DiscreteBayesFilterSubcellSizes, DiscreteBayesFilterSubcells,
+                         ::testing::ValuesIn(subcell_cases()), subcell_case_name);
+
+TEST(DiscreteBayesFilterSubcells, ARobotNearAWallIsPlacedInTheSubcellNextToIt) {
+  // A corridor's north wall seen 23 px = 1.15 cells away: the robot stands in the northern third
+  // of the cell two below the wall. With one state per cell nothing could say so. (Plain MSE: the
+  // saturated error accepts a wall anywhere inside its occupied cell, so it could not tell either.)
+  const CoarseMap map = from_rows({"#######", ".......", ".......", ".......", "#######"});
+  const int n = 60, k = 3;
+  LocalOccupancy obs(LocalOccupancyParams{n, 0.01});
+  // Robot facing east, 20 px per cell: the wall and everything beyond it are rows 0..6 of O.
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) obs.set(r, c, r < 30 - 23 ? 0.0f : 1.0f);
+  DbfParams params;
+  params.patch_cells = k;
+  params.subcells = 3;
+  params.occupied_saturation = 1.0;
+  params.known_heading = true;
+  DiscreteBayesFilter f(map, params, Heading::kEast);
+  f.measure(obs);
+  const auto fine = f.fine_belief(0);
+  const int fcols = map.cols() * 3;
+  const auto best = static_cast<int>(std::max_element(fine.begin(), fine.end()) - fine.begin());
+  EXPECT_EQ(best / fcols, 3 * 2 + 0) << "row 2 of the map, its northern sub-cell";
+}
+
+TEST(DiscreteBayesFilterTravel, MoveDistributionMatchesTheNaiveIntegral) {
+  // A long open corridor: no mass stops at a wall, so each state's mass spreads exactly as the
+  // move distribution says.
+  const CoarseMap map = from_rows({std::string(12, '.')});
+  for (const int s : {1, 3})
+    for (const auto& [cells, sigma] : std::vector<std::pair<double, double>>{{1.0, 0.0}, {0.7, 0.0}, {1.3, 0.05}, {2.0, 0.2}}) {
+      SCOPED_TRACE("s " + std::to_string(s) + ", cells " + std::to_string(cells) + ", sigma " + std::to_string(sigma));
+      DbfParams params;
+      params.subcells = s;
+      params.known_heading = true;
+      DiscreteBayesFilter f(map, params, Heading::kEast);
+      std::vector<double> start(static_cast<std::size_t>(12 * s * s), 0.0);
+      // One unit of mass in the first state of cell 0 is not reachable through the API, so compare
+      // the uniform start's spread against the naive transition on the same states.
+      const auto u = f.fine_belief(0);
+      start.assign(u.begin(), u.end());
+      f.predict_travel(cells, sigma);
+      const std::vector<double> p = testing::naive_move_distribution(cells * s, sigma * cells * s, 12 * s);
+      std::vector<double> expected = testing::naive_predict_travel(map, s, Heading::kEast, p, start);
+      const auto got = f.fine_belief(0);
+      for (std::size_t i = 0; i < got.size(); ++i) EXPECT_NEAR(got[i], expected[i], 2e-4) << "state " << i;
+    }
+}
+
+TEST(DiscreteBayesFilterTravel, EqualsNaiveOnRandomMapsWithWalls) {
+  std::mt19937 rng(5);
+  for (const int s : {1, 2, 3}) {
+    const CoarseMap map = random_map(7, 8, rng);
+    DbfParams params;
+    params.subcells = s;
+    DiscreteBayesFilter f(map, params);
+    f.measure(random_obs(24, ObsKind::kSoft, rng));
+    std::vector<std::vector<double>> before;
+    for (int l = 0; l < 4; ++l) before.emplace_back(f.fine_belief(l).begin(), f.fine_belief(l).end());
+    f.predict_travel(1.4, 0.0);  // exact: no quadrature
+    const std::vector<double> p = testing::naive_move_distribution(1.4 * s, 0.0, 20 * s);
+    std::vector<std::vector<double>> expected;
+    double total = 0.0;
+    for (int l = 0; l < 4; ++l) {
+      expected.push_back(testing::naive_predict_travel(map, s, f.layer_heading(l), p, before[static_cast<std::size_t>(l)]));
+      for (const double v : expected.back()) total += v;
+    }
+    for (int l = 0; l < 4; ++l) {
+      const auto got = f.fine_belief(l);
+      for (std::size_t i = 0; i < got.size(); ++i)
+        EXPECT_NEAR(got[i], expected[static_cast<std::size_t>(l)][i] / total, 1e-3 / static_cast<double>(got.size()))
+            << "s " << s << " layer " << l << " state " << i;
+    }
+  }
+}
+
+TEST(DiscreteBayesFilterTravel, OneCellOrLessEqualsTheThesisSplit) {
+  std::mt19937 rng(8);
+  const CoarseMap map = random_map(6, 9, rng);
+  for (const double p : {0.0, 0.35, 1.0}) {
+    DiscreteBayesFilter a(map, DbfParams{});
+    a.measure(random_obs(16, ObsKind::kSoft, rng));
+    DiscreteBayesFilter b = a;
+    a.predict_forward(p);
+    b.predict_travel(p, 0.0);
+    const std::vector<double> fa = flatten(a), fb = flatten(b);
+    for (std::size_t i = 0; i < fa.size(); ++i) ASSERT_NEAR(fa[i], fb[i], 1e-12) << "p " << p;
+  }
+}
+
+TEST(DiscreteBayesFilterTravel, RejectsBadDistancesAndNoise) {
+  DbfParams params;
+  params.subcells = 3;
+  DiscreteBayesFilter f(from_rows({"....."}), params);
+  const std::vector<double> before = flatten(f);
+  EXPECT_THROW(f.predict_travel(-0.1, 0.0), std::invalid_argument);
+  EXPECT_THROW(f.predict_travel(std::numeric_limits<double>::quiet_NaN(), 0.0), std::invalid_argument);
+  EXPECT_THROW(f.predict_travel(DiscreteBayesFilter::kMaxTravelCells + 1.0, 0.0), std::invalid_argument);
+  EXPECT_THROW(f.predict_travel(1.0, -0.01), std::invalid_argument);
+  EXPECT_THROW(f.predict_travel(1.0, std::numeric_limits<double>::infinity()), std::invalid_argument);
+  EXPECT_EQ(flatten(f), before);
+}
+
+TEST(DiscreteBayesFilterSubcells, RejectsBadSubcellCounts) {
+  DbfParams params;
+  for (const int s : {0, 5, -1}) {
+    params.subcells = s;
+    EXPECT_THROW(DiscreteBayesFilter(from_rows({"..."}), params), std::invalid_argument) << s;
+  }
+  params.subcells = 2;
+  params.patch_cells = 7;  // a 9x9 window does not fit the 64-bit neighbourhood code
+  EXPECT_THROW(DiscreteBayesFilter(from_rows({"..."}), params), std::invalid_argument);
+}
+
+TEST(DiscreteBayesFilterSubcells, TurnsRotateTheCellViewsToo) {
+  DbfParams params;
+  params.subcells = 2;
+  DiscreteBayesFilter f(from_rows({"....", "...."}), params);
+  f.predict_travel(1.0, 0.0);  // the layers now differ: each has moved along its heading
+  std::vector<std::vector<double>> before;
+  for (int l = 0; l < 4; ++l) before.emplace_back(f.belief(l).begin(), f.belief(l).end());
+  f.predict_turn(Turn::kLeft);
+  for (int l = 0; l < 4; ++l) {
+    const auto got = f.belief(static_cast<int>(turned_left(static_cast<Heading>(l))));
+    EXPECT_EQ(std::vector<double>(got.begin(), got.end()), before[static_cast<std::size_t>(l)]) << l;
+  }
+}
+
 // --- Allocation --------------------------------------------------------------------------------
 
 void* volatile g_escape = nullptr;  // keeps the positive control's allocation observable
@@ -673,6 +886,30 @@ TEST(DiscreteBayesFilterAllocation, HotPathDoesNotAllocate) {
   }
   const std::size_t allocations = testing::allocations_on_this_thread() - before;
   EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(sink, 0.0);
+}
+
+TEST(DiscreteBayesFilterAllocation, SubcellHotPathDoesNotAllocate) {
+  std::mt19937 rng(12);
+  const CoarseMap map = random_map(32, 32, rng);
+  DbfParams params;
+  params.subcells = 3;
+  params.patch_cells = 5;
+  DiscreteBayesFilter f(map, params);
+  const LocalOccupancy obs = random_obs(128, ObsKind::kBinary, rng);
+  std::array<Hypothesis, 16> top{};
+  double sink = 0.0;
+
+  const std::size_t before = testing::allocations_on_this_thread();
+  for (int t = 0; t < 3; ++t) {
+    f.measure(obs);
+    f.predict_travel(1.05, 0.03);
+    f.predict_forward(0.6);
+    f.predict_turn(Turn::kLeft);
+    f.mix_uniform(0.01);
+    sink += f.best().p + static_cast<double>(f.top_k(top)) + f.entropy() + f.mass_of({3, 3});
+  }
+  EXPECT_EQ(testing::allocations_on_this_thread() - before, 0u);
   EXPECT_GT(sink, 0.0);
 }
 

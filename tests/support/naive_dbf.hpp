@@ -174,4 +174,108 @@ inline void naive_predict_forward(const CoarseMap& map, double p_move, NaiveBeli
   naive_normalise(b);
 }
 
+// --- Sub-cells ---------------------------------------------------------------------------------
+
+// The pixel shift of sub-cell q of s, straight from the header: the sub-cell centre's offset
+// from the cell centre, (q + 0.5) / s - 0.5 cells, in pixels of n spanning k cells.
+inline int naive_shift_px(int q, int s, int n, int k) {
+  return static_cast<int>(std::lround(((q + 0.5) / s - 0.5) * n / k));
+}
+
+// floor(a / b) for b > 0 and any a.
+inline int naive_floor_div(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+// The likelihood of sub-cell (qr, qc) of `cell` for O rotated to the map frame: pixel (i, j)
+// lies in map cell (row - k/2 + floor(k (i + dr) / n), col - k/2 + floor(k (j + dc) / n)); blocks
+// are those map cells, each saturated as in naive_cell_likelihood.
+inline double naive_subcell_likelihood(const CoarseMap& map, const NaiveImage& rotated, CellIndex cell,
+                                       int qr, int qc, const DbfParams& params) {
+  const int n = rotated.n, k = params.patch_cells, s = params.subcells;
+  const int dr = naive_shift_px(qr, s, n, k), dc = naive_shift_px(qc, s, n, k);
+  const int w = k + 2;  // relative cells -1..k
+  std::vector<double> block_sse(static_cast<std::size_t>(w * w)), block_area(block_sse.size());
+  std::vector<bool> block_occupied(block_sse.size());
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const int br = naive_floor_div(k * (i + dr), n), bc = naive_floor_div(k * (j + dc), n);
+      const CellIndex m{cell.row - k / 2 + br, cell.col - k / 2 + bc};
+      const double u = map.is_free(m) ? 1.0 : 0.0;
+      const auto b = static_cast<std::size_t>(w * (br + 1) + bc + 1);
+      const double d = rotated.at(i, j) - u;
+      block_sse[b] += d * d;
+      block_area[b] += 1.0;
+      block_occupied[b] = u == 0.0;
+    }
+  double sse = 0.0;
+  for (std::size_t b = 0; b < block_sse.size(); ++b) {
+    if (block_occupied[b] && params.occupied_saturation < 1.0 && block_area[b] > 0.0) {
+      const double occupied_fraction = 1.0 - block_sse[b] / block_area[b];
+      block_sse[b] = block_area[b] * std::max(0.0, 1.0 - occupied_fraction / params.occupied_saturation);
+    }
+    sse += block_sse[b];
+  }
+  const double mse = sse / (static_cast<double>(n) * n);
+  return std::max(params.likelihood_floor, std::pow(std::max(0.0, 1.0 - mse), params.gamma));
+}
+
+// Every sub-cell state's likelihood for heading h, (rows s) x (cols s) row-major.
+inline std::vector<double> naive_fine_likelihood(const CoarseMap& map, const LocalOccupancy& obs,
+                                                 const DbfParams& params, Heading h) {
+  const NaiveImage rotated = naive_rotate_to(naive_prepared(obs, params.binarize), h);
+  const int s = params.subcells;
+  std::vector<double> out(static_cast<std::size_t>(map.rows() * s) * static_cast<std::size_t>(map.cols() * s));
+  for (int r = 0; r < map.rows() * s; ++r)
+    for (int c = 0; c < map.cols() * s; ++c)
+      out[static_cast<std::size_t>(r) * static_cast<std::size_t>(map.cols() * s) + static_cast<std::size_t>(c)] =
+          naive_subcell_likelihood(map, rotated, {r / s, c / s}, r % s, c % s, params);
+  return out;
+}
+
+// P(the robot crossed m states) for a travel of x states with Gaussian error sigma: its position,
+// uniform over the start state, plus the travel, by direct numerical integration (fine steps;
+// the filter uses a coarser quadrature, so compare with a tolerance).
+inline std::vector<double> naive_move_distribution(double x, double sigma, int longest) {
+  std::vector<double> p(static_cast<std::size_t>(longest) + 1, 0.0);
+  constexpr int kU = 400, kE = 801;
+  double total = 0.0;
+  for (int e = 0; e < kE; ++e) {
+    const double t = sigma == 0.0 ? 0.0 : -5.0 + 10.0 * e / (kE - 1);
+    const double we = sigma == 0.0 ? (e == 0 ? 1.0 : 0.0) : std::exp(-0.5 * t * t);
+    if (we == 0.0) continue;
+    for (int u = 0; u < kU; ++u) {
+      const double start = (u + 0.5) / kU - 0.5;  // inside state 0, centred on 0
+      const double end = start + x + sigma * t;
+      const int m = std::clamp(static_cast<int>(std::floor(end + 0.5)), 0, longest);
+      p[static_cast<std::size_t>(m)] += we;
+      total += we;
+    }
+  }
+  for (double& v : p) v /= total;
+  return p;
+}
+
+// Fine states (rows s) x (cols s) of one layer after a travel: state i sends p[m] of its mass m
+// states along the heading, or to the last free state before an occupied one or the map edge.
+inline std::vector<double> naive_predict_travel(const CoarseMap& map, int s, Heading h,
+                                                const std::vector<double>& p,
+                                                const std::vector<double>& fine) {
+  const int fr = map.rows() * s, fc = map.cols() * s;
+  const auto free_at = [&](int r, int c) {
+    return r >= 0 && c >= 0 && r < fr && c < fc && map.is_free({r / s, c / s});
+  };
+  const CellIndex d = step({0, 0}, h);
+  std::vector<double> out(fine.size(), 0.0);
+  for (int r = 0; r < fr; ++r)
+    for (int c = 0; c < fc; ++c) {
+      const double mass = fine[static_cast<std::size_t>(r) * fc + c];
+      if (mass == 0.0) continue;
+      for (std::size_t m = 0; m < p.size(); ++m) {
+        int rr = r, cc = c;
+        for (std::size_t k = 0; k < m && free_at(rr + d.row, cc + d.col); ++k) rr += d.row, cc += d.col;
+        out[static_cast<std::size_t>(rr) * fc + cc] += p[m] * mass;
+      }
+    }
+  return out;
+}
+
 }  // namespace cmn::testing

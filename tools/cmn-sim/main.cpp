@@ -41,6 +41,7 @@ struct Options {
   std::vector<int> goal;
   double pivot_noise_deg = 3.0;
   double odom_drift_deg = 0.5;
+  double odom_distance_noise = 0.02;
   bool quiet = false;
   bool scale_hint = false;
   std::string markdown;  // print a markdown table row labelled with this name
@@ -89,6 +90,7 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   sc.cell_size_m = 1.0 / std::sqrt(det);
   sc.budget = o.budget;
   sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
+  sc.odom_distance_sigma_fraction = o.odom_distance_noise;
   if (o.goal.size() == 2) {
     const CellIndex g{o.goal[0], o.goal[1]};
     if (!sc.coarse.in_bounds(g)) throw UsageError("--goal: (" + std::to_string(g.row) + ", " + std::to_string(g.col) +
@@ -167,9 +169,13 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["forward_noise"] = sc.sim.noise.forward_fraction_sigma;
   j["pivot_noise_deg"] = o.pivot_noise_deg;
   j["odom_drift_deg"] = o.odom_drift_deg;
+  j["odom_distance_noise"] = o.odom_distance_noise;
+  j["subcells"] = sc.nav.filter.subcells;
   j["invisible_fraction"] = sc.sim.invisible_fraction;
   j["gamma"] = sc.nav.filter.gamma;
   j["likelihood_floor"] = sc.nav.filter.likelihood_floor;
+  j["occupied_saturation"] = sc.nav.filter.occupied_saturation;
+  j["odometry_sigma"] = sc.nav.odometry_sigma_fraction;
   j["binarize"] = sc.nav.filter.binarize;
   j["explore_below_p"] = sc.nav.policy.explore_below_p;
   j["arrive_above_p"] = sc.nav.policy.arrive_above_p;
@@ -220,9 +226,13 @@ int run(int argc, char** argv) {
   app.add_option("--forward-noise", sim.noise.forward_fraction_sigma, "forward distance error sigma, fraction")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--pivot-noise-deg", o.pivot_noise_deg, "pivot angle error sigma, degrees")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--odom-drift-deg", o.odom_drift_deg, "odometry yaw drift per pivot, degrees sigma")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--odom-distance-noise", o.odom_distance_noise, "odometry distance error sigma, fraction")->check(CLI::Range(0.0, 0.5))->capture_default_str();
   // Filter and policy.
   app.add_option("--gamma", nav.filter.gamma, "likelihood exponent")->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--likelihood-floor", nav.filter.likelihood_floor, "likelihood floor")->check(CLI::Range(1e-300, 0.999))->capture_default_str();
+  app.add_option("--occupied-saturation", nav.filter.occupied_saturation,
+                 "an occupied cell is fully matched once this fraction of its block is occupied (1: plain MSE)")
+      ->check(CLI::Range(0.001, 1.0))->capture_default_str();
   app.add_flag_callback("--soft", [&nav] { nav.filter.binarize = false; }, "compare the soft local occupancy, not binarized");
   app.add_option("--explore-below-p", nav.policy.explore_below_p, "explore while the estimate's mass is below this")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--arrive-above-p", nav.policy.arrive_above_p, "declare arrival at the goal above this mass")->check(CLI::Range(0.0, 1.0))->capture_default_str();
@@ -237,6 +247,10 @@ int run(int argc, char** argv) {
   app.add_option("--assumed-cell-m", nav.assumed_cell_m, "cell size the filter assumes for p_move")->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--patch-cells", nav.filter.patch_cells, "neighbourhood compared with the local grid: 3, 5 or 7 cells")
       ->check(CLI::IsMember({3, 5, 7}))->capture_default_str();
+  app.add_option("--subcells", nav.filter.subcells, "sub-cell states per cell and axis (1: one per cell)")
+      ->check(CLI::Range(1, 4))->capture_default_str();
+  app.add_option("--odometry-sigma", nav.odometry_sigma_fraction, "distance error the filter assumes, fraction")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--grid-m-per-px", nav.grid.m_per_px, "local occupancy resolution (grid side = 128 px x this)")
       ->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--ray-width", nav.rays.ray_width_px, "LiDAR rays drawn this many px wide")->check(CLI::Range(1, 15))->capture_default_str();

@@ -150,7 +150,10 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
     }
     if (step >= res.budget) break;
     const MoveResult m = execute(sc, sim, keeper, d.action, rng);
-    nav.executed(d.action, m.distance_m, m.collided);
+    // The robot knows how far it went from its odometry, which has its own error.
+    const double odometry_m =
+        m.distance_m * (1.0 + std::normal_distribution<double>(0.0, sc.odom_distance_sigma_fraction)(rng));
+    nav.executed(d.action, odometry_m, m.collided);
     res.distance_m += m.distance_m;
     res.collisions += m.collided ? 1 : 0;
     res.steps = step + 1;

@@ -29,6 +29,7 @@ struct Scenario {
   std::vector<CellIndex> room_point_cells;    // the free coarse cell of each
   std::vector<int> component;                 // free-space component of each coarse cell, -1 if none
   double odom_yaw_drift_sigma_rad = 0.0087;  // per pivot (0.5 degrees), odometry's own error
+  double odom_distance_sigma_fraction = 0.02;  // odometry's distance error, fraction of the distance
   int budget = 0;                            // 0: max(500, 4 x shortest path + 200)
   std::optional<CellIndex> fixed_goal;
 };
