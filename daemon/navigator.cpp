@@ -17,6 +17,8 @@ void validate(const NavigatorParams& p) {
   if (!(q.wall_ahead_fraction > 0.0 && q.wall_ahead_fraction < 1.0))
     throw std::invalid_argument("policy wall_ahead_fraction must be in (0, 1)");
   if (q.max_consecutive_turns < 1) throw std::invalid_argument("policy max_consecutive_turns must be >= 1");
+  if (q.confidence_radius_cells < 0 || q.confidence_radius_cells > 3)
+    throw std::invalid_argument("policy confidence_radius_cells must be in 0..3");
   if (q.arrival_confirmations < 1) throw std::invalid_argument("policy arrival_confirmations must be >= 1");
   if (!(q.estimate_switch_ratio >= 1.0)) throw std::invalid_argument("policy estimate_switch_ratio must be >= 1");
   if (!(p.step_m > 0.0)) throw std::invalid_argument("step_m must be > 0");
@@ -105,6 +107,22 @@ double DiscreteNavigator::goal_area_mass() const {
     for (int dc = -1; dc <= 1; ++dc) {
       const CellIndex c{goal_.row + dr, goal_.col + dc};
       if (map_.in_bounds(c)) m += filter_.mass_of(c);
+    }
+  return m;
+}
+
+double DiscreteNavigator::estimate_mass(const Hypothesis& est) const {
+  const int radius = params_.policy.confidence_radius_cells;
+  if (radius == 0) return filter_.mass_of(est.cell);
+  int layer = 0;
+  for (int l = 0; l < filter_.layers(); ++l)
+    if (filter_.layer_heading(l) == est.heading) layer = l;
+  const auto b = filter_.belief(layer);
+  double m = 0.0;
+  for (int dr = -radius; dr <= radius; ++dr)
+    for (int dc = -radius; dc <= radius; ++dc) {
+      const CellIndex c{est.cell.row + dr, est.cell.col + dc};
+      if (map_.in_bounds(c)) m += b[map_.index(c)];
     }
   return m;
 }
@@ -201,11 +219,12 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     if (params_.uniform_mix > 0.0) filter_.mix_uniform(params_.uniform_mix);
   }
   d.estimate = update_estimate();
-  d.confidence = filter_.mass_of(d.estimate.cell);
+  d.confidence = estimate_mass(d.estimate);
   path_.clear();
   // The estimate itself must be the goal: tracking is often one cell off, and the goal area's
   // mass then still vouches for the robot being within one cell of the goal.
-  const bool at_goal = d.estimate.cell == goal_ && goal_area_mass() >= params_.policy.arrive_above_p;
+  const bool at_goal = (d.estimate.cell == goal_ || !params_.policy.arrival_needs_estimate_on_goal) &&
+                       goal_area_mass() >= params_.policy.arrive_above_p;
   if (!at_goal) arrival_votes_ = 0;
   else if (d.measured) ++arrival_votes_;
   if (at_goal && arrival_votes_ >= params_.policy.arrival_confirmations) {

@@ -28,6 +28,12 @@ struct PolicyParams {
   // estimate leads the robot away from where it could learn more (cmn-sim, aws_small_house and
   // brsu_c069_lab, 40 trials: 0.3 -> 0.6 raised success from 30% to 50% and 25% to 22-25%).
   double explore_below_p = 0.6;
+  // The estimate's mass is summed over the cells within this many cells of it (Chebyshev), in
+  // the estimate's heading layer: along a corridor the belief spreads over neighbouring cells,
+  // and planning from any of them leads the same way.
+  int confidence_radius_cells = 0;
+  // Arrival also needs the estimate itself on the goal cell, not only the goal area's mass.
+  bool arrival_needs_estimate_on_goal = true;
   // Arrival is declared when the estimate is the goal cell and the belief mass within one cell
   // of the goal (all headings) is at least this.
   double arrive_above_p = 0.9;
@@ -91,7 +97,7 @@ struct Decision {
   NavMode mode = NavMode::kExploring;
   Action action = Action::kForward;
   Hypothesis estimate;
-  double confidence = 0.0;        // mass of the estimate's cell, all headings
+  double confidence = 0.0;        // mass around the estimate (PolicyParams::confidence_radius_cells)
   bool measured = false;          // this iteration's scan was applied to the filter
   bool wall_ahead = false;         // the forward corridor is not clear
 };
@@ -116,6 +122,7 @@ class DiscreteNavigator {
  private:
   Hypothesis update_estimate();
   double goal_area_mass() const;
+  double estimate_mass(const Hypothesis& est) const;
   Action explore_action(bool wall);
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
   Action turn_toward_open_side();

@@ -19,6 +19,7 @@
 #include "estimators/map_io/map_file.hpp"
 #include "tools/cli_main.hpp"
 #include "tools/cmn-sim/render.hpp"
+#include "tools/cmn-sim/trace.hpp"
 #include "tools/cmn-sim/report.hpp"
 #include "tools/cmn-sim/trial.hpp"
 
@@ -31,7 +32,7 @@ namespace fs = std::filesystem;
 using cmn::tools::UsageError;
 
 struct Options {
-  fs::path world, coarse, registration, json, render;
+  fs::path world, coarse, registration, json, render, trace;
   std::optional<double> cell_size_m;
   double occupied_fraction = cmn::DeriveParams{}.occupied_fraction;
   int trials = 100;
@@ -179,6 +180,8 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["binarize"] = sc.nav.filter.binarize;
   j["explore_below_p"] = sc.nav.policy.explore_below_p;
   j["arrive_above_p"] = sc.nav.policy.arrive_above_p;
+  j["confidence_radius_cells"] = sc.nav.policy.confidence_radius_cells;
+  j["arrival_needs_estimate_on_goal"] = sc.nav.policy.arrival_needs_estimate_on_goal;
   j["step_m"] = sc.nav.step_m;
   j["assumed_cell_m"] = sc.nav.assumed_cell_m;
   j["measure_after_m"] = sc.nav.measure_after_m;
@@ -213,6 +216,7 @@ int run(int argc, char** argv) {
   app.add_option("--goal", o.goal, "fixed goal cell ROW COL (default: random per trial)")->expected(2);
   app.add_option("--json", o.json, "write all results as JSON (docs/DESIGN.md 6.3)");
   app.add_option("--render", o.render, "draw the first trial (frames over time) into this PNG");
+  app.add_option("--trace", o.trace, "write the first trial step by step into this CSV");
   app.add_flag("--quiet", o.quiet, "no progress bar");
   app.add_flag("--scale-hint", o.scale_hint,
                "the robot uses the coarse map's nominal cell size: local grid = 3 cells, one step = one cell");
@@ -239,6 +243,11 @@ int run(int argc, char** argv) {
   app.add_option("--estimate-switch-ratio", nav.policy.estimate_switch_ratio,
                  "the estimate moves to a new state only when it is this many times more probable")
       ->check(CLI::Range(1.0, 100.0))->capture_default_str();
+  app.add_option("--confidence-radius", nav.policy.confidence_radius_cells,
+                 "the estimate's confidence sums its heading's mass within this many cells")
+      ->check(CLI::Range(0, 3))->capture_default_str();
+  app.add_flag_callback("--arrive-on-area", [&nav] { nav.policy.arrival_needs_estimate_on_goal = false; },
+                        "declare arrival on the goal area's mass alone, the estimate may be a neighbour");
   app.add_option("--arrival-confirmations", nav.policy.arrival_confirmations,
                  "measurements from different spots that must agree before arrival")
       ->check(CLI::Range(1, 10))->capture_default_str();
@@ -288,12 +297,16 @@ int run(int argc, char** argv) {
     const std::string text = j.dump(1) + "\n";
     write_file_atomically(o.json, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
   }
-  if (!o.render.empty()) {
+  if (!o.render.empty() || !o.trace.empty()) {
     std::vector<TrialFrame> frames;
     const TrialResult r = run_trial(sc, o.seed, &frames);
-    write_render(o.render, sc, r, frames);
-    std::cerr << "cmn-sim: wrote " << o.render.string() << " (trial seed " << o.seed << ", " << frames.size()
-              << " steps)\n";
+    for (const fs::path& out : {o.render, o.trace}) {
+      if (out.empty()) continue;
+      if (out == o.render) write_render(out, sc, r, frames);
+      else write_trace(out, sc, frames);
+      std::cerr << "cmn-sim: wrote " << out.string() << " (trial seed " << o.seed << ", " << frames.size()
+                << " steps)\n";
+    }
   }
   return 0;
 }

@@ -1,6 +1,9 @@
 #include "tools/cmn-sim/trial.hpp"
 
 #include <algorithm>
+#include <map>
+#include <set>
+#include <tuple>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -29,11 +32,17 @@ StartGoal draw_start_goal(const Scenario& sc, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> yaw(-std::numbers::pi, std::numbers::pi);
   for (int attempt = 0; attempt < kMaxDrawAttempts; ++attempt) {
     const std::size_t s = pick(rng);
+    const int region = sc.room_point_region[s];
     CellIndex goal;
     if (sc.fixed_goal) {
       goal = *sc.fixed_goal;
+      if (std::find(sc.fixed_goal_regions.begin(), sc.fixed_goal_regions.end(), region) ==
+          sc.fixed_goal_regions.end())
+        continue;
     } else {
-      goal = sc.room_point_cells[pick(rng)];
+      const std::size_t g = pick(rng);
+      if (sc.room_point_region[g] != region) continue;
+      goal = sc.room_point_cells[g];
     }
     const CellIndex start_cell = sc.room_point_cells[s];
     const int cs = sc.component[sc.coarse.index(start_cell)];
@@ -92,28 +101,82 @@ TrialFrame frame_of(int step, const WorldSim& sim, const Scenario& sc, const Dec
 
 }  // namespace
 
+namespace {
+
+// 4-connected regions of the pixels where the robot fits; -1 elsewhere.
+std::vector<int> fitting_regions(const WorldMap& world, const WorldSim& probe) {
+  const std::size_t w = static_cast<std::size_t>(world.width), h = static_cast<std::size_t>(world.height);
+  std::vector<int> region(w * h, -2);  // -2: not yet looked at
+  for (std::size_t r = 0; r < h; ++r)
+    for (std::size_t c = 0; c < w; ++c) {
+      const Eigen::Vector2d xy = world.world_of({static_cast<double>(c) + 0.5, static_cast<double>(r) + 0.5});
+      region[r * w + c] = probe.fits(xy.x(), xy.y()) ? -2 : -1;
+    }
+  int next = 0;
+  std::vector<std::size_t> stack;
+  for (std::size_t i = 0; i < region.size(); ++i) {
+    if (region[i] != -2) continue;
+    region[i] = next;
+    stack.push_back(i);
+    while (!stack.empty()) {
+      const std::size_t p = stack.back();
+      stack.pop_back();
+      const std::size_t pr = p / w, pc = p % w;
+      const auto visit = [&](std::size_t q) {
+        if (region[q] == -2) {
+          region[q] = next;
+          stack.push_back(q);
+        }
+      };
+      if (pr > 0) visit(p - w);
+      if (pr + 1 < h) visit(p + w);
+      if (pc > 0) visit(p - 1);
+      if (pc + 1 < w) visit(p + 1);
+    }
+    ++next;
+  }
+  return region;
+}
+
+}  // namespace
+
 bool prepare_scenario(Scenario& sc) {
   const WorldSim probe(sc.world, sc.sim, 0);
+  const std::vector<int> region = fitting_regions(sc.world, probe);
   sc.cell_has_room.assign(sc.coarse.cells().size(), 0);
   sc.room_points.clear();
   sc.room_point_cells.clear();
+  sc.room_point_region.clear();
+  sc.fixed_goal_regions.clear();
   for (int r = 0; r < sc.world.height; ++r)
     for (int c = 0; c < sc.world.width; ++c) {
+      const int reg = region[static_cast<std::size_t>(r) * static_cast<std::size_t>(sc.world.width) + static_cast<std::size_t>(c)];
+      if (reg < 0) continue;
       const Eigen::Vector2d xy = sc.world.world_of({c + 0.5, r + 0.5});
-      if (!probe.fits(xy.x(), xy.y())) continue;
       const CellIndex cell = sc.reg.cell_of(xy);
       if (!sc.coarse.is_free(cell)) continue;
       sc.cell_has_room[sc.coarse.index(cell)] = 1;
       sc.room_points.push_back(xy);
       sc.room_point_cells.push_back(cell);
+      sc.room_point_region.push_back(reg);
+      if (sc.fixed_goal && cell == *sc.fixed_goal &&
+          std::find(sc.fixed_goal_regions.begin(), sc.fixed_goal_regions.end(), reg) == sc.fixed_goal_regions.end())
+        sc.fixed_goal_regions.push_back(reg);
     }
   const FreeComponents fc = free_components(sc.coarse);
   sc.component = fc.label;
-  std::vector<int> cells_with_room(fc.count(), 0);
-  for (std::size_t i = 0; i < sc.cell_has_room.size(); ++i)
-    if (sc.cell_has_room[i] && fc.label[i] >= 0) ++cells_with_room[static_cast<std::size_t>(fc.label[i])];
-  return std::any_of(cells_with_room.begin(), cells_with_room.end(),
-                     [](int n) { return n >= kMinStartGoalCells + 1; });
+  // A pair can be drawn when one world region with room spans enough cells of one coarse
+  // component.
+  std::set<std::tuple<int, int, std::size_t>> region_cells;  // (region, component, cell)
+  std::map<std::pair<int, int>, int> cells_of;
+  for (std::size_t p = 0; p < sc.room_points.size(); ++p) {
+    const std::size_t cell = sc.coarse.index(sc.room_point_cells[p]);
+    const int component = fc.label[cell];
+    if (component >= 0 && region_cells.insert({sc.room_point_region[p], component, cell}).second)
+      ++cells_of[{sc.room_point_region[p], component}];
+  }
+  return std::any_of(cells_of.begin(), cells_of.end(),
+                     [](const auto& kv) { return kv.second >= kMinStartGoalCells + 1; });
 }
 
 TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialFrame>* frames) {

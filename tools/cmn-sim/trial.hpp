@@ -27,11 +27,16 @@ struct Scenario {
   std::vector<std::uint8_t> cell_has_room;
   std::vector<Eigen::Vector2d> room_points;   // world points (pixel centres) where the robot fits
   std::vector<CellIndex> room_point_cells;    // the free coarse cell of each
+  // The connected region of the world (4-connected pixels where the robot fits) of each room
+  // point: a start and a goal must be joined in the world, not only on the coarse map, where a
+  // gap narrower than the robot can still be a free cell.
+  std::vector<int> room_point_region;
   std::vector<int> component;                 // free-space component of each coarse cell, -1 if none
   double odom_yaw_drift_sigma_rad = 0.0087;  // per pivot (0.5 degrees), odometry's own error
   double odom_distance_sigma_fraction = 0.02;  // odometry's distance error, fraction of the distance
   int budget = 0;                            // 0: max(500, 4 x shortest path + 200)
   std::optional<CellIndex> fixed_goal;
+  std::vector<int> fixed_goal_regions;  // the world regions with room inside the fixed goal cell
 };
 
 struct TrialFrame {  // what --render draws

@@ -1,0 +1,16 @@
+#pragma once
+// One trial step by step as CSV, for when a picture is not enough: what the robot believed, what
+// it did, and where it really was.
+
+#include <filesystem>
+#include <vector>
+
+#include "tools/cmn-sim/trial.hpp"
+
+namespace cmn::sim {
+
+// Columns: step, true_row, true_col, true_heading, mode, action, est_row, est_col, est_heading,
+// confidence, measured, wall_ahead. Throws MapIoError when the file cannot be written.
+void write_trace(const std::filesystem::path& csv, const Scenario& sc, const std::vector<TrialFrame>& frames);
+
+}  // namespace cmn::sim
