@@ -89,6 +89,7 @@ void DiscreteNavigator::set_goal(CellIndex goal) {
                                 ") is not a free cell of the map");
   }
   goal_ = goal;
+  belief_planner_stale_ = true;
 }
 
 void DiscreteNavigator::relocalize() {
@@ -170,6 +171,7 @@ void DiscreteNavigator::remember_blocked(CellIndex c) {
   plan_map_.set(c, Cell::kOccupied);
   blocked_.push_back({c, params_.blocked_memory_steps});
   astar_ = AStar(plan_map_);
+  belief_planner_stale_ = true;
 }
 
 void DiscreteNavigator::age_blocked() {
@@ -180,11 +182,28 @@ void DiscreteNavigator::age_blocked() {
   plan_map_ = map_;
   for (const auto& b : blocked_) plan_map_.set(b.cell, Cell::kOccupied);
   astar_ = AStar(plan_map_);
+  belief_planner_stale_ = true;
 }
 
 Action DiscreteNavigator::explore_action(bool wall) {
   if (wall || last_forward_blocked_) return turn_toward_open_side();
   return Action::kForward;
+}
+
+Action DiscreteNavigator::belief_plan_action(const Hypothesis& est, bool wall) {
+  if (belief_planner_stale_) {
+    belief_planner_.set_goal(plan_map_, goal_);
+    belief_planner_stale_ = false;
+  }
+  Action a = BeliefActionPlanner::choose(belief_planner_.evaluate(filter_), true, last_turn_);
+  if (a == Action::kForward && (wall || last_forward_blocked_)) {
+    // As below: the way the belief says to go is blocked in the world.
+    remember_blocked(cmn::step(est.cell, est.heading));
+    belief_planner_.set_goal(plan_map_, goal_);
+    belief_planner_stale_ = false;
+    a = BeliefActionPlanner::choose(belief_planner_.evaluate(filter_), false, last_turn_);
+  }
+  return a;
 }
 
 Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode& mode) {
@@ -194,7 +213,9 @@ Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode&
   }
   mode = NavMode::kPlanning;
   Action a = action_toward(est.heading, path_[0], path_[1]);
-  if (a == Action::kForward && (wall || last_forward_blocked_)) {
+  if (params_.policy.belief_planning) {
+    a = belief_plan_action(est, wall);
+  } else if (a == Action::kForward && (wall || last_forward_blocked_)) {
     // The map says the way is free and the scan says it is not: plan around it for a while,
     // or the planner would point straight back at it after the turn.
     remember_blocked(path_[1]);
@@ -210,7 +231,8 @@ Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode&
 Decision DiscreteNavigator::step(const Scan& scan) {
   Decision d;
   scan_to_local_occupancy(scan, params_.rays, grid_);
-  d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction) || !forward_clear(scan);
+  d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction, params_.filter.patch_cells) ||
+                 !forward_clear(scan);
   age_blocked();
   if (since_measure_m_ >= params_.measure_after_m) {
     filter_.measure(grid_);

@@ -15,6 +15,7 @@
 
 #include "daemon/planning/actions.hpp"
 #include "daemon/planning/astar.hpp"
+#include "daemon/planning/belief_action.hpp"
 #include "estimators/discrete_bayes_filter.hpp"
 #include "estimators/local_occupancy.hpp"
 #include "estimators/scan.hpp"
@@ -44,6 +45,9 @@ struct PolicyParams {
   int max_consecutive_turns = 3;
   // The estimate changes only when a new cell beats it by this factor (hysteresis).
   double estimate_switch_ratio = 1.5;
+  // Choose the action that is best on average over the belief (QMDP, daemon/planning/
+  // belief_action.hpp) rather than the first step of the estimate's A* path.
+  bool belief_planning = true;
   // Arrival must hold on this many measurements from different spots (the robot moves on once
   // between them): one scan that happens to fit the goal area is not enough.
   int arrival_confirmations = 1;
@@ -125,6 +129,7 @@ class DiscreteNavigator {
   double estimate_mass(const Hypothesis& est) const;
   Action explore_action(bool wall);
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
+  Action belief_plan_action(const Hypothesis& est, bool wall);
   Action turn_toward_open_side();
   bool forward_clear(const Scan& scan) const;
   void remember_blocked(CellIndex c);
@@ -140,6 +145,8 @@ class DiscreteNavigator {
   };
   std::vector<Blocked> blocked_;
   AStar astar_;
+  BeliefActionPlanner belief_planner_;
+  bool belief_planner_stale_ = true;  // the goal or the blocked cells changed
   LocalOccupancy grid_;
   CellIndex goal_;
   std::vector<CellIndex> path_;

@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 
 namespace cmn {
 namespace {
@@ -160,12 +162,15 @@ int scan_to_local_occupancy(const Scan& scan, const ScanOccupancyParams& params,
   return used;
 }
 
-double front_occupied_fraction(const LocalOccupancy& grid) {
+double front_occupied_fraction(const LocalOccupancy& grid, int cells) {
+  if (cells < 3 || cells % 2 == 0) {
+    throw std::invalid_argument("front_occupied_fraction: cells must be odd and >= 3, got " + std::to_string(cells));
+  }
   const int n = grid.size_px();
-  const int third = n / 3;
+  const int t = n / cells, h = cells / 2;
   int occupied = 0, total = 0;
-  for (int r = third; r < n - third; ++r) {
-    for (int c = n - third; c < n; ++c) {
+  for (int r = h * t; r < n - h * t; ++r) {
+    for (int c = n - h * t; c < n - (h - 1) * t; ++c) {
       occupied += grid.at(r, c) < 0.5f ? 1 : 0;
       ++total;
     }

@@ -30,14 +30,17 @@ struct ScanOccupancyParams {
 // hot path once `out` exists.
 int scan_to_local_occupancy(const Scan& scan, const ScanOccupancyParams& params, LocalOccupancy& out);
 
-// Fraction of occupied (< 0.5) pixels in the front-centre ninth of the grid: with t = size / 3
-// (rounded down), rows [t, size - t) and cols [size - t, size). For 128 px at 0.01 m/px that is
-// 0.22 .. 0.64 m ahead and 0.22 m either side.
-double front_occupied_fraction(const LocalOccupancy& grid);
+// Fraction of occupied (< 0.5) pixels in the block of the cell just ahead, for a grid that spans
+// `cells` x `cells` cells (odd, >= 3): with t = size / cells and h = cells / 2 (rounded down),
+// rows [h t, size - h t) and cols [size - h t, size - (h - 1) t). For 3 cells that is the
+// front-centre ninth; for 128 px at 0.01 m/px, 0.22 .. 0.64 m ahead and 0.22 m either side.
+// Throws std::invalid_argument for an even or smaller `cells`.
+double front_occupied_fraction(const LocalOccupancy& grid, int cells = 3);
 
-// "A wall is ahead": the front-centre ninth more than `occupied_fraction` occupied (thesis 0.25).
-inline bool wall_ahead(const LocalOccupancy& grid, double occupied_fraction = 0.25) {
-  return front_occupied_fraction(grid) > occupied_fraction;
+// "A wall is ahead": the cell ahead more than `occupied_fraction` occupied (thesis 0.25, with the
+// grid spanning 3 cells: the front-centre ninth).
+inline bool wall_ahead(const LocalOccupancy& grid, double occupied_fraction = 0.25, int cells = 3) {
+  return front_occupied_fraction(grid, cells) > occupied_fraction;
 }
 
 }  // namespace cmn

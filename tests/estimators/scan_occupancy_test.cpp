@@ -183,5 +183,19 @@ TEST(ScanOccupancy, WallAheadThresholds) {
   EXPECT_FALSE(wall_ahead(g, 1.0));
 }
 
+TEST(ScanOccupancy, WallAheadLooksAtTheCellAheadOfAWiderGrid) {
+  // 128 px spanning 5 cells: the cell ahead is cols [78, 103), 0.14 .. 0.39 m. A wall 0.5 m ahead
+  // is in the front ninth of the 3-cell view (0.22 .. 0.64 m) but beyond the next of 5 cells.
+  LocalOccupancy g;
+  scan_to_local_occupancy(full_circle_scan(720, [](double a) { return wall_ahead_at(0.5, a); }), {}, g);
+  EXPECT_TRUE(wall_ahead(g, 0.25, 3));
+  EXPECT_FALSE(wall_ahead(g, 0.25, 5));
+  scan_to_local_occupancy(full_circle_scan(720, [](double a) { return wall_ahead_at(0.2, a); }), {}, g);
+  EXPECT_TRUE(wall_ahead(g, 0.25, 5));
+  EXPECT_NEAR(front_occupied_fraction(g, 5), (103.0 - 84.0) / 25.0, 0.05);
+  EXPECT_THROW(front_occupied_fraction(g, 4), std::invalid_argument);
+  EXPECT_THROW(front_occupied_fraction(g, 1), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace cmn

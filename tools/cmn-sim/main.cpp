@@ -181,6 +181,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["explore_below_p"] = sc.nav.policy.explore_below_p;
   j["arrive_above_p"] = sc.nav.policy.arrive_above_p;
   j["confidence_radius_cells"] = sc.nav.policy.confidence_radius_cells;
+  j["belief_planning"] = sc.nav.policy.belief_planning;
   j["arrival_needs_estimate_on_goal"] = sc.nav.policy.arrival_needs_estimate_on_goal;
   j["step_m"] = sc.nav.step_m;
   j["assumed_cell_m"] = sc.nav.assumed_cell_m;
@@ -248,6 +249,8 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(0, 3))->capture_default_str();
   app.add_flag_callback("--arrive-on-area", [&nav] { nav.policy.arrival_needs_estimate_on_goal = false; },
                         "declare arrival on the goal area's mass alone, the estimate may be a neighbour");
+  app.add_flag_callback("--mode-planning", [&nav] { nav.policy.belief_planning = false; },
+                        "plan for the most probable state alone (A*), not over the whole belief");
   app.add_option("--arrival-confirmations", nav.policy.arrival_confirmations,
                  "measurements from different spots that must agree before arrival")
       ->check(CLI::Range(1, 10))->capture_default_str();
