@@ -223,7 +223,9 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
   }
   res.localized = localized_at(sc, d, sim.pose());
   if (res.localized) res.steps_to_converge = converged_since;
-  res.reached_goal = chebyshev(sc.reg.cell_of(sim.pose().position_m), sg.goal) <= 1;
+  res.final_cell = sc.reg.cell_of(sim.pose().position_m);
+  res.final_estimate = d.estimate.cell;
+  res.reached_goal = chebyshev(res.final_cell, sg.goal) <= 1;
   if (res.success()) {
     const double taken_cells = res.distance_m / sc.cell_size_m;
     res.spl = sg.shortest / std::max<double>(sg.shortest, taken_cells);

@@ -65,6 +65,8 @@ struct TrialResult {
   // Steps at which the robot stood in a cell the coarse map calls occupied (the filter cannot
   // hold it there): a measure of how well the coarse map fits the world.
   int steps_off_map = 0;
+  CellIndex final_cell;      // where the robot really ended
+  CellIndex final_estimate;  // where it believed it was
   double spl = 0.0;
   bool success() const { return reached_goal && declared_arrival; }
 };
