@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "estimators/wall_direction.hpp"
+
 namespace cmn {
 
 namespace {
@@ -20,6 +22,8 @@ void validate(const NavigatorParams& p) {
   if (q.confidence_radius_cells < 0 || q.confidence_radius_cells > 3)
     throw std::invalid_argument("policy confidence_radius_cells must be in 0..3");
   if (q.arrival_confirmations < 1) throw std::invalid_argument("policy arrival_confirmations must be >= 1");
+  if (!(q.heading_trim_max_rad >= 0.0 && q.heading_trim_max_rad < 0.7854))
+    throw std::invalid_argument("policy heading_trim_max_rad must be in [0, pi/4)");
   if (!(q.estimate_switch_ratio >= 1.0)) throw std::invalid_argument("policy estimate_switch_ratio must be >= 1");
   if (!(p.step_m > 0.0)) throw std::invalid_argument("step_m must be > 0");
   if (!(p.assumed_cell_m > 0.0)) throw std::invalid_argument("assumed_cell_m must be > 0");
@@ -234,6 +238,10 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction, params_.filter.patch_cells) ||
                  !forward_clear(scan);
   age_blocked();
+  if (params_.policy.heading_trim_max_rad > 0.0) {
+    const std::optional<double> wall = dominant_wall_direction_rad(scan);
+    if (wall && std::abs(*wall) <= params_.policy.heading_trim_max_rad) d.heading_trim_rad = *wall;
+  }
   if (since_measure_m_ >= params_.measure_after_m) {
     filter_.measure(grid_);
     since_measure_m_ = 0.0;

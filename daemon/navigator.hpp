@@ -48,6 +48,11 @@ struct PolicyParams {
   // Choose the action that is best on average over the belief (QMDP, daemon/planning/
   // belief_action.hpp) rather than the first step of the estimate's A* path.
   bool belief_planning = true;
+  // Heading trim from the walls: when the scan's dominant wall direction is within this of the
+  // robot's axes, Decision::heading_trim_rad says how far to turn to line up with them (the map is
+  // drawn along the walls, so the walls are the true cardinal frame; odometry's yaw drifts and a
+  // pivot lands a few degrees off). 0 disables.
+  double heading_trim_max_rad = 0.14;  // 8 degrees
   // Arrival must hold on this many measurements from different spots (the robot moves on once
   // between them): one scan that happens to fit the goal area is not enough.
   int arrival_confirmations = 1;
@@ -104,6 +109,9 @@ struct Decision {
   double confidence = 0.0;        // mass around the estimate (PolicyParams::confidence_radius_cells)
   bool measured = false;          // this iteration's scan was applied to the filter
   bool wall_ahead = false;         // the forward corridor is not clear
+  // Turn by this much (counter-clockwise) before the action to line up with the walls; 0 when
+  // the walls do not say (PolicyParams::heading_trim_max_rad).
+  double heading_trim_rad = 0.0;
 };
 
 class DiscreteNavigator {

@@ -356,7 +356,8 @@ MoveResult WorldSim::forward(double distance_m) {
 
 void WorldSim::pivot(double angle_rad) {
   if (!std::isfinite(angle_rad)) return;
-  const double noise = params_.noise.pivot_sigma_rad * normal_(rng_);
+  const double noise =
+      params_.noise.pivot_sigma_rad * std::abs(angle_rad) / (std::numbers::pi / 2.0) * normal_(rng_);
   pose_.yaw_rad = wrap_angle_rad(pose_.yaw_rad + angle_rad + noise);
 }
 

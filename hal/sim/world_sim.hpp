@@ -33,7 +33,9 @@ struct LidarParams {
 
 struct ActionNoiseParams {
   double forward_fraction_sigma = 0.05;  // >= 0, forward distance error, fraction of the commanded one
-  double pivot_sigma_rad = 0.0523599;    // >= 0, added to every pivot (3 degrees)
+  // >= 0, the error of a quarter-turn pivot (3 degrees); a pivot by angle a has sigma
+  // pivot_sigma_rad * |a| / (pi / 2), so the small heading trims of a heading-hold loop stay small.
+  double pivot_sigma_rad = 0.0523599;
   // >= 0, slow heading drift while driving: a random walk, so the drift after driving d metres
   // has sigma = yaw_drift_sigma_rad_per_m * sqrt(d / 1 m); the value is the sigma after 1 m.
   double yaw_drift_sigma_rad_per_m = 0.01;
@@ -92,8 +94,9 @@ class WorldSim {
   // stops up to 1 cm short of contact. From a pose that does not fit it does not move
   // (collided = true). A non-finite distance does nothing.
   MoveResult forward(double distance_m);
-  // Turn in place by `angle_rad` + N(0, pivot_sigma_rad) (counter-clockwise positive). A disc
-  // turning in place never collides. A non-finite angle does nothing.
+  // Turn in place by `angle_rad` + N(0, pivot_sigma_rad * |angle_rad| / (pi / 2))
+  // (counter-clockwise positive). A disc turning in place never collides. A non-finite angle
+  // does nothing.
   void pivot(double angle_rad);
 
   // A pose drawn uniformly from the region where the robot fits, with a uniform yaw in

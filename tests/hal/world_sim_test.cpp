@@ -307,6 +307,27 @@ TEST(WorldSim, PivotNoiseHasZeroMeanAndTheGivenSigma) {
   EXPECT_EQ(sim.pose().x(), 2.0);  // a pivot does not move the centre
 }
 
+TEST(WorldSim, PivotNoiseScalesWithTheAngle) {
+  SimParams p = noise_free();
+  p.noise.pivot_sigma_rad = 0.05;
+  WorldSim sim(room(), p, 12);
+  constexpr int kDraws = 4000;
+  for (const double angle : {kPi, kPi / 8.0, -kPi / 8.0}) {
+    double sum2 = 0.0;
+    for (int k = 0; k < kDraws; ++k) {
+      sim.set_pose(Pose2(2.0, 1.5, 0.0));
+      sim.pivot(angle);
+      const double e = wrap_angle_rad(sim.pose().yaw_rad - angle);
+      sum2 += e * e;
+    }
+    const double expected = 0.05 * std::abs(angle) / (kPi / 2.0);
+    EXPECT_NEAR(std::sqrt(sum2 / kDraws), expected, 0.05 * expected) << angle;
+  }
+  sim.set_pose(Pose2(2.0, 1.5, 0.3));
+  sim.pivot(0.0);
+  EXPECT_NEAR(sim.pose().yaw_rad, 0.3, 1e-15);  // no turn, no error
+}
+
 TEST(WorldSim, NoisyForwardStatistics) {
   SimParams p = noise_free();
   p.noise.forward_fraction_sigma = 0.05;

@@ -43,6 +43,7 @@ struct Options {
   double pivot_noise_deg = 3.0;
   double odom_drift_deg = 0.5;
   double odom_distance_noise = 0.02;
+  double heading_trim_max_deg = 8.0;
   bool quiet = false;
   bool scale_hint = false;
   std::string markdown;  // print a markdown table row labelled with this name
@@ -182,6 +183,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["arrive_above_p"] = sc.nav.policy.arrive_above_p;
   j["confidence_radius_cells"] = sc.nav.policy.confidence_radius_cells;
   j["belief_planning"] = sc.nav.policy.belief_planning;
+  j["heading_trim_max_deg"] = o.heading_trim_max_deg;
   j["arrival_needs_estimate_on_goal"] = sc.nav.policy.arrival_needs_estimate_on_goal;
   j["step_m"] = sc.nav.step_m;
   j["assumed_cell_m"] = sc.nav.assumed_cell_m;
@@ -251,6 +253,9 @@ int run(int argc, char** argv) {
                         "declare arrival on the goal area's mass alone, the estimate may be a neighbour");
   app.add_flag_callback("--mode-planning", [&nav] { nav.policy.belief_planning = false; },
                         "plan for the most probable state alone (A*), not over the whole belief");
+  app.add_option("--heading-trim-max-deg", o.heading_trim_max_deg,
+                 "line the heading up with the walls when they are within this many degrees (0: never)")
+      ->check(CLI::Range(0.0, 44.0))->capture_default_str();
   app.add_option("--arrival-confirmations", nav.policy.arrival_confirmations,
                  "measurements from different spots that must agree before arrival")
       ->check(CLI::Range(1, 10))->capture_default_str();
@@ -281,6 +286,7 @@ int run(int argc, char** argv) {
     throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
   sim.noise.pivot_sigma_rad = o.pivot_noise_deg * std::numbers::pi / 180.0;
   nav.robot_radius_m = sim.robot_radius_m;  // the robot knows its own footprint
+  nav.policy.heading_trim_max_rad = o.heading_trim_max_deg * std::numbers::pi / 180.0;
 
   const Scenario sc = load_scenario(o, sim, nav);
   std::cerr << "cmn-sim: " << o.world.filename().string() << ": coarse map " << sc.coarse.rows() << "x"

@@ -74,8 +74,15 @@ void align_with_walls(WorldSim& sim, Scan& scan, HeadingKeeper& keeper) {
   keeper.target_yaw_rad = sim.pose().yaw_rad;  // odometry frame reset: this is "east"
 }
 
-MoveResult execute(const Scenario& sc, WorldSim& sim, HeadingKeeper& keeper, Action a,
+MoveResult execute(const Scenario& sc, WorldSim& sim, HeadingKeeper& keeper, const Decision& d,
                    std::mt19937_64& rng) {
+  const Action a = d.action;
+  if (d.heading_trim_rad != 0.0) {
+    // The walls say where the cardinal frame is: from here on the odometry yaw at which the
+    // robot lines up with them is the target, and the robot turns onto it now.
+    keeper.target_yaw_rad = sim.pose().yaw_rad + keeper.odom_error_rad + d.heading_trim_rad;
+    sim.pivot(d.heading_trim_rad);
+  }
   if (a == Action::kForward) return sim.forward(sc.nav.step_m);
   keeper.target_yaw_rad += a == Action::kTurnLeft ? std::numbers::pi / 2 : -std::numbers::pi / 2;
   keeper.odom_error_rad += std::normal_distribution<double>(0.0, sc.odom_yaw_drift_sigma_rad)(rng);
@@ -212,7 +219,7 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
       break;
     }
     if (step >= res.budget) break;
-    const MoveResult m = execute(sc, sim, keeper, d.action, rng);
+    const MoveResult m = execute(sc, sim, keeper, d, rng);
     // The robot knows how far it went from its odometry, which has its own error.
     const double odometry_m =
         m.distance_m * (1.0 + std::normal_distribution<double>(0.0, sc.odom_distance_sigma_fraction)(rng));
