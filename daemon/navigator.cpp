@@ -225,11 +225,17 @@ Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode&
     remember_blocked(path_[1]);
     return turn_toward_open_side();
   }
-  // Turning in place between symmetric hypotheses gains nothing: move to see something new.
-  if (a != Action::kForward && consecutive_turns_ >= params_.policy.max_consecutive_turns && !wall &&
-      !last_forward_blocked_)
-    return Action::kForward;
   return a;
+}
+
+// Turning in place gains nothing (a scan from the same spot says nothing new): after a few turns
+// in a row, drive on if the way is clear, else keep turning the same way until it is. Turning
+// back and forth between two blocked headings (symmetric hypotheses, or a goal behind an obstacle
+// the map does not show) would go on forever.
+Action DiscreteNavigator::break_turn_loop(Action a, bool wall) const {
+  if (a == Action::kForward || consecutive_turns_ < params_.policy.max_consecutive_turns) return a;
+  if (!wall && !last_forward_blocked_) return Action::kForward;
+  return turn_action(last_turn_);
 }
 
 Decision DiscreteNavigator::step(const Scan& scan) {
@@ -270,12 +276,10 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   if (d.confidence < params_.policy.explore_below_p) {
     d.mode = NavMode::kExploring;
     d.action = explore_action(d.wall_ahead);
-    if (d.action != Action::kForward && consecutive_turns_ >= params_.policy.max_consecutive_turns &&
-        !d.wall_ahead && !last_forward_blocked_)
-      d.action = Action::kForward;
   } else {
     d.action = plan_action(d.estimate, d.wall_ahead, d.mode);
   }
+  d.action = break_turn_loop(d.action, d.wall_ahead);
   return d;
 }
 

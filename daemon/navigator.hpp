@@ -138,6 +138,7 @@ class DiscreteNavigator {
   Action explore_action(bool wall);
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
   Action belief_plan_action(const Hypothesis& est, bool wall);
+  Action break_turn_loop(Action a, bool wall) const;
   Action turn_toward_open_side();
   bool forward_clear(const Scan& scan) const;
   void remember_blocked(CellIndex c);
