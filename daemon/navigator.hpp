@@ -25,10 +25,12 @@ namespace cmn {
 
 struct PolicyParams {
   // Below this mass of the estimate's cell (all headings) the robot explores; the planner takes
-  // over above it. The thesis used 0.005 to explore and 0.7 to trust; planning from a weak
-  // estimate leads the robot away from where it could learn more (cmn-sim, aws_small_house and
-  // brsu_c069_lab, 40 trials: 0.3 -> 0.6 raised success from 30% to 50% and 25% to 22-25%).
-  double explore_below_p = 0.6;
+  // over above it. The thesis used 0.005 to explore and 0.7 to trust. Planning from a weak
+  // estimate leads the robot away from where it could learn more, but exploring whenever the
+  // mass spreads along a long corridor drives it to the corridor's end (docs/accuracy.md §5:
+  // with the belief-weighted planner and sub-cells, 0.3 beats 0.6 on nav2_warehouse and
+  // mit_building31 and ties elsewhere; 0 and 0.1 are far worse).
+  double explore_below_p = 0.3;
   // The estimate's mass is summed over the cells within this many cells of it (Chebyshev), in
   // the estimate's heading layer: along a corridor the belief spreads over neighbouring cells,
   // and planning from any of them leads the same way.
@@ -58,24 +60,33 @@ struct PolicyParams {
   int arrival_confirmations = 1;
 };
 
-// The filter's defaults, tuned for LiDAR local occupancy: a sharper likelihood (gamma 4, the
-// prototype's finding) than the thesis's 1.
+// The filter's defaults, tuned for LiDAR local occupancy (each measured with cmn-sim,
+// docs/accuracy.md §5): a sharper likelihood (gamma 4, the prototype's finding) than the
+// thesis's 1; a 5 x 5 patch, which sees more of the scan than the thesis's 3 x 3; and 3 x 3
+// sub-cell states per cell, so the position inside a cell follows odometry instead of being
+// forgotten at every step.
 inline DbfParams navigator_filter_defaults() {
   DbfParams p;
   p.gamma = 4.0;
+  p.patch_cells = 5;
+  p.subcells = 3;
   return p;
 }
 
+// The thesis's cell: a 1.28 m local grid over 3 cells.
+inline constexpr double kDefaultCellM = 1.28 / 3.0;
+
 struct NavigatorParams {
   DbfParams filter = navigator_filter_defaults();
-  LocalOccupancyParams grid;
+  // The local grid spans the filter's patch of cells of kDefaultCellM: 128 px, 2.13 m.
+  LocalOccupancyParams grid{128, 5 * kDefaultCellM / 128};
   ScanOccupancyParams rays;
   PolicyParams policy;
   // How far one forward action drives, metres. The scale of the map is unknown; CMN assumes the
-  // local grid spans three cells, so one cell is grid side / 3 (0.427 m by default).
-  double step_m = 1.28 / 3.0;
+  // local grid spans the patch, so one cell is grid side / patch cells (0.427 m by default).
+  double step_m = kDefaultCellM;
   // A forward action moves the belief by travelled / assumed cell size cells.
-  double assumed_cell_m = 1.28 / 3.0;
+  double assumed_cell_m = kDefaultCellM;
   // The odometry's distance error, sigma as a fraction of the distance, for the prediction.
   double odometry_sigma_fraction = 0.03;
   // A scan from the same spot after a pivot is the same evidence counted again: measure only

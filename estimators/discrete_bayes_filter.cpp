@@ -160,6 +160,7 @@ DiscreteBayesFilter::DiscreteBayesFilter(const CoarseMap& map, const DbfParams& 
       cols_(map.cols()),
       known_(known) {
   validate(params, known);
+  if (params.gamma == std::floor(params.gamma) && params.gamma <= 64.0) integer_gamma_ = static_cast<int>(params.gamma);
   const int s = params_.subcells;
   frows_ = rows_ * s;
   fcols_ = cols_ * s;
@@ -326,7 +327,16 @@ void DiscreteBayesFilter::block_errors(const BlockSums& sums, int count, BlockEr
 
 double DiscreteBayesFilter::likelihood_of_error(double sse, double pixels) const {
   const double agreement = std::clamp(1.0 - sse / pixels, 0.0, 1.0);
-  return std::max(params_.likelihood_floor, std::pow(agreement, params_.gamma));
+  if (integer_gamma_ == 0) return std::max(params_.likelihood_floor, std::pow(agreement, params_.gamma));
+  // A whole exponent by squaring: equal to pow to a few ulps, and pow was half of the sub-cell
+  // measurement's time (perf, cmn-sim on mit_building31).
+  double result = 1.0;
+  double base = agreement;
+  for (int e = integer_gamma_; e > 0; e >>= 1) {
+    if (e & 1) result *= base;
+    base *= base;
+  }
+  return std::max(params_.likelihood_floor, result);
 }
 
 // 3x3 patches have 512 codes: score each once, then a lookup per cell.
@@ -461,10 +471,25 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs) {
                            subcell_shift_px(qc, s, n, k), sums);
         BlockErrors err;
         block_errors(sums, w * w, err);
+        // Per window row, the summed deltas of every w-bit row code; a cell then costs w lookups.
+        const std::uint64_t row_mask = (std::uint64_t{1} << w) - 1;
+        for (int jr = 0; jr < w; ++jr) {
+          double* t = row_table_.data() + static_cast<std::size_t>(jr) * kRowCodes;
+          t[0] = 0.0;
+          for (unsigned code = 1; code <= row_mask; ++code) {
+            const unsigned low = code & (0u - code);
+            t[code] = t[code ^ low] + err.free_minus_occupied[static_cast<std::size_t>(jr * w + std::countr_zero(low))];
+          }
+        }
         for (int r = 0; r < rows_; ++r) {
           double* out = lik + static_cast<std::size_t>(r * s + qr) * fcols_ + qc;
           const std::uint64_t* codes = code_.data() + static_cast<std::size_t>(r) * cols_;
-          for (int c = 0; c < cols_; ++c) out[c * s] = wide_patch_likelihood(err, codes[c], pixels);
+          for (int c = 0; c < cols_; ++c) {
+            double sse = err.base;
+            for (int jr = 0; jr < w; ++jr)
+              sse += row_table_[static_cast<std::size_t>(jr) * kRowCodes + ((codes[c] >> (jr * w)) & row_mask)];
+            out[c * s] = likelihood_of_error(sse, pixels);
+          }
         }
       }
     }

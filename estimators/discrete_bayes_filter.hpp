@@ -142,6 +142,7 @@ class DiscreteBayesFilter {
   static constexpr int kMaxBlocks = 49;         // up to a 7x7 neighbourhood, block b = w * row + col
   static constexpr int kMaxMoveStates = 255;    // longest move in fine states of one action
   static constexpr int kPatchCodes = 1 << 9;    // 3x3 patch codes: bit b set = block b free
+  static constexpr std::size_t kRowCodes = 1 << 7;  // codes of one row of a window up to 7 wide
 
   // Per rotation of O, the sums over each of its k x k blocks.
   struct BlockSums {
@@ -183,6 +184,7 @@ class DiscreteBayesFilter {
   int layers_ = 0;
   int rows_ = 0;
   int cols_ = 0;
+  int integer_gamma_ = 0;  // gamma when it is a whole number up to 64 (computed by squaring), else 0
   int frows_ = 0;  // fine states: rows_ * subcells
   int fcols_ = 0;
   Heading known_ = Heading::kEast;
@@ -206,6 +208,7 @@ class DiscreteBayesFilter {
   std::array<CodeTable, kMaxLayers> code_table_{};  // per layer: likelihood of each patch code
   std::vector<double> integral1_, integral2_;    // (n + 1)² prefix sums of o and o², sub-cells only
   std::array<double, kMaxMoveStates + 1> move_p_{};  // predict_travel: P(move m states)
+  std::array<double, 7 * kRowCodes> row_table_{};    // measure_subcells: per window row and row code
 };
 
 }  // namespace cmn

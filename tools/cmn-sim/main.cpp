@@ -268,7 +268,8 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(1, 4))->capture_default_str();
   app.add_option("--odometry-sigma", nav.odometry_sigma_fraction, "distance error the filter assumes, fraction")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  app.add_option("--grid-m-per-px", nav.grid.m_per_px, "local occupancy resolution (grid side = 128 px x this)")
+  auto* grid_res = app.add_option("--grid-m-per-px", nav.grid.m_per_px,
+                                  "local occupancy resolution (grid side = 128 px x this; default: the patch of assumed cells)")
       ->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--ray-width", nav.rays.ray_width_px, "LiDAR rays drawn this many px wide")->check(CLI::Range(1, 15))->capture_default_str();
   app.add_option("--uniform-mix", nav.uniform_mix, "belief mixed with uniform per iteration")->check(CLI::Range(0.0, 0.5))->capture_default_str();
@@ -286,6 +287,7 @@ int run(int argc, char** argv) {
     throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
   sim.noise.pivot_sigma_rad = o.pivot_noise_deg * std::numbers::pi / 180.0;
   nav.robot_radius_m = sim.robot_radius_m;  // the robot knows its own footprint
+  if (grid_res->count() == 0) nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;
   nav.policy.heading_trim_max_rad = o.heading_trim_max_deg * std::numbers::pi / 180.0;
 
   const Scenario sc = load_scenario(o, sim, nav);
