@@ -89,6 +89,52 @@ TEST(Navigator, NeverTurnsInPlaceForever) {
   EXPECT_LE(worst, p.policy.max_consecutive_turns);
 }
 
+TEST(Navigator, KeepsTurningTheSameWayWhenEveryWayItTriesIsBlocked) {
+  // Walls close ahead whichever way the robot faces (a return 0.3 m away every degree): after
+  // max_consecutive_turns it must not alternate left and right, which would never find a way out.
+  std::vector<std::pair<double, double>> ring;
+  for (int i = 0; i < 360; ++i) ring.emplace_back(i * std::numbers::pi / 180.0, 0.3);
+  NavigatorParams p;
+  DiscreteNavigator nav(kRoom, p, {1, 1});
+  std::vector<Action> actions;
+  for (int i = 0; i < 12; ++i) {
+    const Decision d = nav.step(scan_with_returns(ring));
+    EXPECT_TRUE(d.wall_ahead);
+    ASSERT_NE(d.action, Action::kForward);
+    actions.push_back(d.action);
+    nav.executed(d.action, 0.0, false);
+  }
+  for (std::size_t i = static_cast<std::size_t>(p.policy.max_consecutive_turns) + 1; i < actions.size(); ++i)
+    EXPECT_EQ(actions[i], actions[i - 1]) << "turn " << i;
+}
+
+// A rectangular room's walls seen from its middle, turned by `yaw_rad` in the robot frame.
+Scan room_scan(double yaw_rad) {
+  Scan s;
+  for (int i = 0; i < 360; ++i) {
+    const double a = i * std::numbers::pi / 180.0, w = a + yaw_rad;
+    const double r = std::min(1.5 / std::max(1e-9, std::abs(std::cos(w))), 1.0 / std::max(1e-9, std::abs(std::sin(w))));
+    s.angles_rad.push_back(static_cast<float>(a));
+    s.ranges_m.push_back(static_cast<float>(r));
+  }
+  return s;
+}
+
+TEST(Navigator, ReportsTheHeadingTrimThatLinesItUpWithTheWalls) {
+  NavigatorParams p;
+  DiscreteNavigator nav(kRoom, p, {1, 1});
+  // The walls appear turned 4 degrees clockwise: the robot is 4 degrees counter-clockwise of them
+  // and should turn back by 4 degrees.
+  const double four = 4.0 * std::numbers::pi / 180.0;
+  EXPECT_NEAR(nav.step(room_scan(four)).heading_trim_rad, -four, 0.5 * std::numbers::pi / 180.0);
+  EXPECT_NEAR(nav.step(room_scan(-four)).heading_trim_rad, four, 0.5 * std::numbers::pi / 180.0);
+  // 20 degrees off is not a drift of a cardinal heading: no trim.
+  EXPECT_EQ(nav.step(room_scan(20.0 * std::numbers::pi / 180.0)).heading_trim_rad, 0.0);
+  p.policy.heading_trim_max_rad = 0.0;  // disabled
+  DiscreteNavigator off(kRoom, p, {1, 1});
+  EXPECT_EQ(off.step(room_scan(four)).heading_trim_rad, 0.0);
+}
+
 TEST(Navigator, BadParametersAndGoalsAreRejected) {
   EXPECT_THROW(DiscreteNavigator(kRoom, NavigatorParams{}, {0, 0}), std::invalid_argument);   // a wall
   EXPECT_THROW(DiscreteNavigator(kRoom, NavigatorParams{}, {3, 4}), std::invalid_argument);   // a table
@@ -101,6 +147,15 @@ TEST(Navigator, BadParametersAndGoalsAreRejected) {
   EXPECT_THROW(DiscreteNavigator(kRoom, p, {1, 1}), std::invalid_argument);
   p = NavigatorParams{};
   p.robot_radius_m = -1.0;
+  EXPECT_THROW(DiscreteNavigator(kRoom, p, {1, 1}), std::invalid_argument);
+  p = NavigatorParams{};
+  p.policy.heading_trim_max_rad = 1.0;
+  EXPECT_THROW(DiscreteNavigator(kRoom, p, {1, 1}), std::invalid_argument);
+  p = NavigatorParams{};
+  p.policy.confidence_radius_cells = -1;
+  EXPECT_THROW(DiscreteNavigator(kRoom, p, {1, 1}), std::invalid_argument);
+  p = NavigatorParams{};
+  p.odometry_sigma_fraction = -0.1;
   EXPECT_THROW(DiscreteNavigator(kRoom, p, {1, 1}), std::invalid_argument);
 }
 

@@ -86,6 +86,65 @@ TEST_F(CmnSimCli, RegistrationFromCmnMapDeriveWorks) {
   EXPECT_TRUE(fs::exists(tmp_ / "trial.png"));
 }
 
+TEST_F(CmnSimCli, TraceHasOneRowPerStepAndTheJsonTheFinalCells) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 3 --budget 30 --quiet --json " +
+                                 (tmp_ / "t.json").string() + " --trace " + (tmp_ / "t.csv").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream csv(slurp(tmp_ / "t.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "step,true_row,true_col,true_heading,mode,action,est_row,est_col,est_heading,confidence,measured,wall_ahead");
+  int rows = 0;
+  std::string last;
+  while (std::getline(csv, line)) {
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 11) << line;
+    EXPECT_EQ(line.substr(0, line.find(',')), std::to_string(rows)) << "steps are numbered from 0";
+    last = line;
+    ++rows;
+  }
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "t.json"));
+  const auto& t = j["trials"][0];
+  EXPECT_EQ(rows, t["steps"].get<int>() + 1);  // one row per decision, the last one included
+  ASSERT_EQ(t["final_cell"].size(), 2u);
+  // The last row's true cell is the trial's final cell.
+  std::istringstream fields(last);
+  std::string step, row, col;
+  std::getline(fields, step, ',');
+  std::getline(fields, row, ',');
+  std::getline(fields, col, ',');
+  EXPECT_EQ(std::stoi(row), t["final_cell"][0].get<int>());
+  EXPECT_EQ(std::stoi(col), t["final_cell"][1].get<int>());
+}
+
+TEST_F(CmnSimCli, StartAndGoalAreJoinedInTheWorldNotOnlyOnTheCoarseMap) {
+  // Two rooms, 2 x 2 m each, 5 cm/px, split by a one-pixel wall with a 0.2 m gap: too narrow for
+  // the 0.36 m robot. With cells free up to 90% occupied the coarse map joins the rooms anyway.
+  const int w = 80, h = 40;
+  std::string pgm = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      const bool border = r == 0 || c == 0 || r == h - 1 || c == w - 1;
+      const bool wall = c == 40 && !(r >= 18 && r < 22);
+      pgm.push_back(static_cast<char>(border || wall ? 0 : 254));
+    }
+  std::ofstream(tmp_ / "rooms.pgm", std::ios::binary) << pgm;
+  std::ofstream(tmp_ / "rooms.yaml") << "image: rooms.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
+                                         "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  const Result r = run(kSim, "--world " + (tmp_ / "rooms.yaml").string() +
+                                 " --cell-size-m 0.4 --occupied-fraction 0.9 --trials 20 --budget 5 --quiet --json " +
+                                 (tmp_ / "r.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "r.json"));
+  int left = 0, right = 0;
+  for (const auto& t : j["trials"]) {
+    const bool start_left = t["start"][1].get<int>() <= 4, goal_left = t["goal"][1].get<int>() <= 4;
+    EXPECT_EQ(start_left, goal_left) << t.dump();
+    (start_left ? left : right) += 1;
+  }
+  EXPECT_GT(left, 0);  // both rooms are used, each for its own pairs
+  EXPECT_GT(right, 0);
+}
+
 TEST_F(CmnSimCli, BadInputIsOneLineAndExitTwo) {
   expect_bad_input(run(kSim, "--trials 3"), "--world");
   expect_bad_input(run(kSim, "--world " + kHouse.string()), "--registration");
