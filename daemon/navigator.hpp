@@ -61,13 +61,13 @@ struct PolicyParams {
 };
 
 // The filter's defaults, tuned for LiDAR local occupancy (each measured with cmn-sim,
-// docs/accuracy.md §5): a sharper likelihood (gamma 4, the prototype's finding) than the
-// thesis's 1; a 5 x 5 patch, which sees more of the scan than the thesis's 3 x 3; and 3 x 3
+// docs/accuracy.md §5): a sharper likelihood (gamma 3; the prototype found 4 better than the
+// thesis's 1, and with sub-cells 3 makes fewer false arrivals than 4); a 5 x 5 patch, which sees more of the scan than the thesis's 3 x 3; and 3 x 3
 // sub-cell states per cell, so the position inside a cell follows odometry instead of being
 // forgotten at every step.
 inline DbfParams navigator_filter_defaults() {
   DbfParams p;
-  p.gamma = 4.0;
+  p.gamma = 3.0;
   p.patch_cells = 5;
   p.subcells = 3;
   return p;

@@ -88,5 +88,28 @@ BENCHMARK(BM_DiscreteBayesFilterNaiveIteration)
     ->ArgsProduct({{32, 128}, {4, 1}})
     ->Unit(benchmark::kMillisecond);
 
+// The navigator's filter: 5x5 patch and 3x3 sub-cells per cell (9x the states of the thesis's
+// filter), measure + a travel of 1.02 cells with 3% noise. Args: map side in cells, 4 layers.
+void BM_SubcellFilterIteration(benchmark::State& state) {
+  const int side = static_cast<int>(state.range(0));
+  DbfParams params;
+  params.gamma = 4.0;
+  params.patch_cells = 5;
+  params.subcells = 3;
+  DiscreteBayesFilter filter(dbf_bench_map(side), params);
+  const LocalOccupancy obs = dbf_bench_obs();
+  filter.measure(obs);  // sizes the prefix-sum buffers
+
+  const std::size_t before = testing::allocations_on_this_thread();
+  for (auto _ : state) {
+    filter.measure(obs);
+    filter.predict_travel(1.02, 0.03);
+    benchmark::DoNotOptimize(filter.belief(0).data());
+  }
+  set_counters(state, side, 4, testing::allocations_on_this_thread() - before);
+  state.counters["states"] = static_cast<double>(side) * side * 4 * 9;
+}
+BENCHMARK(BM_SubcellFilterIteration)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 }  // namespace cmn
