@@ -62,6 +62,25 @@ inline void naive_upscale_patch(const CoarseMap& map, CellIndex cell, NaiveImage
     }
 }
 
+// The likelihood from per-block squared errors of an n x n comparison: a block whose map cell is
+// occupied has its error replaced by the saturated one, area * max(0, 1 - occupied fraction /
+// saturation); then (1 - MSE)^gamma with the floor.
+inline double naive_likelihood_of_blocks(std::vector<double> block_sse, const std::vector<double>& block_area,
+                                         const std::vector<bool>& block_occupied, int n,
+                                         const DbfParams& params) {
+  double sse = 0.0;
+  for (std::size_t b = 0; b < block_sse.size(); ++b) {
+    if (block_occupied[b] && params.occupied_saturation < 1.0 && block_area[b] > 0.0) {
+      // With u = 0 the squared error is sum o^2, so the occupied fraction is 1 - that / area.
+      const double occupied_fraction = 1.0 - block_sse[b] / block_area[b];
+      block_sse[b] = block_area[b] * std::max(0.0, 1.0 - occupied_fraction / params.occupied_saturation);
+    }
+    sse += block_sse[b];
+  }
+  const double mse = sse / (static_cast<double>(n) * n);
+  return std::max(params.likelihood_floor, std::pow(std::max(0.0, 1.0 - mse), params.gamma));
+}
+
 // Squared error summed per block; a block whose map cell is occupied (patch value 0) has its
 // error replaced by the saturated one: area * max(0, 1 - occupied fraction / saturation).
 inline double naive_cell_likelihood(const NaiveImage& rotated, const NaiveImage& patch,
@@ -77,17 +96,7 @@ inline double naive_cell_likelihood(const NaiveImage& rotated, const NaiveImage&
       block_area[b] += 1.0;
       block_occupied[b] = patch.at(i, j) == 0.0;
     }
-  double sse = 0.0;
-  for (std::size_t b = 0; b < block_sse.size(); ++b) {
-    if (block_occupied[b] && params.occupied_saturation < 1.0 && block_area[b] > 0.0) {
-      // With u = 0 the squared error is sum o^2, so the occupied fraction is 1 - that / area.
-      const double occupied_fraction = 1.0 - block_sse[b] / block_area[b];
-      block_sse[b] = block_area[b] * std::max(0.0, 1.0 - occupied_fraction / params.occupied_saturation);
-    }
-    sse += block_sse[b];
-  }
-  const double mse = sse / static_cast<double>(rotated.px.size());
-  return std::max(params.likelihood_floor, std::pow(std::max(0.0, 1.0 - mse), params.gamma));
+  return naive_likelihood_of_blocks(block_sse, block_area, block_occupied, rotated.n, params);
 }
 
 // The likelihood of every cell (row-major) for one heading.
@@ -206,16 +215,7 @@ inline double naive_subcell_likelihood(const CoarseMap& map, const NaiveImage& r
       block_area[b] += 1.0;
       block_occupied[b] = u == 0.0;
     }
-  double sse = 0.0;
-  for (std::size_t b = 0; b < block_sse.size(); ++b) {
-    if (block_occupied[b] && params.occupied_saturation < 1.0 && block_area[b] > 0.0) {
-      const double occupied_fraction = 1.0 - block_sse[b] / block_area[b];
-      block_sse[b] = block_area[b] * std::max(0.0, 1.0 - occupied_fraction / params.occupied_saturation);
-    }
-    sse += block_sse[b];
-  }
-  const double mse = sse / (static_cast<double>(n) * n);
-  return std::max(params.likelihood_floor, std::pow(std::max(0.0, 1.0 - mse), params.gamma));
+  return naive_likelihood_of_blocks(block_sse, block_area, block_occupied, n, params);
 }
 
 // Every sub-cell state's likelihood for heading h, (rows s) x (cols s) row-major.
