@@ -116,13 +116,16 @@ double DiscreteNavigator::goal_area_mass() const {
   return m;
 }
 
+int DiscreteNavigator::layer_of(Heading h) const {
+  for (int l = 0; l < filter_.layers(); ++l)
+    if (filter_.layer_heading(l) == h) return l;
+  return 0;  // a known-heading filter has one layer
+}
+
 double DiscreteNavigator::estimate_mass(const Hypothesis& est) const {
   const int radius = params_.policy.confidence_radius_cells;
   if (radius == 0) return filter_.mass_of(est.cell);
-  int layer = 0;
-  for (int l = 0; l < filter_.layers(); ++l)
-    if (filter_.layer_heading(l) == est.heading) layer = l;
-  const auto b = filter_.belief(layer);
+  const auto b = filter_.belief(layer_of(est.heading));
   double m = 0.0;
   for (int dr = -radius; dr <= radius; ++dr)
     for (int dc = -radius; dc <= radius; ++dc) {
@@ -135,12 +138,7 @@ double DiscreteNavigator::estimate_mass(const Hypothesis& est) const {
 Hypothesis DiscreteNavigator::update_estimate() {
   const Hypothesis best = filter_.best();
   if (have_estimate_) {
-    const int layer = [&] {
-      for (int l = 0; l < filter_.layers(); ++l)
-        if (filter_.layer_heading(l) == estimate_.heading) return l;
-      return 0;
-    }();
-    estimate_.p = filter_.belief(layer)[map_.index(estimate_.cell)];
+    estimate_.p = filter_.belief(layer_of(estimate_.heading))[map_.index(estimate_.cell)];
     if (estimate_.p * params_.policy.estimate_switch_ratio >= best.p) return estimate_;
   }
   estimate_ = best;
@@ -194,20 +192,21 @@ Action DiscreteNavigator::explore_action(bool wall) {
   return Action::kForward;
 }
 
-Action DiscreteNavigator::belief_plan_action(const Hypothesis& est, bool wall) {
+BeliefActionValues DiscreteNavigator::belief_action_values() {
   if (belief_planner_stale_) {
     belief_planner_.set_goal(plan_map_, goal_);
     belief_planner_stale_ = false;
   }
-  Action a = BeliefActionPlanner::choose(belief_planner_.evaluate(filter_), true, last_turn_);
-  if (a == Action::kForward && (wall || last_forward_blocked_)) {
-    // As below: the way the belief says to go is blocked in the world.
-    remember_blocked(cmn::step(est.cell, est.heading));
-    belief_planner_.set_goal(plan_map_, goal_);
-    belief_planner_stale_ = false;
-    a = BeliefActionPlanner::choose(belief_planner_.evaluate(filter_), false, last_turn_);
-  }
-  return a;
+  return belief_planner_.evaluate(filter_);
+}
+
+Action DiscreteNavigator::belief_plan_action(const Hypothesis& est, bool wall) {
+  const Action a = BeliefActionPlanner::choose(belief_action_values(), true, last_turn_);
+  if (a != Action::kForward || (!wall && !last_forward_blocked_)) return a;
+  // The way the belief says to go is blocked in the world: plan around the estimate's cell ahead
+  // for a while (as in plan_action) and take the better turn.
+  remember_blocked(cmn::step(est.cell, est.heading));
+  return BeliefActionPlanner::choose(belief_action_values(), false, last_turn_);
 }
 
 Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode& mode) {
@@ -216,10 +215,9 @@ Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode&
     return explore_action(wall);
   }
   mode = NavMode::kPlanning;
-  Action a = action_toward(est.heading, path_[0], path_[1]);
-  if (params_.policy.belief_planning) {
-    a = belief_plan_action(est, wall);
-  } else if (a == Action::kForward && (wall || last_forward_blocked_)) {
+  if (params_.policy.belief_planning) return belief_plan_action(est, wall);
+  const Action a = action_toward(est.heading, path_[0], path_[1]);
+  if (a == Action::kForward && (wall || last_forward_blocked_)) {
     // The map says the way is free and the scan says it is not: plan around it for a while,
     // or the planner would point straight back at it after the turn.
     remember_blocked(path_[1]);

@@ -149,6 +149,8 @@ class DiscreteNavigator {
   Action explore_action(bool wall);
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
   Action belief_plan_action(const Hypothesis& est, bool wall);
+  BeliefActionValues belief_action_values();  // refreshes the goal's distance field when stale
+  int layer_of(Heading h) const;
   Action break_turn_loop(Action a, bool wall) const;
   Action turn_toward_open_side();
   bool forward_clear(const Scan& scan) const;
