@@ -99,6 +99,7 @@ void DiscreteNavigator::set_goal(CellIndex goal) {
 void DiscreteNavigator::relocalize() {
   filter_.reset_uniform();
   arrival_votes_ = 0;
+  seeking_evidence_ = false;
   have_estimate_ = false;
   since_measure_m_ = 1e9;
 }
@@ -114,6 +115,10 @@ double DiscreteNavigator::goal_area_mass() const {
       if (map_.in_bounds(c)) m += filter_.mass_of(c);
     }
   return m;
+}
+
+bool DiscreteNavigator::blocked_facing_goal(const Hypothesis& est, bool wall) const {
+  return (wall || last_forward_blocked_) && cmn::step(est.cell, est.heading) == goal_;
 }
 
 int DiscreteNavigator::layer_of(Heading h) const {
@@ -210,11 +215,12 @@ Action DiscreteNavigator::belief_plan_action(const Hypothesis& est, bool wall) {
 }
 
 Action DiscreteNavigator::plan_action(const Hypothesis& est, bool wall, NavMode& mode) {
-  if (!astar_.plan(est.cell, goal_, path_) || path_.size() < 2) {
+  if (!astar_.plan(est.cell, goal_, path_)) {
     mode = NavMode::kUnreachable;
     return explore_action(wall);
   }
   mode = NavMode::kPlanning;
+  if (path_.size() < 2) return explore_action(wall);  // on the goal, not yet sure of it
   if (params_.policy.belief_planning) return belief_plan_action(est, wall);
   const Action a = action_toward(est.heading, path_[0], path_[1]);
   if (a == Action::kForward && (wall || last_forward_blocked_)) {
@@ -257,11 +263,15 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   path_.clear();
   // The estimate itself must be the goal: tracking is often one cell off, and the goal area's
   // mass then still vouches for the robot being within one cell of the goal.
-  const bool at_goal = (d.estimate.cell == goal_ || !params_.policy.arrival_needs_estimate_on_goal) &&
-                       goal_area_mass() >= params_.policy.arrive_above_p;
+  const PolicyParams& policy = params_.policy;
+  const bool placed = d.estimate.cell == goal_ || !policy.arrival_needs_estimate_on_goal ||
+                      (policy.arrive_when_goal_blocked && blocked_facing_goal(d.estimate, d.wall_ahead));
+  const bool at_goal = placed && goal_area_mass() >= policy.arrive_above_p;
+  // A vote is a measurement from a distinct spot; the first one may be the last measurement,
+  // taken here before a turn brought the robot to face the goal.
   if (!at_goal) arrival_votes_ = 0;
-  else if (d.measured) ++arrival_votes_;
-  if (at_goal && arrival_votes_ >= params_.policy.arrival_confirmations) {
+  else if (d.measured || arrival_votes_ == 0) ++arrival_votes_;
+  if (at_goal && arrival_votes_ >= policy.arrival_confirmations) {
     d.mode = NavMode::kArrived;
     return d;
   }
@@ -271,7 +281,12 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     d.action = explore_action(d.wall_ahead);
     return d;
   }
-  if (d.confidence < params_.policy.explore_below_p) {
+  if (policy.seek_evidence_at_goal && d.estimate.cell == goal_) seeking_evidence_ = true;
+  if (seeking_evidence_) {
+    d.mode = NavMode::kExploring;
+    d.action = explore_action(d.wall_ahead);
+    if (d.action != Action::kForward) seeking_evidence_ = false;  // at a wall: plan back from here
+  } else if (d.confidence < policy.explore_below_p) {
     d.mode = NavMode::kExploring;
     d.action = explore_action(d.wall_ahead);
   } else {

@@ -55,6 +55,15 @@ struct PolicyParams {
   // drawn along the walls, so the walls are the true cardinal frame; odometry's yaw drifts and a
   // pivot lands a few degrees off). 0 disables.
   double heading_trim_max_rad = 0.14;  // 8 degrees
+  // Arrival is also declared when the goal area's mass is high, the estimate is next to the goal
+  // facing it and the way ahead is blocked: the robot cannot get closer, and a one-cell error of
+  // the estimate across a wall (it is often one cell off near a cell's border) is the likelier
+  // reading of a blocked step into a free goal.
+  bool arrive_when_goal_blocked = true;
+  // When the estimate reaches the goal but the belief is not confident enough to declare arrival
+  // (the mass spreads along a featureless corridor), drive on until a wall is ahead, where the scan
+  // says more, and come back: oscillating around the goal adds odometry noise and no evidence.
+  bool seek_evidence_at_goal = true;
   // Arrival must hold on this many measurements from different spots (the robot moves on once
   // between them): one scan that happens to fit the goal area is not enough.
   int arrival_confirmations = 1;
@@ -145,6 +154,7 @@ class DiscreteNavigator {
  private:
   Hypothesis update_estimate();
   double goal_area_mass() const;
+  bool blocked_facing_goal(const Hypothesis& est, bool wall) const;
   double estimate_mass(const Hypothesis& est) const;
   Action explore_action(bool wall);
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
@@ -178,6 +188,7 @@ class DiscreteNavigator {
   int consecutive_turns_ = 0;
   int arrival_votes_ = 0;  // measurements in a row that put the robot at the goal
   bool last_forward_blocked_ = false;
+  bool seeking_evidence_ = false;  // PolicyParams::seek_evidence_at_goal, until a wall is ahead
   Turn last_turn_ = Turn::kLeft;
 };
 

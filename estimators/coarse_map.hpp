@@ -29,6 +29,13 @@ struct CellIndex {
   friend bool operator==(const CellIndex&, const CellIndex&) = default;
 };
 
+// Cells apart when diagonal steps count as one (the "within one cell" of arrival and success).
+inline int chebyshev(CellIndex a, CellIndex b) {
+  const int dr = a.row > b.row ? a.row - b.row : b.row - a.row;
+  const int dc = a.col > b.col ? a.col - b.col : b.col - a.col;
+  return dr > dc ? dr : dc;
+}
+
 // One step along a heading in (row, col): E = +col, N = -row, W = -col, S = +row.
 CellIndex step(CellIndex from, Heading h);
 Heading turned_left(Heading h);   // counter-clockwise by 90 degrees

@@ -135,6 +135,77 @@ TEST(Navigator, ReportsTheHeadingTrimThatLinesItUpWithTheWalls) {
   EXPECT_EQ(off.step(room_scan(four)).heading_trim_rad, 0.0);
 }
 
+// A scan from inside an axis-aligned box whose walls are these distances away (robot facing east).
+Scan box_scan(double east, double north, double west, double south) {
+  Scan s;
+  for (int i = 0; i < 360; ++i) {
+    const double a = i * std::numbers::pi / 180.0, c = std::cos(a), sn = std::sin(a);
+    double r = std::numeric_limits<double>::infinity();
+    if (c > 1e-9) r = std::min(r, east / c);
+    if (c < -1e-9) r = std::min(r, -west / c);
+    if (sn > 1e-9) r = std::min(r, north / sn);
+    if (sn < -1e-9) r = std::min(r, -south / sn);
+    s.angles_rad.push_back(static_cast<float>(a));
+    s.ranges_m.push_back(static_cast<float>(r));
+  }
+  return s;
+}
+
+NavigatorParams facing_east_known() {
+  NavigatorParams p;
+  p.filter.known_heading = true;  // the one layer faces east
+  p.policy.heading_trim_max_rad = 0.0;
+  return p;
+}
+
+TEST(Navigator, ArrivesNextToAGoalItCannotEnter) {
+  // Two free cells; the goal is the east one. The robot stands in the west one facing the goal
+  // (walls half a cell away north, south and west, the east wall a cell and a half away) and
+  // something the map does not show blocks the way 0.3 m ahead: it is as close as it can get.
+  const CoarseMap two = from_rows({"####", "#..#", "####"});
+  const double half = kDefaultCellM / 2;
+  Scan s = box_scan(3 * half, half, half, half);
+  for (int i = -8; i <= 8; ++i) s.ranges_m[static_cast<std::size_t>((i + 360) % 360)] = 0.3f;
+  NavigatorParams p = facing_east_known();
+  DiscreteNavigator nav(two, p, {1, 2});
+  const Decision d = nav.step(s);
+  ASSERT_EQ(d.estimate.cell, (CellIndex{1, 1}));
+  EXPECT_TRUE(d.wall_ahead);
+  EXPECT_EQ(d.mode, NavMode::kArrived);
+  // Without the rule the estimate must be on the goal itself, and the robot turns away instead.
+  p.policy.arrive_when_goal_blocked = false;
+  DiscreteNavigator strict(two, p, {1, 2});
+  const Decision ds = strict.step(s);
+  EXPECT_NE(ds.mode, NavMode::kArrived);
+  EXPECT_NE(ds.action, Action::kForward);
+}
+
+TEST(Navigator, OnTheGoalButUnsureItDrivesOnToAWallInsteadOfTurningBack) {
+  // A long corridor where every cell looks alike: the estimate reaches the goal while the belief
+  // is spread along the corridor. With seek_evidence_at_goal it keeps driving (to the corridor's
+  // end, where the scan says where it is); without it, it turns back to the goal at once.
+  const CoarseMap corridor = from_rows({"############", "#..........#", "############"});
+  const double half = kDefaultCellM / 2;
+  const Scan open = box_scan(50.0, half, 50.0, half);
+  for (const bool seek : {true, false}) {
+    NavigatorParams p = facing_east_known();
+    p.policy.explore_below_p = 0.0;  // plan from any estimate
+    p.policy.seek_evidence_at_goal = seek;
+    DiscreteNavigator nav(corridor, p, {1, 1});
+    const Decision first = nav.step(open);
+    nav.set_goal(first.estimate.cell);
+    Decision d = nav.step(open);
+    ASSERT_EQ(d.estimate.cell, first.estimate.cell);
+    ASSERT_NE(d.mode, NavMode::kArrived) << "the corridor's belief is not confident";
+    ASSERT_EQ(d.action, Action::kForward);
+    nav.executed(d.action, kDefaultCellM, false);
+    d = nav.step(open);
+    EXPECT_NE(d.estimate.cell, first.estimate.cell);
+    if (seek) EXPECT_EQ(d.action, Action::kForward) << "seeking evidence";
+    else EXPECT_NE(d.action, Action::kForward) << "back to the goal";
+  }
+}
+
 TEST(Navigator, BadParametersAndGoalsAreRejected) {
   EXPECT_THROW(DiscreteNavigator(kRoom, NavigatorParams{}, {0, 0}), std::invalid_argument);   // a wall
   EXPECT_THROW(DiscreteNavigator(kRoom, NavigatorParams{}, {3, 4}), std::invalid_argument);   // a table

@@ -251,6 +251,10 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(0, 3))->capture_default_str();
   app.add_flag_callback("--arrive-on-area", [&nav] { nav.policy.arrival_needs_estimate_on_goal = false; },
                         "declare arrival on the goal area's mass alone, the estimate may be a neighbour");
+  app.add_flag_callback("--no-blocked-goal-arrival", [&nav] { nav.policy.arrive_when_goal_blocked = false; },
+                        "arrive only with the estimate on the goal, not from next to it when the way in is blocked");
+  app.add_flag_callback("--no-seek-evidence", [&nav] { nav.policy.seek_evidence_at_goal = false; },
+                        "on the goal but unsure: do not drive on to a wall for a better scan");
   app.add_flag_callback("--mode-planning", [&nav] { nav.policy.belief_planning = false; },
                         "plan for the most probable state alone (A*), not over the whole belief");
   app.add_option("--heading-trim-max-deg", o.heading_trim_max_deg,

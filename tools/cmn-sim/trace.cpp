@@ -9,10 +9,45 @@
 
 namespace cmn::sim {
 
+namespace {
+
+// The most probable (heading, cell) more than one cell from the estimate: the hypothesis the
+// robot would have to rule out.
+struct Rival {
+  CellIndex cell{-1, -1};
+  Heading heading = Heading::kEast;
+  double p = 0.0;
+};
+
+Rival rival_of(const CoarseMap& map, const TrialFrame& f) {
+  Rival r;
+  for (std::size_t l = 0; l < f.belief.size(); ++l)
+    for (int row = 0; row < map.rows(); ++row)
+      for (int col = 0; col < map.cols(); ++col) {
+        const CellIndex c{row, col};
+        const double p = f.belief[l][map.index(c)];
+        if (p > r.p && chebyshev(c, f.decision.estimate.cell) > 1) r = {c, f.layer_headings[l], p};
+      }
+  return r;
+}
+
+double mass_within_one(const CoarseMap& map, const TrialFrame& f, CellIndex centre) {
+  double m = 0.0;
+  for (const auto& layer : f.belief)
+    for (int dr = -1; dr <= 1; ++dr)
+      for (int dc = -1; dc <= 1; ++dc) {
+        const CellIndex c{centre.row + dr, centre.col + dc};
+        if (map.in_bounds(c)) m += layer[map.index(c)];
+      }
+  return m;
+}
+
+}  // namespace
+
 void write_trace(const std::filesystem::path& csv, const Scenario& sc, const std::vector<TrialFrame>& frames) {
   std::ostringstream out;
   out << "step,true_row,true_col,true_heading,mode,action,est_row,est_col,est_heading,confidence,measured,"
-         "wall_ahead\n";
+         "wall_ahead,truth_area_mass,rival_row,rival_col,rival_heading,rival_mass\n";
   for (const TrialFrame& f : frames) {
     const Decision& d = f.decision;
     const bool acted = d.mode != NavMode::kArrived;
@@ -20,7 +55,10 @@ void write_trace(const std::filesystem::path& csv, const Scenario& sc, const std
         << heading_name(sc.reg.heading_of(f.true_pose.yaw_rad)) << ',' << nav_mode_name(d.mode) << ','
         << (acted ? action_name(d.action) : "none") << ',' << d.estimate.cell.row << ',' << d.estimate.cell.col
         << ',' << heading_name(d.estimate.heading) << ',' << d.confidence << ',' << (d.measured ? 1 : 0) << ','
-        << (d.wall_ahead ? 1 : 0) << '\n';
+        << (d.wall_ahead ? 1 : 0) << ',';
+    const Rival r = rival_of(sc.coarse, f);
+    out << mass_within_one(sc.coarse, f, f.true_cell) << ',' << r.cell.row << ',' << r.cell.col << ','
+        << heading_name(r.heading) << ',' << r.p << '\n';
   }
   const std::string text = out.str();
   write_file_atomically(csv, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));

@@ -17,10 +17,6 @@ namespace {
 constexpr int kMinStartGoalCells = 3;
 constexpr int kMaxDrawAttempts = 10000;
 
-int chebyshev(CellIndex a, CellIndex b) {
-  return std::max(std::abs(a.row - b.row), std::abs(a.col - b.col));
-}
-
 struct StartGoal {
   Pose2 start;
   CellIndex start_cell, goal;
@@ -102,6 +98,7 @@ TrialFrame frame_of(int step, const WorldSim& sim, const Scenario& sc, const Dec
   for (int l = 0; l < nav.filter().layers(); ++l) {
     const auto b = nav.filter().belief(l);
     f.belief.emplace_back(b.begin(), b.end());
+    f.layer_headings.push_back(nav.filter().layer_heading(l));
   }
   return f;
 }

@@ -46,6 +46,7 @@ struct TrialFrame {  // what --render draws
   Decision decision;
   std::vector<CellIndex> path;
   std::vector<std::vector<double>> belief;  // per layer
+  std::vector<Heading> layer_headings;       // of each belief layer
 };
 
 struct TrialResult {
