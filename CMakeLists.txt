@@ -42,6 +42,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(estimators)
 add_subdirectory(hal)
+add_subdirectory(rt)
 add_subdirectory(daemon)
 add_subdirectory(tools)
 

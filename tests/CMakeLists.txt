@@ -9,10 +9,11 @@ if(CMN_BUILD_TESTS)
   file(GLOB CMN_TEST_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/estimators/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/hal/*.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/rt/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/daemon/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
   add_executable(cmn_tests ${CMN_TEST_SOURCES})
-  target_link_libraries(cmn_tests PRIVATE cmn_daemon cmn_hal cmn_map_io yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
+  target_link_libraries(cmn_tests PRIVATE cmn_daemon cmn_rt cmn_hal cmn_map_io yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
   target_compile_definitions(cmn_tests PRIVATE ${CMN_TEST_DEFS})
   add_dependencies(cmn_tests cmn-map cmn-sim)
   gtest_discover_tests(cmn_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -1,0 +1,71 @@
+#pragma once
+// The device interfaces the daemon is written against (cold-path seam: one virtual call per
+// sample, none inside the control law). Drivers, the simulator and the mock implement them.
+//
+// Lifecycle, called from one owner thread (the daemon's main thread), in this order:
+//   open()   claim the device (port, socket, USB handle); throws HalError naming the device and
+//            the reason. State kClosed -> kOpen.
+//   start()  begin streaming (reader threads, motor enable); throws HalError. -> kRunning.
+//   stop()   stop streaming; a base is sent a zero twist first. Never throws; legal in any state.
+//   close()  release the device. Never throws; legal in any state.
+// state() may be called from any thread at any time.
+//
+// Staleness: every sample is stamped (hal/types.hpp). A consumer compares the stamp with its own
+// clock and treats an old sample as no sample (the control loop forbids forward motion on a stale
+// scan, rt/obstacle_stop.hpp). A device whose reader sees nothing for its timeout reports kStale;
+// a protocol or I/O error reports kFailed.
+
+#include <stdexcept>
+#include <string>
+
+#include "hal/types.hpp"
+
+namespace cmn::hal {
+
+class HalError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Device {
+ public:
+  virtual ~Device() = default;
+  virtual void open() = 0;
+  virtual void start() = 0;
+  virtual void stop() noexcept = 0;
+  virtual void close() noexcept = 0;
+  virtual DeviceState state() const noexcept = 0;
+  virtual std::string name() const = 0;  // for messages, e.g. "kobuki /dev/ttyUSB0"
+};
+
+// A differential-drive base.
+class Base : public Device {
+ public:
+  // Control thread: never blocks, allocates or throws. A twist stands until the next one; drivers
+  // that need a keep-alive resend it themselves. Legal only while running; ignored otherwise.
+  virtual void rt_send_twist(const Twist& t) noexcept = 0;
+  // Control thread: copies the latest odometry and safety flags; false before the first sample.
+  virtual bool rt_read(BaseState& out) noexcept = 0;
+};
+
+// A 2D LiDAR.
+class Lidar : public Device {
+ public:
+  // Any thread (the control loop and the worker both read it): copies the latest complete scan;
+  // false before the first one. Never blocks, allocates or throws.
+  virtual bool rt_latest_scan(ScanSample& out) noexcept = 0;
+};
+
+// A depth camera (worker thread only: a cloud is large and allocates).
+class DepthCamera : public Device {
+ public:
+  virtual bool latest_cloud(PointCloudSample& out) = 0;
+};
+
+// A colour camera (worker or status thread only).
+class ColorCamera : public Device {
+ public:
+  virtual bool latest_image(ColorImage& out) = 0;
+};
+
+}  // namespace cmn::hal
