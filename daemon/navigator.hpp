@@ -53,8 +53,11 @@ struct PolicyParams {
   // Heading trim from the walls: when the scan's dominant wall direction is within this of the
   // robot's axes, Decision::heading_trim_rad says how far to turn to line up with them (the map is
   // drawn along the walls, so the walls are the true cardinal frame; odometry's yaw drifts and a
-  // pivot lands a few degrees off). 0 disables.
-  double heading_trim_max_rad = 0.14;  // 8 degrees
+  // pivot lands a few degrees off). 0 disables. 16 degrees catches a quarter-turn pivot's error up
+  // to 5 sigma (3 degrees sigma): at 8 degrees one pivot in a few hundred escaped the trim and the
+  // robot then drove diagonally across rows for the rest of the trial (nav2_depot 200 trials: 87.5%
+  // at 8 degrees, 90.0% at 16, docs/accuracy.md §5).
+  double heading_trim_max_rad = 0.2793;  // 16 degrees
   // Arrival is also declared when the goal area's mass is high, the estimate is next to the goal
   // facing it and the way ahead is blocked: the robot cannot get closer, and a one-cell error of
   // the estimate across a wall (it is often one cell off near a cell's border) is the likelier

@@ -43,7 +43,7 @@ struct Options {
   double pivot_noise_deg = 3.0;
   double odom_drift_deg = 0.5;
   double odom_distance_noise = 0.02;
-  double heading_trim_max_deg = 8.0;
+  double heading_trim_max_deg = 16.0;  // PolicyParams::heading_trim_max_rad
   bool quiet = false;
   bool scale_hint = false;
   std::string markdown;  // print a markdown table row labelled with this name
