@@ -9,7 +9,7 @@
 // one scan_to_local_occupancy() draws with ScanOccupancyParams{ray_width_px} (not conical rays):
 // each valid return marks the Bresenham line from its hit to the grid's edge. Here only the
 // region is rasterised, into a bitmap sized once at construction, and only the part of each ray
-// that can reach the region is stepped, so a check costs a few microseconds instead of a 128x128
+// that can reach the region is stepped (rays that cannot are culled), never the whole 128x128
 // grid. tests/rt/obstacle_stop_test.cpp compares the two on random and structured scans.
 //
 // Threads: construct on any thread; rt_check() and rt_front_occupied_fraction() on the control

@@ -7,7 +7,8 @@
 // projection of the displacement on the target heading: that is what the filter's prediction
 // wants. Done when the remaining distance is within forward_tolerance_m (or overshot); fails with
 // a timeout after distance / min_linear_mps + forward_timeout_margin_s. The obstacle stop ends a
-// forward from outside (ControlStep reports it blocked with travelled_m()).
+// forward from outside (ControlStep reports it blocked with travelled_m()). The heading hold is
+// a trim, not a turn: pivot to the yaw first, or a large error drives an arc.
 //
 // Threads: start() and rt_update() run on the control thread; no allocation, locking or I/O.
 
