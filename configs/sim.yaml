@@ -1,0 +1,27 @@
+# cmnd on the built-in simulator: the AWS small house (configs/maps/LICENSE.md) as the world and a
+# coarse map derived from it at 0.4 m cells. Every key, its unit, default and range: docs/config.md.
+# Installed as /etc/cmn/cmnd.yaml, with the map paths rewritten to /usr/share/cmn/maps (CMakeLists.txt).
+
+hal:
+  kind: sim
+  sim:
+    world: maps/aws_small_house.yaml
+    time_scale: 1        # real time
+    seed: 1
+    # start: [0.0, 0.0, 0.0]   # x_m, y_m, yaw_rad in the world's frame; unset: random free pose
+
+map:
+  coarse: maps/aws_small_house_0.4m.cmap
+  # The derived map's cells are 0.4 m. Leave the hint out to test CMN's own assumption (a 1.28 m
+  # local grid over 3 cells) against a map of unknown scale.
+  cell_size_hint_m: 0.4
+
+control:
+  rate_hz: 100
+
+supervisor:
+  rate_hz: 5
+
+status:
+  socket: /run/cmnd/cmnd.sock
+  group: cmn

@@ -1,0 +1,271 @@
+#include "daemon/config/load_config.hpp"
+
+#include <sys/un.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <vector>
+
+#include "daemon/config/did_you_mean.hpp"
+#include "daemon/config/schema.hpp"
+
+namespace cmn {
+
+namespace {
+
+template <class... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+
+// Every dotted prefix of a schema key that is itself not a key: "hal", "hal.sim", ...
+std::set<std::string, std::less<>> section_names() {
+  std::set<std::string, std::less<>> out;
+  for (const KeySpec& k : config_schema()) {
+    std::string_view key = k.key;
+    for (std::size_t dot = key.find('.'); dot != std::string_view::npos; dot = key.find('.', dot + 1))
+      out.emplace(key.substr(0, dot));
+  }
+  return out;
+}
+
+std::string line_of(const YAML::Node& node) {
+  const YAML::Mark m = node.Mark();
+  return m.is_null() ? std::string() : " (line " + std::to_string(m.line + 1) + ")";
+}
+
+// Walks one file's YAML tree into a DaemonConfig, remembering which keys were given.
+class Loader {
+ public:
+  explicit Loader(const std::filesystem::path& file)
+      : file_(file.string()), folder_(file.parent_path()), sections_(section_names()) {
+    config_.source = file;
+  }
+
+  DaemonConfig load(std::string_view text) {
+    const YAML::Node root = parse(text);
+    if (root.IsDefined() && !root.IsNull()) {
+      if (!root.IsMap()) fail("", "the file must be a YAML mapping of keys" + line_of(root));
+      walk(root, "");
+    }
+    check_required();
+    check_combinations();
+    finish();
+    return config_;
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& key, const std::string& reason) const {
+    throw ConfigError(file_, key, reason);
+  }
+
+  YAML::Node parse(std::string_view text) const {
+    try {
+      return YAML::Load(std::string(text));
+    } catch (const YAML::Exception& e) {
+      fail("", "bad YAML at line " + std::to_string(e.mark.line + 1) + ", column " +
+                   std::to_string(e.mark.column + 1) + ": " + e.msg);
+    }
+  }
+
+  void walk(const YAML::Node& map, const std::string& prefix) {
+    for (const auto& entry : map) {
+      if (!entry.first.IsScalar()) fail(prefix, "a key must be a plain name" + line_of(entry.first));
+      const std::string key = prefix.empty() ? entry.first.Scalar() : prefix + "." + entry.first.Scalar();
+      // yaml-cpp keeps both entries of a repeated key; the second would silently lose.
+      if (!seen_.emplace(key, entry.first.Mark().line + 1).second)
+        fail(key, "given twice (first on line " + std::to_string(seen_.at(key)) + ")" + line_of(entry.first));
+      if (const KeySpec* spec = find_key(key)) {
+        set(*spec, entry.second);
+        given_.insert(key);
+      } else if (sections_.contains(key)) {
+        if (entry.second.IsNull()) continue;  // an empty section: all defaults
+        if (!entry.second.IsMap()) fail(key, "is a section: expected a mapping of keys" + line_of(entry.second));
+        walk(entry.second, key);
+      } else {
+        fail(key, unknown_reason(key) + line_of(entry.first));
+      }
+    }
+  }
+
+  std::string unknown_reason(const std::string& key) const {
+    std::vector<std::string> names(sections_.begin(), sections_.end());
+    for (const KeySpec& k : config_schema()) names.emplace_back(k.key);
+    const auto near = closest_name(key, names);
+    return near ? "unknown key (did you mean " + *near + "?)" : "unknown key";
+  }
+
+  // The scalar text of a leaf, or a type error naming what was expected.
+  std::string scalar(const KeySpec& spec, const YAML::Node& v) const {
+    if (v.IsNull()) fail(std::string(spec.key), "has no value (expected " + type_name(spec) + ")" + line_of(v));
+    if (!v.IsScalar()) fail(std::string(spec.key), "expected " + type_name(spec) + ", got a " +
+                                                       (v.IsMap() ? "mapping" : "sequence") + line_of(v));
+    return v.Scalar();
+  }
+
+  [[noreturn]] void wrong_type(const KeySpec& spec, const YAML::Node& v) const {
+    fail(std::string(spec.key), "expected " + type_name(spec) + ", got '" + v.Scalar() + "'" + line_of(v));
+  }
+
+  void check_range(const KeySpec& spec, double value, const YAML::Node& v) const {
+    if (!std::isfinite(value)) fail(std::string(spec.key), v.Scalar() + " is not a finite number" + line_of(v));
+    if (spec.range && !spec.range->contains(value)) {
+      std::string reason = v.Scalar() + " is out of range " + range_text(*spec.range);
+      if (!spec.unit.empty()) reason += " " + std::string(spec.unit);
+      fail(std::string(spec.key), reason + line_of(v));
+    }
+  }
+
+  double number(const KeySpec& spec, const YAML::Node& v) const {
+    scalar(spec, v);
+    double value = 0.0;
+    if (!YAML::convert<double>::decode(v, value)) wrong_type(spec, v);
+    check_range(spec, value, v);
+    return value * spec.scale;
+  }
+
+  long long integer(const KeySpec& spec, const YAML::Node& v) const {
+    scalar(spec, v);
+    long long value = 0;
+    if (!YAML::convert<long long>::decode(v, value)) wrong_type(spec, v);
+    check_range(spec, static_cast<double>(value), v);
+    return value;
+  }
+
+  std::filesystem::path path(const KeySpec& spec, const YAML::Node& v) const {
+    const std::filesystem::path given = scalar(spec, v);
+    if (given.empty()) fail(std::string(spec.key), "is empty (expected a path)" + line_of(v));
+    const std::filesystem::path resolved = given.is_absolute() ? given : (folder_ / given).lexically_normal();
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(resolved, ec))
+      fail(std::string(spec.key), resolved.string() + " is not a readable file" + line_of(v));
+    return resolved;
+  }
+
+  std::optional<Pose2> pose(const KeySpec& spec, const YAML::Node& v) const {
+    if (v.IsNull()) return std::nullopt;
+    if (!v.IsSequence() || v.size() != 3)
+      fail(std::string(spec.key), "expected " + type_name(spec) + ", three numbers" + line_of(v));
+    double xyz[3];
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (!v[i].IsScalar() || !YAML::convert<double>::decode(v[i], xyz[i]) || !std::isfinite(xyz[i]))
+        fail(std::string(spec.key), "expected " + type_name(spec) + ", three finite numbers" + line_of(v));
+    }
+    return Pose2(xyz[0], xyz[1], xyz[2]);
+  }
+
+  HalKind hal_kind(const KeySpec& spec, const YAML::Node& v) const {
+    const std::string s = scalar(spec, v);
+    for (HalKind k : {HalKind::kSim, HalKind::kKobuki, HalKind::kOdriveCan})
+      if (s == hal_kind_name(k)) return k;
+    fail(std::string(spec.key), "'" + s + "' is not one of " + type_name(spec) + line_of(v));
+  }
+
+  void set(const KeySpec& spec, const YAML::Node& v) {
+    DaemonConfig& c = config_;
+    std::visit(
+        Overloaded{
+            [&](FieldRef<bool> f) {
+              scalar(spec, v);
+              if (!YAML::convert<bool>::decode(v, f(c))) wrong_type(spec, v);
+            },
+            [&](FieldRef<int> f) { f(c) = static_cast<int>(integer(spec, v)); },
+            [&](FieldRef<std::uint64_t> f) {
+              const std::string s = scalar(spec, v);
+              // yaml-cpp would wrap "-1" round to 2^64 - 1.
+              if (s.starts_with('-') || !YAML::convert<std::uint64_t>::decode(v, f(c))) wrong_type(spec, v);
+            },
+            [&](FieldRef<float> f) { f(c) = static_cast<float>(number(spec, v)); },
+            [&](FieldRef<double> f) { f(c) = number(spec, v); },
+            [&](FieldRef<std::optional<double>> f) {
+              if (v.IsNull()) f(c).reset();
+              else f(c) = number(spec, v);
+            },
+            [&](FieldRef<std::string> f) { f(c) = scalar(spec, v); },
+            [&](FieldRef<std::filesystem::path> f) { f(c) = path(spec, v); },
+            [&](FieldRef<std::optional<Pose2>> f) { f(c) = pose(spec, v); },
+            [&](FieldRef<HalKind> f) { f(c) = hal_kind(spec, v); },
+        },
+        spec.field);
+  }
+
+  bool given(std::string_view key) const { return given_.contains(key); }
+
+  void check_required() const {
+    for (const KeySpec& k : config_schema())
+      if (k.required && !given(k.key)) fail(std::string(k.key), "is required but missing");
+    if (config_.hal.kind == HalKind::kSim && !given("hal.sim.world"))
+      fail("hal.sim.world", "is required with hal.kind sim but missing");
+  }
+
+  void check_combinations() const {
+    const DaemonConfig& c = config_;
+    const int patch = c.navigation.filter.patch_cells;
+    if (patch % 2 == 0) fail("navigation.filter.patch_cells", std::to_string(patch) + " is not 3, 5 or 7");
+    if (c.navigation.filter.subcells > 1 && patch > 5)
+      fail("navigation.filter.subcells", "more than 1 needs navigation.filter.patch_cells 3 or 5, not 7");
+    if (c.control.min_linear_mps > c.control.max_linear_mps)
+      fail("control.min_linear_mps", "is above control.max_linear_mps");
+    if (c.control.min_angular_radps > c.control.max_angular_radps)
+      fail("control.min_angular_radps", "is above control.max_angular_radps");
+    const LidarParams& lidar = c.hal.sim.params.lidar;
+    if (!(lidar.range_min_m < lidar.range_max_m))
+      fail("hal.sim.lidar.range_min_m", "must be below hal.sim.lidar.range_max_m");
+    if (c.map.cell_size_hint_m && (given("navigation.step_m") || given("navigation.assumed_cell_m")))
+      fail("map.cell_size_hint_m", "sets navigation.step_m and navigation.assumed_cell_m: give one or the others");
+    check_socket_path(c.status.socket);
+    if (c.status.group.empty()) fail("status.group", "is empty (expected a group name)");
+  }
+
+  void check_socket_path(const std::string& socket) const {
+    if (socket.empty() || socket.front() != '/') fail("status.socket", "'" + socket + "' is not an absolute path");
+    constexpr std::size_t kMax = sizeof(sockaddr_un{}.sun_path) - 1;
+    if (socket.size() > kMax)
+      fail("status.socket", "is " + std::to_string(socket.size()) + " bytes long; a Unix socket path holds at most " +
+                                std::to_string(kMax));
+  }
+
+  // The derived values: one robot radius for the navigator and the simulator, and the local grid
+  // spanning the filter's patch (or the scale hint's cells).
+  void finish() {
+    DaemonConfig& c = config_;
+    c.navigation.robot_radius_m = c.robot.radius_m;
+    c.hal.sim.params.robot_radius_m = c.robot.radius_m;
+    NavigatorParams& nav = c.navigation;
+    nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;
+    if (c.map.cell_size_hint_m) nav = scaled_to_cell(nav, *c.map.cell_size_hint_m);
+  }
+
+  std::string file_;
+  std::filesystem::path folder_;
+  std::set<std::string, std::less<>> sections_;
+  std::map<std::string, int, std::less<>> seen_;  // key -> its line, for "given twice"
+  std::set<std::string, std::less<>> given_;
+  DaemonConfig config_;
+};
+
+}  // namespace
+
+DaemonConfig parse_config(std::string_view yaml_text, const std::filesystem::path& file) {
+  return Loader(file).load(yaml_text);
+}
+
+DaemonConfig load_config(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) throw ConfigError(file.string(), "", "cannot read: is a directory");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError(file.string(), "", std::string("cannot read: ") + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError(file.string(), "", "cannot read: I/O error");
+  return parse_config(text.str(), file);
+}
+
+}  // namespace cmn

@@ -1,0 +1,252 @@
+#include "daemon/config/schema.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "hal/types.hpp"
+
+namespace cmn {
+
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+constexpr ValueRange closed(double lo, double hi) { return {lo, hi, false, false}; }
+constexpr ValueRange open_closed(double lo, double hi) { return {lo, hi, true, false}; }
+constexpr ValueRange closed_open(double lo, double hi) { return {lo, hi, false, true}; }
+constexpr ValueRange open(double lo, double hi) { return {lo, hi, true, true}; }
+
+using C = DaemonConfig;
+
+// One row per key, in the order docs/config.md lists them. The lambda names the field; its
+// return type is the key's type.
+const KeySpec kSchema[] = {
+    // hal
+    {"hal.kind", [](C& c) -> auto& { return c.hal.kind; }, "", {},
+     "which HAL drives the robot; only sim is available in this build"},
+    {"hal.sim.world", [](C& c) -> auto& { return c.hal.sim.world; }, "", {},
+     "ground-truth world, ROS map_server YAML, relative to this file; required with hal.kind sim"},
+    {"hal.sim.time_scale", [](C& c) -> auto& { return c.hal.sim.time_scale; }, "", open_closed(0, 100),
+     "simulated seconds per wall-clock second (1 = real time)"},
+    {"hal.sim.seed", [](C& c) -> auto& { return c.hal.sim.seed; }, "", {},
+     "seed of every random draw of the simulator (start pose, noise)"},
+    {"hal.sim.start", [](C& c) -> auto& { return c.hal.sim.start; }, "", {},
+     "start pose in the world's frame; unset: a random free pose from the seed"},
+    {"hal.sim.lidar.beams", [](C& c) -> auto& { return c.hal.sim.params.lidar.beams; }, "",
+     closed(4, static_cast<double>(hal::kMaxScanBeams)), "LiDAR beams over 360 degrees"},
+    {"hal.sim.lidar.range_min_m", [](C& c) -> auto& { return c.hal.sim.params.lidar.range_min_m; }, "m",
+     closed(0, 1), "shorter returns are no return"},
+    {"hal.sim.lidar.range_max_m", [](C& c) -> auto& { return c.hal.sim.params.lidar.range_max_m; }, "m",
+     open_closed(0, 100), "a wall farther away gives no return"},
+    {"hal.sim.lidar.range_noise_sigma_m",
+     [](C& c) -> auto& { return c.hal.sim.params.lidar.range_noise_sigma_m; }, "m", closed(0, 1),
+     "Gaussian noise on every range"},
+    {"hal.sim.lidar.dropout_probability",
+     [](C& c) -> auto& { return c.hal.sim.params.lidar.dropout_probability; }, "", closed(0, 1),
+     "chance that a beam returns nothing"},
+    {"hal.sim.noise.forward_fraction_sigma",
+     [](C& c) -> auto& { return c.hal.sim.params.noise.forward_fraction_sigma; }, "", closed(0, 1),
+     "forward distance error, sigma as a fraction of the commanded distance"},
+    {"hal.sim.noise.pivot_sigma_deg", [](C& c) -> auto& { return c.hal.sim.params.noise.pivot_sigma_rad; },
+     "deg", closed(0, 45), "error of a quarter-turn pivot, sigma (scales with the angle)", kDegToRad},
+    {"hal.sim.noise.yaw_drift_sigma_rad_per_m",
+     [](C& c) -> auto& { return c.hal.sim.params.noise.yaw_drift_sigma_rad_per_m; }, "rad", closed(0, 1),
+     "heading random walk while driving, sigma after 1 m"},
+    {"hal.sim.invisible_fraction", [](C& c) -> auto& { return c.hal.sim.params.invisible_fraction; }, "",
+     closed(0, 1), "share of small obstacles the LiDAR misses but the robot hits (table tops)"},
+    {"hal.sim.invisible_max_area_m2", [](C& c) -> auto& { return c.hal.sim.params.invisible_max_area_m2; },
+     "m^2", closed(0, 100), "largest obstacle that may be invisible"},
+    // map
+    {"map.coarse", [](C& c) -> auto& { return c.map.coarse; }, "", {},
+     "the coarse map (.cmap, .png, ...), relative to this file", 1.0, true},
+    {"map.cell_size_hint_m", [](C& c) -> auto& { return c.map.cell_size_hint_m; }, "m", open_closed(0, 100),
+     "the map's cell size when known: sets navigation.step_m, assumed_cell_m and the grid's span"},
+    // robot
+    {"robot.radius_m", [](C& c) -> auto& { return c.robot.radius_m; }, "m", open_closed(0, 1),
+     "footprint radius: clearance checks (and the simulated robot's size)"},
+    // control
+    {"control.rate_hz", [](C& c) -> auto& { return c.control.rate_hz; }, "Hz", closed(50, 1000),
+     "control loop rate"},
+    {"control.min_linear_mps", [](C& c) -> auto& { return c.control.min_linear_mps; }, "m/s", closed(0, 0.3),
+     "slowest forward speed while a move is unfinished (overcomes static friction)"},
+    {"control.max_linear_mps", [](C& c) -> auto& { return c.control.max_linear_mps; }, "m/s",
+     open_closed(0, 0.7), "fastest forward speed (Kobuki's limit is 0.7)"},
+    {"control.min_angular_radps", [](C& c) -> auto& { return c.control.min_angular_radps; }, "rad/s",
+     closed(0, 1), "slowest turn rate while a pivot is unfinished"},
+    {"control.max_angular_radps", [](C& c) -> auto& { return c.control.max_angular_radps; }, "rad/s",
+     open_closed(0, 3.14), "fastest turn rate"},
+    {"control.pivot_tolerance_deg", [](C& c) -> auto& { return c.control.pivot_tolerance_rad; }, "deg",
+     open_closed(0, 10), "a pivot is done within this of its target yaw", kDegToRad},
+    {"control.forward_tolerance_m", [](C& c) -> auto& { return c.control.forward_tolerance_m; }, "m",
+     open_closed(0, 0.1), "a forward move is done within this of its distance"},
+    {"control.max_linear_accel_mps2", [](C& c) -> auto& { return c.control.max_linear_accel_mps2; },
+     "m/s^2", open_closed(0, 5), "forward speed ramp"},
+    {"control.max_angular_accel_radps2", [](C& c) -> auto& { return c.control.max_angular_accel_radps2; },
+     "rad/s^2", open_closed(0, 20), "turn rate ramp"},
+    // safety
+    {"safety.obstacle_fraction", [](C& c) -> auto& { return c.safety.obstacle_fraction; }, "", open(0, 1),
+     "reactive stop: no forward motion while more of the block ahead is occupied"},
+    {"safety.max_scan_age_s", [](C& c) -> auto& { return c.safety.max_scan_age_s; }, "s", open_closed(0, 5),
+     "an older scan counts as none: no forward motion"},
+    // navigation: the filter
+    {"navigation.filter.gamma", [](C& c) -> auto& { return c.navigation.filter.gamma; }, "",
+     open_closed(0, 20), "likelihood exponent (sharper above 1)"},
+    {"navigation.filter.likelihood_floor", [](C& c) -> auto& { return c.navigation.filter.likelihood_floor; },
+     "", open(0, 1), "lower bound of a likelihood"},
+    {"navigation.filter.binarize", [](C& c) -> auto& { return c.navigation.filter.binarize; }, "", {},
+     "threshold the local occupancy at 0.5 before comparing"},
+    {"navigation.filter.occupied_saturation",
+     [](C& c) -> auto& { return c.navigation.filter.occupied_saturation; }, "", open_closed(0, 1),
+     "an occupied cell is fully matched from this occupied fraction of its block (1: plain MSE)"},
+    {"navigation.filter.patch_cells", [](C& c) -> auto& { return c.navigation.filter.patch_cells; }, "cells",
+     closed(3, 7), "side of the neighbourhood compared with the local grid: 3, 5 or 7"},
+    {"navigation.filter.subcells", [](C& c) -> auto& { return c.navigation.filter.subcells; }, "",
+     closed(1, 4), "sub-cell states per cell and axis (more than 1 needs patch_cells 3 or 5)"},
+    // navigation: local occupancy
+    {"navigation.grid.size_px", [](C& c) -> auto& { return c.navigation.grid.size_px; }, "px",
+     closed(8, 4096), "side of the local occupancy grid; it spans patch_cells x assumed_cell_m"},
+    {"navigation.rays.ray_width_px", [](C& c) -> auto& { return c.navigation.rays.ray_width_px; }, "px",
+     closed(1, 15), "LiDAR rays drawn this wide"},
+    {"navigation.rays.conical_rays", [](C& c) -> auto& { return c.navigation.rays.conical_rays; }, "", {},
+     "widen rays with distance instead (overrides ray_width_px)"},
+    // navigation: the policy
+    {"navigation.policy.explore_below_p", [](C& c) -> auto& { return c.navigation.policy.explore_below_p; },
+     "", closed(0, 1), "explore while the estimate's mass is below this; plan above"},
+    {"navigation.policy.confidence_radius_cells",
+     [](C& c) -> auto& { return c.navigation.policy.confidence_radius_cells; }, "cells", closed(0, 3),
+     "the estimate's mass sums its heading's cells within this radius"},
+    {"navigation.policy.arrival_needs_estimate_on_goal",
+     [](C& c) -> auto& { return c.navigation.policy.arrival_needs_estimate_on_goal; }, "", {},
+     "arrival also needs the estimate itself on the goal cell"},
+    {"navigation.policy.arrive_above_p", [](C& c) -> auto& { return c.navigation.policy.arrive_above_p; }, "",
+     open_closed(0, 1), "arrival when the goal area's mass (all headings) reaches this"},
+    {"navigation.policy.wall_ahead_fraction",
+     [](C& c) -> auto& { return c.navigation.policy.wall_ahead_fraction; }, "", open(0, 1),
+     "a wall is ahead when more of the front-centre block is occupied"},
+    {"navigation.policy.max_consecutive_turns",
+     [](C& c) -> auto& { return c.navigation.policy.max_consecutive_turns; }, "", closed(1, 100),
+     "after this many turns in a row, drive forward if it can"},
+    {"navigation.policy.estimate_switch_ratio",
+     [](C& c) -> auto& { return c.navigation.policy.estimate_switch_ratio; }, "", closed(1, 100),
+     "the estimate moves only to a state this many times more probable"},
+    {"navigation.policy.belief_planning", [](C& c) -> auto& { return c.navigation.policy.belief_planning; },
+     "", {}, "choose the action best over the whole belief (QMDP), not the estimate's A* step"},
+    {"navigation.policy.heading_trim_max_deg",
+     [](C& c) -> auto& { return c.navigation.policy.heading_trim_max_rad; }, "deg", closed_open(0, 45),
+     "line up with walls within this angle of the robot's axes (0: never)", kDegToRad},
+    {"navigation.policy.arrive_when_goal_blocked",
+     [](C& c) -> auto& { return c.navigation.policy.arrive_when_goal_blocked; }, "", {},
+     "arrive next to a goal that cannot be entered, facing it"},
+    {"navigation.policy.seek_evidence_at_goal",
+     [](C& c) -> auto& { return c.navigation.policy.seek_evidence_at_goal; }, "", {},
+     "on the goal but unsure: drive on to a wall for a better scan"},
+    {"navigation.policy.arrival_confirmations",
+     [](C& c) -> auto& { return c.navigation.policy.arrival_confirmations; }, "", closed(1, 10),
+     "measurements from different spots that must agree before arrival"},
+    // navigation: motion model
+    {"navigation.step_m", [](C& c) -> auto& { return c.navigation.step_m; }, "m", open_closed(0, 10),
+     "distance of one forward action"},
+    {"navigation.assumed_cell_m", [](C& c) -> auto& { return c.navigation.assumed_cell_m; }, "m",
+     open_closed(0, 10), "cell size the filter assumes when it moves the belief"},
+    {"navigation.odometry_sigma_fraction", [](C& c) -> auto& { return c.navigation.odometry_sigma_fraction; },
+     "", closed(0, 1), "odometry distance error the filter assumes, sigma as a fraction"},
+    {"navigation.measure_after_m", [](C& c) -> auto& { return c.navigation.measure_after_m; }, "m",
+     closed(0, 10), "measure only after translating this far (a pivot adds no new evidence)"},
+    {"navigation.uniform_mix", [](C& c) -> auto& { return c.navigation.uniform_mix; }, "", closed_open(0, 1),
+     "belief mixed with uniform per iteration (recovery from a kidnapping)"},
+    {"navigation.clearance_margin_m", [](C& c) -> auto& { return c.navigation.clearance_margin_m; }, "m",
+     closed(0, 1), "free margin beside the footprint before a forward action"},
+    {"navigation.blocked_below_fraction", [](C& c) -> auto& { return c.navigation.blocked_below_fraction; },
+     "", closed(0, 1), "a forward move ending shorter than this fraction marks the cell ahead blocked"},
+    {"navigation.blocked_memory_steps", [](C& c) -> auto& { return c.navigation.blocked_memory_steps; },
+     "steps", closed(0, 100000), "iterations a blocked cell stays blocked for the planner"},
+    // status socket and supervisor
+    {"status.socket", [](C& c) -> auto& { return c.status.socket; }, "", {},
+     "Unix socket of the status server (cmnd --socket overrides it)"},
+    {"status.group", [](C& c) -> auto& { return c.status.group; }, "", {},
+     "peers outside this group may not send motion commands"},
+    {"supervisor.rate_hz", [](C& c) -> auto& { return c.supervisor.rate_hz; }, "Hz", closed(2, 10),
+     "watchdog checks per second (faster when WatchdogSec asks for it)"},
+};
+
+template <class... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+
+}  // namespace
+
+std::span<const KeySpec> config_schema() { return kSchema; }
+
+const KeySpec* find_key(std::string_view key) {
+  for (const KeySpec& k : kSchema)
+    if (k.key == key) return &k;
+  return nullptr;
+}
+
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+std::string range_text(const ValueRange& r) {
+  return std::string(r.lo_open ? "(" : "[") + number_text(r.lo) + ", " + number_text(r.hi) +
+         (r.hi_open ? ")" : "]");
+}
+
+std::string type_name(const KeySpec& k) {
+  return std::visit(
+      Overloaded{
+          [](FieldRef<bool>) -> std::string { return "boolean"; },
+          [](FieldRef<int>) -> std::string { return "integer"; },
+          [](FieldRef<std::uint64_t>) -> std::string { return "integer >= 0"; },
+          [](FieldRef<float>) -> std::string { return "number"; },
+          [](FieldRef<double>) -> std::string { return "number"; },
+          [](FieldRef<std::optional<double>>) -> std::string { return "number"; },
+          [](FieldRef<std::string>) -> std::string { return "string"; },
+          [](FieldRef<std::filesystem::path>) -> std::string { return "path"; },
+          [](FieldRef<std::optional<Pose2>>) -> std::string { return "[x_m, y_m, yaw_rad]"; },
+          [](FieldRef<HalKind>) -> std::string { return "sim | kobuki | odrive_can"; },
+      },
+      k.field);
+}
+
+std::string value_text(const KeySpec& k, DaemonConfig& config) {
+  return std::visit(
+      Overloaded{
+          [&](FieldRef<bool> f) -> std::string { return f(config) ? "true" : "false"; },
+          [&](FieldRef<int> f) -> std::string { return std::to_string(f(config)); },
+          [&](FieldRef<std::uint64_t> f) -> std::string { return std::to_string(f(config)); },
+          [&](FieldRef<float> f) -> std::string { return number_text(f(config) / k.scale); },
+          [&](FieldRef<double> f) -> std::string { return number_text(f(config) / k.scale); },
+          [&](FieldRef<std::optional<double>> f) -> std::string {
+            const auto& v = f(config);
+            return v ? number_text(*v / k.scale) : "unset";
+          },
+          [&](FieldRef<std::string> f) -> std::string { return f(config); },
+          [&](FieldRef<std::filesystem::path> f) -> std::string {
+            const auto& p = f(config);
+            return p.empty() ? "unset" : p.string();
+          },
+          [&](FieldRef<std::optional<Pose2>> f) -> std::string {
+            const auto& v = f(config);
+            if (!v) return "unset";
+            return "[" + number_text(v->x()) + ", " + number_text(v->y()) + ", " + number_text(v->yaw_rad) + "]";
+          },
+          [&](FieldRef<HalKind> f) -> std::string { return hal_kind_name(f(config)); },
+      },
+      k.field);
+}
+
+const char* hal_kind_name(HalKind k) {
+  switch (k) {
+    case HalKind::kSim: return "sim";
+    case HalKind::kKobuki: return "kobuki";
+    case HalKind::kOdriveCan: return "odrive_can";
+  }
+  return "?";
+}
+
+}  // namespace cmn

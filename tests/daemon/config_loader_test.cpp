@@ -1,0 +1,276 @@
+// The config loader against the schema: defaults from the code, the bundled sim.yaml, and every
+// kind of error with file, key and reason in the message.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "daemon/config/load_config.hpp"
+#include "daemon/config/schema.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace cmn {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
+
+namespace fs = std::filesystem;
+
+// A folder with the two files every sim config needs, and a way to write configs into it.
+class ConfigLoader : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    write("world.yaml", "image: world.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n");
+    write("map.cmap", "not parsed by the loader");
+  }
+  fs::path write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+  // The required keys plus `extra` (YAML text appended at top level).
+  std::string minimal(const std::string& extra = "") const {
+    return "hal:\n  kind: sim\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n" + extra;
+  }
+  DaemonConfig load_text(const std::string& text) { return load_config(write("x.yaml", text)); }
+  // The message of the ConfigError that loading `text` throws ("" when it loads).
+  std::string error_of(const std::string& text) {
+    try {
+      load_text(text);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  std::string file() const { return (dir_ / "x.yaml").string(); }
+
+  testing::TempDir dir_{"cmn_config"};
+};
+
+// Dotted keys and their values as nested YAML mappings (keys sorted within a mapping).
+struct YamlTree {
+  std::map<std::string, YamlTree> children;
+  std::string value;
+};
+
+void emit(const YamlTree& t, const std::string& indent, std::string& out) {
+  for (const auto& [name, child] : t.children) {
+    if (child.children.empty()) {
+      out += indent + name + ": " + child.value + "\n";
+    } else {
+      out += indent + name + ":\n";
+      emit(child, indent + "  ", out);
+    }
+  }
+}
+
+std::string yaml_of(const std::vector<std::pair<std::string, std::string>>& key_values) {
+  YamlTree root;
+  for (const auto& [key, value] : key_values) {
+    YamlTree* t = &root;
+    for (std::size_t start = 0;;) {
+      const std::size_t dot = key.find('.', start);
+      t = &t->children[key.substr(start, dot == std::string::npos ? std::string::npos : dot - start)];
+      if (dot == std::string::npos) break;
+      start = dot + 1;
+    }
+    t->value = value;
+  }
+  std::string out;
+  emit(root, "", out);
+  return out;
+}
+
+TEST_F(ConfigLoader, KeysNotGivenKeepTheCodesDefaults) {
+  const DaemonConfig c = load_text(minimal());
+  const NavigatorParams nav;
+  EXPECT_EQ(c.navigation.filter.gamma, nav.filter.gamma);
+  EXPECT_EQ(c.navigation.filter.patch_cells, nav.filter.patch_cells);
+  EXPECT_EQ(c.navigation.filter.subcells, nav.filter.subcells);
+  EXPECT_EQ(c.navigation.policy.heading_trim_max_rad, nav.policy.heading_trim_max_rad);
+  EXPECT_EQ(c.navigation.policy.explore_below_p, nav.policy.explore_below_p);
+  EXPECT_EQ(c.navigation.step_m, nav.step_m);
+  EXPECT_EQ(c.navigation.grid.m_per_px, nav.grid.m_per_px);  // patch x assumed cell / size
+  EXPECT_EQ(c.hal.sim.params.noise.pivot_sigma_rad, SimParams{}.noise.pivot_sigma_rad);
+  EXPECT_EQ(c.control.rate_hz, 100.0);
+  EXPECT_EQ(c.status.socket, "/run/cmnd/cmnd.sock");
+  EXPECT_EQ(c.supervisor.rate_hz, 5.0);
+  EXPECT_FALSE(c.hal.sim.start.has_value());
+  EXPECT_EQ(c.hal.sim.world, dir_ / "world.yaml");  // relative to the config's folder
+  EXPECT_EQ(c.source, dir_ / "x.yaml");
+}
+
+TEST_F(ConfigLoader, GivenValuesReachTheirFields) {
+  const DaemonConfig c = load_text(minimal(
+      "control:\n  rate_hz: 250\n  pivot_tolerance_deg: 2\n"
+      "navigation:\n  filter:\n    gamma: 4.5\n    binarize: no\n  policy:\n    arrival_confirmations: 2\n"
+      "robot:\n  radius_m: 0.2\n"));
+  EXPECT_EQ(c.control.rate_hz, 250.0);
+  EXPECT_DOUBLE_EQ(c.control.pivot_tolerance_rad, 2.0 * std::numbers::pi / 180.0);  // degrees in the file
+  EXPECT_EQ(c.navigation.filter.gamma, 4.5);
+  EXPECT_FALSE(c.navigation.filter.binarize);
+  EXPECT_EQ(c.navigation.policy.arrival_confirmations, 2);
+  // One footprint for the navigator and the simulated robot.
+  EXPECT_EQ(c.navigation.robot_radius_m, 0.2);
+  EXPECT_EQ(c.hal.sim.params.robot_radius_m, 0.2);
+}
+
+TEST_F(ConfigLoader, StartPoseAndScaleHint) {
+  const DaemonConfig c = load_text(
+      "hal:\n  sim:\n    world: world.yaml\n    start: [1.5, -2, 0.25]\n"
+      "map:\n  coarse: map.cmap\n  cell_size_hint_m: 0.5\n");
+  ASSERT_TRUE(c.hal.sim.start.has_value());
+  EXPECT_EQ(c.hal.sim.start->x(), 1.5);
+  EXPECT_EQ(c.hal.sim.start->y(), -2.0);
+  EXPECT_EQ(c.hal.sim.start->yaw_rad, 0.25);
+  EXPECT_EQ(c.navigation.step_m, 0.5);
+  EXPECT_EQ(c.navigation.assumed_cell_m, 0.5);
+  EXPECT_DOUBLE_EQ(c.navigation.grid.m_per_px, c.navigation.filter.patch_cells * 0.5 / c.navigation.grid.size_px);
+}
+
+TEST_F(ConfigLoader, OutOfRangeNamesFileKeyAndRange) {
+  EXPECT_EQ(error_of(minimal("control:\n  rate_hz: 5000\n")),
+            file() + ": control.rate_hz: 5000 is out of range [50, 1000] Hz (line 8)");
+  EXPECT_THAT(error_of(minimal("safety:\n  obstacle_fraction: 1\n")),
+              HasSubstr("safety.obstacle_fraction: 1 is out of range (0, 1)"));
+  EXPECT_THAT(error_of(minimal("supervisor:\n  rate_hz: 1\n")),
+              HasSubstr("supervisor.rate_hz: 1 is out of range [2, 10] Hz"));
+  EXPECT_THAT(error_of(minimal("control:\n  rate_hz: .nan\n")), HasSubstr("control.rate_hz: .nan is not a finite number"));
+}
+
+TEST_F(ConfigLoader, ErrorCarriesItsParts) {
+  try {
+    load_text(minimal("navigation:\n  filter:\n    subcells: 9\n"));
+    FAIL() << "loaded";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), file());
+    EXPECT_EQ(e.key(), "navigation.filter.subcells");
+    EXPECT_THAT(e.reason(), StartsWith("9 is out of range [1, 4]"));
+  }
+}
+
+TEST_F(ConfigLoader, UnknownKeysSuggestTheClosest) {
+  EXPECT_THAT(error_of(minimal("control:\n  rate: 100\n")),
+              HasSubstr(": control.rate: unknown key (did you mean control.rate_hz?) (line 8)"));
+  EXPECT_THAT(error_of(minimal("control:\n  rat_hz: 100\n")), HasSubstr("did you mean control.rate_hz?"));
+  EXPECT_THAT(error_of(minimal("contrl:\n  rate_hz: 100\n")), HasSubstr("contrl: unknown key (did you mean control?)"));
+  const std::string far = error_of(minimal("frobnicate: 1\n"));
+  EXPECT_THAT(far, HasSubstr("frobnicate: unknown key"));
+  EXPECT_THAT(far, ::testing::Not(HasSubstr("did you mean")));
+}
+
+TEST_F(ConfigLoader, WrongTypes) {
+  EXPECT_THAT(error_of(minimal("control:\n  rate_hz: fast\n")), HasSubstr("control.rate_hz: expected number, got 'fast'"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  filter:\n    patch_cells: 5.5\n")),
+              HasSubstr("navigation.filter.patch_cells: expected integer, got '5.5'"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  filter:\n    binarize: maybe\n")),
+              HasSubstr("expected boolean, got 'maybe'"));
+  EXPECT_THAT(error_of(minimal("control:\n  rate_hz: [1, 2]\n")), HasSubstr("expected number, got a sequence"));
+  EXPECT_THAT(error_of(minimal("control: 100\n")), HasSubstr("control: is a section: expected a mapping"));
+  EXPECT_THAT(error_of(minimal("control:\n  rate_hz:\n")), HasSubstr("control.rate_hz: has no value"));
+  EXPECT_THAT(error_of(minimal("hal:\n  seed: 1\n")), HasSubstr("given twice"));
+  EXPECT_THAT(error_of("hal:\n  kind: roomba\n"), HasSubstr("hal.kind: 'roomba' is not one of sim | kobuki | odrive_can"));
+  EXPECT_THAT(error_of("hal:\n  sim:\n    seed: -1\n"), HasSubstr("hal.sim.seed: expected integer >= 0, got '-1'"));
+  EXPECT_THAT(error_of("hal:\n  sim:\n    start: [1, 2]\n"), HasSubstr("hal.sim.start: expected [x_m, y_m, yaw_rad]"));
+  EXPECT_THAT(error_of("- a\n- b\n"), HasSubstr(": the file must be a YAML mapping"));
+}
+
+TEST_F(ConfigLoader, RepeatedKeyNamesBothLines) {
+  EXPECT_THAT(error_of(minimal("control:\n  rate_hz: 100\n  rate_hz: 200\n")),
+              HasSubstr("control.rate_hz: given twice (first on line 8) (line 9)"));
+}
+
+TEST_F(ConfigLoader, MissingRequiredKeys) {
+  EXPECT_EQ(error_of("hal:\n  sim:\n    world: world.yaml\n"), file() + ": map.coarse: is required but missing");
+  EXPECT_EQ(error_of("map:\n  coarse: map.cmap\n"), file() + ": hal.sim.world: is required with hal.kind sim but missing");
+  EXPECT_THAT(error_of(""), HasSubstr("map.coarse: is required"));
+  // A real-robot HAL needs no simulated world: the config loads, cmnd says what is not built.
+  EXPECT_EQ(load_text("hal:\n  kind: kobuki\nmap:\n  coarse: map.cmap\n").hal.kind, HalKind::kKobuki);
+}
+
+TEST_F(ConfigLoader, PathsMustExist) {
+  EXPECT_EQ(error_of("hal:\n  sim:\n    world: nowhere.yaml\nmap:\n  coarse: map.cmap\n"),
+            file() + ": hal.sim.world: " + (dir_ / "nowhere.yaml").string() + " is not a readable file (line 3)");
+}
+
+TEST_F(ConfigLoader, CombinationsThatCannotWork) {
+  EXPECT_THAT(error_of(minimal("navigation:\n  filter:\n    patch_cells: 4\n")),
+              HasSubstr("navigation.filter.patch_cells: 4 is not 3, 5 or 7"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  filter:\n    patch_cells: 7\n")),
+              HasSubstr("navigation.filter.subcells: more than 1 needs"));
+  EXPECT_THAT(error_of(minimal("control:\n  min_linear_mps: 0.3\n  max_linear_mps: 0.1\n")),
+              HasSubstr("control.min_linear_mps: is above control.max_linear_mps"));
+  EXPECT_THAT(error_of("hal:\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n  cell_size_hint_m: 0.4\n"
+                       "navigation:\n  step_m: 0.3\n"),
+              HasSubstr("map.cell_size_hint_m: sets navigation.step_m"));
+  EXPECT_THAT(error_of(minimal("status:\n  socket: cmnd.sock\n")), HasSubstr("status.socket: 'cmnd.sock' is not an absolute path"));
+  EXPECT_THAT(error_of(minimal("status:\n  socket: /" + std::string(200, 's') + "\n")),
+              HasSubstr("status.socket: is 201 bytes long; a Unix socket path holds at most 107"));
+}
+
+TEST_F(ConfigLoader, UnreadableFileAndBadYaml) {
+  const fs::path missing = dir_ / "missing.yaml";
+  try {
+    load_config(missing);
+    FAIL() << "loaded";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), missing.string() + ": cannot read: No such file or directory");
+  }
+  EXPECT_EQ(error_of("control:\n  rate_hz: [1, 2\n"), file() + ": bad YAML at line 3, column 1: end of sequence flow not found");
+  EXPECT_THAT(error_of("a: b: c\n"), StartsWith(file() + ": bad YAML at line 1, column 5: "));
+}
+
+// Every key: its default is inside its own range and, written into a file as the docs show it,
+// loads back to the same value. This exercises each key's binding, type and range.
+TEST_F(ConfigLoader, EveryDefaultRoundTripsThroughTheFile) {
+  DaemonConfig defaults;
+  int checked = 0;
+  for (const KeySpec& k : config_schema()) {
+    const std::string shown = value_text(k, defaults);
+    if (k.required || shown == "unset") continue;
+    SCOPED_TRACE(std::string(k.key) + ": " + shown);
+    DaemonConfig loaded =
+        load_text(yaml_of({{"hal.sim.world", "world.yaml"}, {"map.coarse", "map.cmap"}, {std::string(k.key), shown}}));
+    EXPECT_EQ(value_text(k, loaded), shown);
+    ++checked;
+  }
+  EXPECT_GT(checked, 50);
+}
+
+// Two keys bound to one field would silently override each other.
+TEST(ConfigSchema, EveryKeyHasItsOwnField) {
+  DaemonConfig c;
+  std::set<const void*> fields;
+  std::set<std::string_view> keys;
+  for (const KeySpec& k : config_schema()) {
+    const void* field = std::visit([&](auto f) -> const void* { return &f(c); }, k.field);
+    EXPECT_TRUE(fields.insert(field).second) << k.key;
+    EXPECT_TRUE(keys.insert(k.key).second) << k.key;
+    EXPECT_FALSE(k.description.empty()) << k.key;
+  }
+}
+
+TEST(ConfigSim, BundledSimConfigLoads) {
+  const fs::path file = fs::path(CMN_SOURCE_DIR) / "configs" / "sim.yaml";
+  const DaemonConfig c = load_config(file);
+  EXPECT_EQ(c.hal.kind, HalKind::kSim);
+  EXPECT_TRUE(fs::is_regular_file(c.hal.sim.world));
+  EXPECT_TRUE(fs::is_regular_file(c.map.coarse));
+  EXPECT_EQ(c.map.coarse.extension(), ".cmap");
+  ASSERT_TRUE(c.map.cell_size_hint_m.has_value());
+  EXPECT_EQ(c.navigation.step_m, *c.map.cell_size_hint_m);
+  EXPECT_EQ(c.status.socket, "/run/cmnd/cmnd.sock");
+  EXPECT_EQ(c.status.group, "cmn");
+}
+
+}  // namespace
+}  // namespace cmn
