@@ -54,3 +54,50 @@ endif()
 if(CMN_BUILD_TESTS OR CMN_BUILD_FUZZ)
   add_subdirectory(tests)
 endif()
+
+# --- Installation and the Debian package (tools/make-deb) -------------------------------------
+# Layout: binaries in bin; systemd units, sysusers and udev rules where systemd and udev look in
+# /usr; the default config in /etc/cmn (a conffile: upgrades keep local edits); sample maps and the
+# config reference in share.
+include(GNUInstallDirs)
+foreach(cmn_bin cmnd cmnctl cmn-map cmn-sim)
+  if(TARGET ${cmn_bin})  # cmnd and cmnctl arrive with issue 4's other parts
+    install(TARGETS ${cmn_bin} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+endforeach()
+install(FILES systemd/cmnd.service systemd/cmnd.socket DESTINATION lib/systemd/system)
+install(FILES systemd/sysusers.d/cmn.conf DESTINATION lib/sysusers.d)
+install(FILES systemd/udev/60-cmn.rules DESTINATION lib/udev/rules.d)
+# configs/sim.yaml names its maps relative to itself (configs/maps); the installed copy points at
+# where the maps are installed.
+set(CMN_MAPS_INSTALL_DIR ${CMAKE_INSTALL_FULL_DATADIR}/cmn/maps)
+file(READ configs/sim.yaml CMN_SIM_YAML)
+string(REPLACE ": maps/" ": ${CMN_MAPS_INSTALL_DIR}/" CMN_SIM_YAML "${CMN_SIM_YAML}")
+file(WRITE ${CMAKE_BINARY_DIR}/cmnd.yaml "${CMN_SIM_YAML}")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS configs/sim.yaml)
+install(FILES ${CMAKE_BINARY_DIR}/cmnd.yaml DESTINATION /etc/cmn)
+install(DIRECTORY configs/maps/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cmn/maps)
+install(FILES docs/config.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME cmn)
+set(CPACK_PACKAGE_VENDOR "cmn")
+set(CPACK_PACKAGE_CONTACT "cmn maintainers <maintainers@users.noreply.cmn.example>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Coarse Map Navigation daemon for small ground robots")
+set(CPACK_DEBIAN_PACKAGE_DESCRIPTION "Coarse Map Navigation daemon for small ground robots
+ cmnd localizes a robot on a coarse, hand-drawn map from a uniform belief and
+ drives it to a goal cell; cmnctl talks to it, cmn-map makes coarse maps and
+ cmn-sim measures success rates in simulation.
+ .
+ The package installs cmnd.service but does not enable or start it: edit
+ /etc/cmn/cmnd.yaml (the simulator by default), then run
+ systemctl enable --now cmnd. It creates the system user cmnd and group cmn.")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "systemd")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
+    ${PROJECT_SOURCE_DIR}/systemd/deb/postinst ${PROJECT_SOURCE_DIR}/systemd/deb/prerm
+    ${PROJECT_SOURCE_DIR}/systemd/deb/postrm)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
+include(CPack)
