@@ -80,24 +80,31 @@ install(DIRECTORY configs/maps/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cmn/maps)
 install(FILES docs/config.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 set(CPACK_GENERATOR DEB)
+# The package installs where the rewritten cmnd.yaml and the units (ExecStart=/usr/bin/cmnd) say:
+# tools/make-deb configures with CMAKE_INSTALL_PREFIX=/usr.
+set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
 set(CPACK_PACKAGE_NAME cmn)
 set(CPACK_PACKAGE_VENDOR "cmn")
 set(CPACK_PACKAGE_CONTACT "cmn maintainers <maintainers@users.noreply.cmn.example>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Coarse Map Navigation daemon for small ground robots")
-set(CPACK_DEBIAN_PACKAGE_DESCRIPTION "Coarse Map Navigation daemon for small ground robots
- cmnd localizes a robot on a coarse, hand-drawn map from a uniform belief and
- drives it to a goal cell; cmnctl talks to it, cmn-map makes coarse maps and
- cmn-sim measures success rates in simulation.
- .
- The package installs cmnd.service but does not enable or start it: edit
- /etc/cmn/cmnd.yaml (the simulator by default), then run
- systemctl enable --now cmnd. It creates the system user cmnd and group cmn.")
+# CPack puts the summary on the Description: line and indents these lines itself.
+set(CPACK_DEBIAN_PACKAGE_DESCRIPTION "cmnd localizes a robot on a coarse, hand-drawn map from a uniform belief and
+drives it to a goal cell; cmnctl talks to it, cmn-map makes coarse maps and
+cmn-sim measures success rates in simulation.
+
+The package installs cmnd.service but does not enable or start it: edit
+/etc/cmn/cmnd.yaml (the simulator by default), then run
+systemctl enable --now cmnd. It creates the system user cmnd and group cmn.")
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "systemd")
+# CMake 3.25's CPack does not mark /etc files as conffiles by itself: say so, so that dpkg keeps a
+# locally edited cmnd.yaml on upgrade.
+file(WRITE ${CMAKE_BINARY_DIR}/conffiles "/etc/cmn/cmnd.yaml\n")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${PROJECT_SOURCE_DIR}/systemd/deb/postinst ${PROJECT_SOURCE_DIR}/systemd/deb/prerm
-    ${PROJECT_SOURCE_DIR}/systemd/deb/postrm)
+    ${PROJECT_SOURCE_DIR}/systemd/deb/postrm ${CMAKE_BINARY_DIR}/conffiles)
+set(CPACK_STRIP_FILES ON)  # the release preset keeps debug info; the package need not
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 include(CPack)
