@@ -8,3 +8,8 @@ file(GLOB CMN_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmn-sim/
 add_executable(cmn-sim ${CMN_SIM_SOURCES})
 target_link_libraries(cmn-sim PRIVATE cmn_daemon cmn_hal cmn_map_io CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads cmn_warnings)
+
+# cmn-rt-jitter: wake-up latency of rt::PeriodicLoop on this machine (tools/jitter-bench compares
+# it with cyclictest).
+add_executable(cmn-rt-jitter ${CMAKE_CURRENT_SOURCE_DIR}/rt-jitter/main.cpp)
+target_link_libraries(cmn-rt-jitter PRIVATE cmn_rt CLI11::CLI11 Threads::Threads cmn_warnings)
