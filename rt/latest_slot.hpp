@@ -15,11 +15,13 @@
 // a scratch copy of T on the reader's stack (sizeof(T) bytes: 16 KiB for a scan), so `out` is
 // only ever written with a complete value.
 //
-// Memory model: the payload is copied word by word with relaxed atomic accesses (std::atomic_ref),
-// bracketed by the sequence with release / acquire fences (Boehm, "Can seqlocks get along with
-// programming language memory models?", 2012). So a concurrent read is not a data race and
-// ThreadSanitizer has nothing to report, and a reader that raced a write sees the sequence change
-// and retries.
+// Memory model: the payload is copied word by word with atomic accesses (std::atomic_ref): the
+// writer stores each word with release, so a reader that loads (acquire) any word of a write also
+// sees the odd sequence stored before it, and its re-check of the sequence fails; a complete
+// write ends with a release store of the even sequence. No standalone fences (GCC rejects
+// atomic_thread_fence under -fsanitize=thread), and on x86 these are plain moves. A concurrent
+// read is therefore not a data race and ThreadSanitizer checks the real code. (Boehm, "Can
+// seqlocks get along with programming language memory models?", 2012, discusses the variants.)
 
 #include <array>
 #include <atomic>
@@ -55,12 +57,11 @@ class LatestSlot {
   void write(const T& value) noexcept {
     const std::uint64_t seq = sequence_.load(std::memory_order_relaxed);
     sequence_.store(seq + 1, std::memory_order_relaxed);  // odd: write in progress
-    std::atomic_thread_fence(std::memory_order_release);
     const auto* src = reinterpret_cast<const unsigned char*>(&value);
     for (std::size_t i = 0; i < kWords; ++i) {
       Word w = 0;
       std::memcpy(&w, src + i * sizeof(Word), bytes_in_word(i));
-      std::atomic_ref<Word>(words_[i]).store(w, std::memory_order_relaxed);
+      std::atomic_ref<Word>(words_[i]).store(w, std::memory_order_release);
     }
     sequence_.store(seq + 2, std::memory_order_release);  // even: value complete
   }
@@ -76,9 +77,8 @@ class LatestSlot {
       // Into a scratch copy first: a torn attempt must never reach `out`.
       std::array<Word, kWords> scratch;
       for (std::size_t i = 0; i < kWords; ++i) {
-        scratch[i] = std::atomic_ref<Word>(words_[i]).load(std::memory_order_relaxed);
+        scratch[i] = std::atomic_ref<Word>(words_[i]).load(std::memory_order_acquire);
       }
-      std::atomic_thread_fence(std::memory_order_acquire);
       if (sequence_.load(std::memory_order_relaxed) == before) {
         std::memcpy(static_cast<void*>(&out), scratch.data(),
                     sizeof(T));  // T is trivially copyable

@@ -94,7 +94,11 @@ struct Stamped {
 // One writer, two readers, all at full speed: a reader never sees a torn value, never sees the
 // counter go backwards, and sees the last value once the writer is done. Run under TSan too.
 TEST(RtLatestSlot, ConcurrentReadersNeverSeeATornValue) {
-  constexpr std::uint64_t kWrites = 5'000;
+#if defined(__SANITIZE_THREAD__)
+  constexpr std::uint64_t kWrites = 5'000;  // every word access is instrumented: ~0.5 ms a write
+#else
+  constexpr std::uint64_t kWrites = 50'000;
+#endif
   auto slot = std::make_unique<LatestSlot<Stamped>>();
   std::atomic<bool> writer_done{false};
 
@@ -127,6 +131,11 @@ TEST(RtLatestSlot, ConcurrentReadersNeverSeeATornValue) {
     for (std::uint64_t k = 1; k <= kWrites; ++k) {
       value->fields.fill(k);
       slot->write(*value);
+      // A pause about as long as a read, so readers often start a copy just before the next
+      // write begins: the overlap a broken sequence check would let through.
+      std::atomic<int> spin{0};
+      while (spin.fetch_add(1, std::memory_order_relaxed) < 500) {
+      }
     }
     writer_done.store(true);
   });

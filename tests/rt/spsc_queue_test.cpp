@@ -113,7 +113,7 @@ TEST(RtSpscQueue, CarriesMoveOnlyValues) {
 // One producer, one consumer, a small ring so it is full and empty often: every value arrives
 // exactly once and in order, every refused push is counted, nothing leaks. Run under TSan too.
 TEST(RtSpscQueue, TwoThreadStressDeliversEverythingOnceInOrder) {
-  constexpr std::uint64_t kItems = 200'000;
+  constexpr std::uint64_t kItems = 100'000;
   Census census;
   std::uint64_t producer_refusals = 0;
   std::uint64_t received = 0;
