@@ -1,0 +1,105 @@
+#pragma once
+// What the worker publishes for the status server: a plain value type, filled by the worker once
+// per iteration and handed over through a latest-value slot; the status thread copies it out and
+// renders it (JSON for `status`, a PNG for `snapshot`). Nothing here is read on the control thread.
+//
+// Conventions (docs/DESIGN.md §5): cells are (row, col), row 0 at the top; headings E N W S.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "estimators/coarse_map.hpp"
+
+namespace cmn::status {
+
+// What the daemon is doing. kIdle: no goal yet; kPaused: held by `pause` (resumes where it was);
+// kStopped: latched e-stop from `stop` or a fault, cleared only by `resume`.
+enum class Mode : std::uint8_t { kIdle, kExploring, kPlanning, kArrived, kUnreachable, kPaused, kStopped };
+const char* mode_name(Mode m);  // "idle", "exploring", ...: the strings of the JSON
+
+// A pose on the coarse map with the filter's mass at it.
+struct CellPose {
+  CellIndex cell;
+  Heading heading = Heading::kEast;
+  friend bool operator==(const CellPose&, const CellPose&) = default;
+};
+
+struct RankedHypothesis {
+  CellPose pose;
+  double mass = 0.0;  // the filter's probability of this (cell, heading), in [0, 1]
+};
+
+// The last command the worker sent to the control loop and what came of it.
+struct CommandRecord {
+  std::string name;    // "forward", "pivot_left", "pivot_right", "twist", ... ; empty before the first
+  std::string result;  // "pending" while it runs, then "completed", "blocked", "timeout", "aborted"
+};
+
+struct ControllerState {
+  std::string active;          // controller running now: "pivot", "forward", "twist" or "none"
+  std::string target;          // what it drives to, for people: "yaw N", "1 cell", "0.20 m/s 1.5 s"
+  double remaining = 0.0;      // how much is left of target, in remaining_unit
+  std::string remaining_unit;  // "rad", "m" or "s"; empty when active is "none"
+};
+
+struct ObstacleState {
+  double front_occupied_fraction = 0.0;  // of the stop zone ahead, in [0, 1]
+  bool blocked = false;                  // the reactive stop holds forward motion now
+  double scan_age_s = 0.0;               // age of the scan the decision used
+};
+
+struct FaultState {
+  bool latched = false;             // motion is forbidden until `resume` clears it
+  std::vector<std::string> active;  // one line per fault, oldest first
+};
+
+// Control-loop timing as rt's loop statistics report it.
+struct LoopTiming {
+  std::uint64_t iterations = 0;
+  std::uint64_t overruns = 0;  // periods whose work ended after the next deadline
+  std::uint64_t skipped = 0;   // deadlines dropped to catch up (never burst)
+  double wake_latency_p50_us = 0.0;
+  double wake_latency_p99_us = 0.0;
+  double wake_latency_max_us = 0.0;
+  double period_s = 0.0;
+};
+
+struct StatusSnapshot {
+  Mode mode = Mode::kIdle;
+  CellPose estimate;                         // the filter's best state
+  double confidence = 0.0;                   // its mass, in [0, 1]
+  std::vector<RankedHypothesis> hypotheses;  // up to kMaxHypotheses, most probable first
+  double entropy_nats = 0.0;                 // of the whole belief
+  std::optional<CellIndex> goal;             // none before the first `goal`
+  std::vector<CellIndex> path;               // planned cells from the estimate to the goal; may be empty
+  CommandRecord last_command;
+  ControllerState controller;
+  ObstacleState obstacle;
+  std::map<std::string, std::string> devices;  // device name -> "ok", "stale", "absent", "fault: ..."
+  FaultState faults;
+  LoopTiming loop;
+  std::uint64_t iteration = 0;  // CMN iterations (measure, update, command) completed
+
+  // For the snapshot PNG and `status` with belief. The map is immutable for the daemon's life, so
+  // it is shared, not copied with each snapshot; null before the daemon has one.
+  std::shared_ptr<const CoarseMap> map;
+  // One rows*cols row-major layer per heading layer, in layer order E, N, W, S (one layer when the
+  // heading is known). Empty when the worker has no belief yet.
+  std::vector<std::vector<double>> belief;
+
+  static constexpr std::size_t kMaxHypotheses = 5;
+};
+
+// The `status` reply body. The map cells and the belief are large, so they are included only
+// with include_belief: "map": {"rows", "cols", "cells": ["..#", ...]} ('.' free, '#' occupied,
+// '?' unknown) and "belief": [[layer 0 ...], ...]. Without it "map" holds rows and cols only.
+// Non-finite numbers become null (JSON has no NaN).
+nlohmann::json to_json(const StatusSnapshot& s, bool include_belief);
+
+}  // namespace cmn::status
