@@ -4,3 +4,6 @@ file(GLOB_RECURSE CMN_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DI
 list(FILTER CMN_DAEMON_SOURCES EXCLUDE REGEX "cmnd_main\\.cpp$")
 add_library(cmn_daemon ${CMN_DAEMON_SOURCES})
 target_link_libraries(cmn_daemon PUBLIC cmn_estimators cmn_hal cmn_rt PRIVATE cmn_warnings)
+# The status server: sd_listen_fds for socket activation, JSON lines on the socket.
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+target_link_libraries(cmn_daemon PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBSYSTEMD)

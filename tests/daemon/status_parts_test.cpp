@@ -1,0 +1,166 @@
+// The status server's pure parts: line framing, base64, the snapshot's JSON and its PNG.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "daemon/status/base64.hpp"
+#include "daemon/status/line_reader.hpp"
+#include "daemon/status/snapshot_png.hpp"
+#include "estimators/map_io/map_io_error.hpp"
+#include "tests/support/fake_status_backend.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace cmn::status {
+namespace {
+
+using nlohmann::json;
+using ::testing::HasSubstr;
+
+std::vector<ReadLine> feed_all(LineReader& r, std::initializer_list<std::string_view> pieces) {
+  std::vector<ReadLine> out;
+  for (const std::string_view p : pieces) r.feed(p, out);
+  return out;
+}
+
+TEST(StatusLineReader, SplitsLinesAcrossReadsAndStripsCarriageReturns) {
+  LineReader r(100);
+  const auto lines = feed_all(r, {"ab", "c\nde\r\n", "\nf"});
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines[0].text, "abc");
+  EXPECT_EQ(lines[1].text, "de");
+  EXPECT_EQ(lines[2].text, "");
+  EXPECT_EQ(r.pending_bytes(), 1u);
+}
+
+TEST(StatusLineReader, AnOverlongLineIsReportedOnceAndDiscardedToItsNewline) {
+  LineReader r(8);
+  const auto lines = feed_all(r, {"12345", "6789", "abcdefghijkl", "xyz\nok\n"});
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_TRUE(lines[0].too_long);
+  EXPECT_FALSE(lines[1].too_long);
+  EXPECT_EQ(lines[1].text, "ok");
+  EXPECT_LE(r.pending_bytes(), 8u);
+}
+
+TEST(StatusLineReader, ALineOfExactlyTheBoundIsAccepted) {
+  LineReader r(4);
+  const auto lines = feed_all(r, {"abcd\n", "abcde\n"});
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0].text, "abcd");
+  EXPECT_TRUE(lines[1].too_long);
+}
+
+TEST(StatusBase64, RoundTripsEveryLengthAndMatchesTheRfcVectors) {
+  EXPECT_EQ(base64_encode(std::vector<std::uint8_t>{'f', 'o', 'o', 'b', 'a', 'r'}), "Zm9vYmFy");
+  EXPECT_EQ(base64_encode(std::vector<std::uint8_t>{'f', 'o'}), "Zm8=");
+  EXPECT_EQ(base64_encode(std::vector<std::uint8_t>{'f'}), "Zg==");
+  std::vector<std::uint8_t> bytes;
+  for (int n = 0; n < 70; ++n) {
+    EXPECT_EQ(base64_decode(base64_encode(bytes)), bytes) << n;
+    bytes.push_back(static_cast<std::uint8_t>(n * 37 + 11));
+  }
+}
+
+TEST(StatusBase64, RejectsWhatIsNotPaddedBase64) {
+  for (const char* bad : {"abc", "ab=c", "a===", "Zg=\n", "Zm9v!mFy", "=Zm8"})
+    EXPECT_FALSE(base64_decode(bad).has_value()) << bad;
+}
+
+TEST(StatusSnapshotJson, EveryFieldIsThere) {
+  const json j = to_json(cmn::testing::sample_snapshot(), false);
+  EXPECT_EQ(j["mode"], "exploring");
+  EXPECT_EQ(j["confidence"], 0.8125);
+  ASSERT_EQ(j["hypotheses"].size(), 2u);
+  EXPECT_EQ(j["hypotheses"][1], json({{"row", 3}, {"col", 5}, {"heading", "N"}, {"mass", 0.125}}));
+  EXPECT_EQ(j["entropy_nats"], 0.75);
+  EXPECT_EQ(j["path"].size(), 6u);
+  EXPECT_EQ(j["path"][1], json::array({3, 3}));
+  EXPECT_EQ(j["last_command"], json({{"name", "forward"}, {"result", "completed"}}));
+  EXPECT_EQ(j["controller"],
+            json({{"active", "pivot"}, {"target", "yaw N"}, {"remaining", 0.5}, {"remaining_unit", "rad"}}));
+  EXPECT_EQ(j["obstacle"], json({{"front_occupied_fraction", 0.25}, {"blocked", false}, {"scan_age_s", 0.125}}));
+  EXPECT_EQ(j["devices"], json({{"base", "ok"}, {"lidar", "stale"}}));
+  EXPECT_EQ(j["faults"], json({{"latched", false}, {"active", json::array()}}));
+  EXPECT_EQ(j["loop"]["iterations"], 1234);
+  EXPECT_EQ(j["loop"]["wake_latency_p99_us"], 40.0);
+  EXPECT_EQ(j["loop"]["period_s"], 0.01);
+  EXPECT_EQ(j["iteration"], 42);
+  EXPECT_FALSE(j.contains("belief"));
+}
+
+TEST(StatusSnapshotJson, NoGoalIsNullAndNonFiniteNumbersAreNull) {
+  StatusSnapshot s;
+  s.confidence = std::numeric_limits<double>::quiet_NaN();
+  s.entropy_nats = std::numeric_limits<double>::infinity();
+  const json j = to_json(s, true);
+  EXPECT_TRUE(j["goal"].is_null());
+  EXPECT_TRUE(j["confidence"].is_null());
+  EXPECT_TRUE(j["entropy_nats"].is_null());
+  EXPECT_TRUE(j["map"].is_null());
+  EXPECT_EQ(j["belief"], json::array());
+  EXPECT_EQ(j["mode"], "idle");
+  EXPECT_NO_THROW((void)j.dump());
+}
+
+// Pixels of exactly `bgr`.
+int count_colour(const cv::Mat& img, const cv::Scalar& bgr) {
+  cv::Mat mask;
+  cv::inRange(img, bgr, bgr, mask);
+  return cv::countNonZero(mask);
+}
+
+TEST(StatusSnapshotPng, ShowsGoalPathAndEstimateAtLeastEightPixelsACell) {
+  const StatusSnapshot s = cmn::testing::sample_snapshot();
+  const cv::Mat img = render_snapshot(s);
+  const int px = snapshot_cell_px(*s.map);
+  EXPECT_GE(px, 8);
+  EXPECT_GE(count_colour(img, kSnapshotGoalBgr), (px * 3 / 4) * (px * 3 / 4));
+  EXPECT_GE(count_colour(img, kSnapshotPathBgr), 4 * (px / 2) * (px / 2));
+  EXPECT_GT(count_colour(img, kSnapshotEstimateBgr), px);
+
+  StatusSnapshot bare = s;
+  bare.goal.reset();
+  bare.path.clear();
+  const cv::Mat img2 = render_snapshot(bare);
+  EXPECT_EQ(count_colour(img2, kSnapshotGoalBgr), 0);
+  EXPECT_EQ(count_colour(img2, kSnapshotPathBgr), 0);
+}
+
+// Each layer panel shows the heat of zero mass on every free cell without mass: 21 of them here.
+TEST(StatusSnapshotPng, EveryLayerGetsAPanel) {
+  cv::Mat zero(1, 1, CV_8U, cv::Scalar(0)), zero_bgr;
+  cv::applyColorMap(zero, zero_bgr, cv::COLORMAP_INFERNO);
+  const cv::Vec3b z = zero_bgr.at<cv::Vec3b>(0, 0);
+  const int px = snapshot_cell_px(*cmn::testing::small_test_map());
+  for (const int layers : {0, 1, 4}) {
+    const cv::Mat img = render_snapshot(cmn::testing::sample_snapshot(layers));
+    EXPECT_EQ(count_colour(img, cv::Scalar(z[0], z[1], z[2])), layers * 21 * px * px) << layers;
+  }
+}
+
+TEST(StatusSnapshotPng, WrittenFileReadsBack) {
+  cmn::testing::TempDir tmp("cmn_status_png");
+  const auto path = tmp / "snap.png";
+  write_snapshot_png(path, cmn::testing::sample_snapshot());
+  const cv::Mat back = cv::imread(path.string(), cv::IMREAD_COLOR);
+  const cv::Mat direct = render_snapshot(cmn::testing::sample_snapshot());
+  ASSERT_EQ(back.size(), direct.size());
+  EXPECT_EQ(cv::norm(back, direct, cv::NORM_INF), 0.0);
+  EXPECT_THROW(write_snapshot_png(tmp / "snap.jpg", cmn::testing::sample_snapshot()), MapIoError);
+}
+
+TEST(StatusSnapshotPng, RefusesASnapshotItCannotDraw) {
+  StatusSnapshot s = cmn::testing::sample_snapshot();
+  s.belief[2].pop_back();
+  EXPECT_THROW(render_snapshot(s), std::invalid_argument);
+  s.map.reset();
+  EXPECT_THROW(render_snapshot(s), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cmn::status
