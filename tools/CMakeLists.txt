@@ -8,3 +8,7 @@ file(GLOB CMN_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmn-sim/
 add_executable(cmn-sim ${CMN_SIM_SOURCES})
 target_link_libraries(cmn-sim PRIVATE cmn_daemon cmn_hal cmn_map_io CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads cmn_warnings)
+
+file(GLOB CMNCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmnctl/*.cpp)
+add_executable(cmnctl ${CMNCTL_SOURCES})
+target_link_libraries(cmnctl PRIVATE cmn_daemon cmn_map_io CLI11::CLI11 nlohmann_json::nlohmann_json cmn_warnings)

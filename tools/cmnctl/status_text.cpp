@@ -1,0 +1,140 @@
+#include "tools/cmnctl/status_text.hpp"
+
+#include <cstdio>
+#include <sstream>
+
+namespace cmn::ctl {
+
+namespace {
+
+using nlohmann::json;
+
+const json& field(const json& j, const char* key) {
+  static const json kNull;
+  if (!j.is_object()) return kNull;
+  const auto it = j.find(key);
+  return it == j.end() ? kNull : *it;
+}
+
+std::string text(const json& j, const char* fallback = "-") {
+  if (j.is_string()) return j.get<std::string>();
+  if (j.is_null()) return fallback;
+  return j.dump();
+}
+
+std::string fixed(const json& j, int decimals) {
+  if (!j.is_number()) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, j.get<double>());
+  return buf;
+}
+
+std::string cell(const json& j) {
+  if (!j.is_object()) return "-";
+  return "(" + text(field(j, "row")) + ", " + text(field(j, "col")) + ")";
+}
+
+std::string pose(const json& j) { return j.is_object() ? cell(j) + " " + text(field(j, "heading")) : "-"; }
+
+void line(std::ostringstream& out, const char* label, const std::string& value) {
+  char head[16];
+  std::snprintf(head, sizeof head, "%-12s", label);
+  out << head << value << "\n";
+}
+
+std::string mode_line(const json& s) { return text(field(s, "mode")) + "   (iteration " + text(field(s, "iteration")) + ")"; }
+
+std::string estimate_line(const json& s) {
+  return pose(field(s, "estimate")) + "   confidence " + fixed(field(s, "confidence"), 2) + "   entropy " +
+         fixed(field(s, "entropy_nats"), 2) + " nats";
+}
+
+std::string goal_line(const json& s) {
+  const json& goal = field(s, "goal");
+  if (!goal.is_object()) return "none";
+  const json& path = field(s, "path");
+  return cell(goal) + "   path " + (path.is_array() ? std::to_string(path.size()) : std::string("-")) + " cells";
+}
+
+std::string hypotheses_line(const json& s) {
+  const json& hs = field(s, "hypotheses");
+  if (!hs.is_array() || hs.empty()) return "-";
+  std::string out;
+  for (const json& h : hs) {
+    if (!out.empty()) out += " | ";
+    out += pose(h) + " " + fixed(field(h, "mass"), 2);
+  }
+  return out;
+}
+
+std::string command_line(const json& s) {
+  const json& c = field(s, "last_command");
+  const std::string name = text(field(c, "name"), "");
+  return name.empty() ? "none yet" : name + ": " + text(field(c, "result"));
+}
+
+std::string controller_line(const json& s) {
+  const json& c = field(s, "controller");
+  const std::string active = text(field(c, "active"), "none");
+  if (active.empty() || active == "none") return "none";
+  return active + " -> " + text(field(c, "target")) + ", " + fixed(field(c, "remaining"), 2) + " " +
+         text(field(c, "remaining_unit"), "") + " left";
+}
+
+std::string obstacle_line(const json& s) {
+  const json& o = field(s, "obstacle");
+  const bool blocked = field(o, "blocked").is_boolean() && field(o, "blocked").get<bool>();
+  return std::string(blocked ? "BLOCKED" : "clear") + ", front " + fixed(field(o, "front_occupied_fraction"), 2) +
+         " occupied, scan " + fixed(field(o, "scan_age_s"), 2) + " s old";
+}
+
+std::string devices_line(const json& s) {
+  const json& d = field(s, "devices");
+  if (!d.is_object() || d.empty()) return "none";
+  std::string out;
+  for (auto it = d.begin(); it != d.end(); ++it) {
+    if (!out.empty()) out += ", ";
+    out += it.key() + " " + text(it.value());
+  }
+  return out;
+}
+
+std::string faults_line(const json& s) {
+  const json& f = field(s, "faults");
+  const bool latched = field(f, "latched").is_boolean() && field(f, "latched").get<bool>();
+  std::string out;
+  const json& active = field(f, "active");
+  if (active.is_array())
+    for (const json& a : active) out += (out.empty() ? "" : "; ") + text(a);
+  if (out.empty()) out = "none";
+  return latched ? "LATCHED: " + out : out;
+}
+
+std::string loop_line(const json& s) {
+  const json& l = field(s, "loop");
+  const json& period = field(l, "period_s");
+  const std::string rate =
+      period.is_number() && period.get<double>() > 0 ? fixed(json(1.0 / period.get<double>()), 0) + " Hz" : "- Hz";
+  return rate + ", " + text(field(l, "iterations")) + " iterations, " + text(field(l, "overruns")) + " overruns, " +
+         text(field(l, "skipped")) + " skipped, wake-up p50 " + fixed(field(l, "wake_latency_p50_us"), 0) + " p99 " +
+         fixed(field(l, "wake_latency_p99_us"), 0) + " max " + fixed(field(l, "wake_latency_max_us"), 0) + " us";
+}
+
+}  // namespace
+
+std::string format_status(const json& s) {
+  std::ostringstream out;
+  line(out, "mode", mode_line(s));
+  line(out, "estimate", estimate_line(s));
+  line(out, "goal", goal_line(s));
+  line(out, "hypotheses", hypotheses_line(s));
+  line(out, "command", command_line(s));
+  line(out, "controller", controller_line(s));
+  line(out, "obstacle", obstacle_line(s));
+  line(out, "devices", devices_line(s));
+  line(out, "faults", faults_line(s));
+  line(out, "loop", loop_line(s));
+  return out.str();
+}
+
+}  // namespace cmn::ctl
