@@ -122,6 +122,22 @@ int run_snapshot(const Options& o) {
   return 0;
 }
 
+// CLI11 would call an unknown word "a subcommand is required"; name it instead.
+void check_subcommand_name(const CLI::App& app, int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--socket") {
+      ++i;  // its value
+      continue;
+    }
+    if (arg.starts_with("-")) continue;
+    for (const CLI::App* sub : app.get_subcommands({}))
+      if (sub->get_name() == arg) return;
+    throw UsageError("unknown command '" + arg +
+                     "' (status, goal, pause, resume, stop, relocalize, metrics, snapshot; see cmnctl --help)");
+  }
+}
+
 int dispatch(int argc, char** argv) {
   CLI::App app{"cmnctl: control and watch cmnd through its status socket", "cmnctl"};
   Options o;
@@ -146,6 +162,7 @@ int dispatch(int argc, char** argv) {
   auto* snapshot = app.add_subcommand("snapshot", "write a PNG of the map, belief, estimate, path and goal");
   snapshot->add_option("OUT", o.out_png, "the PNG to write")->required();
 
+  check_subcommand_name(app, argc, argv);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

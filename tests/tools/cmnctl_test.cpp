@@ -1,0 +1,240 @@
+// cmnctl as a user runs it, against the real StatusServer with a fake backend on a temporary
+// socket: every subcommand's output and exit code (docs/DESIGN.md §6.1), an unreachable daemon,
+// bad usage, and --watch until Ctrl-C.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fcntl.h>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <thread>
+
+#include "daemon/status/server.hpp"
+#include "tests/support/fake_status_backend.hpp"
+#include "tests/support/run_binary.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace cmn {
+namespace {
+
+namespace fs = std::filesystem;
+using cmn::testing::FakeStatusBackend;
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+using ::testing::IsEmpty;
+
+const fs::path kBin = fs::path(CMN_BIN_DIR) / "cmnctl";
+
+int lines_in(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+class CmnctlCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    status::StatusServerParams p;
+    p.listen.path = sock_;
+    p.listen.accept_activation = false;
+    server_ = std::make_unique<status::StatusServer>(p, backend_);
+    server_->start();
+  }
+
+  cmn::testing::RunResult run(const std::string& args) {
+    return cmn::testing::run_command(kBin.string() + " --socket " + sock_.string() + " " + args, tmp_.path());
+  }
+  // A failure of usage: exit 2, one line on stderr naming `what`, the daemon never asked.
+  void expect_usage_error(const cmn::testing::RunResult& r, const std::string& what) {
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(lines_in(r.err), 1) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(what));
+    EXPECT_THAT(backend_.calls(), IsEmpty());
+  }
+
+  cmn::testing::TempDir tmp_{"cmnctl_test"};
+  fs::path sock_ = tmp_ / "cmnd.sock";
+  FakeStatusBackend backend_;
+  std::unique_ptr<status::StatusServer> server_;
+};
+
+TEST_F(CmnctlCli, StatusPrintsAlignedLinesForPeople) {
+  const auto r = run("status");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("mode        exploring   (iteration 42)\n"));
+  EXPECT_THAT(r.out, HasSubstr("estimate    (2, 3) E   confidence 0.81   entropy 0.75 nats\n"));
+  EXPECT_THAT(r.out, HasSubstr("goal        (4, 6)   path 6 cells\n"));
+  EXPECT_THAT(r.out, HasSubstr("hypotheses  (2, 3) E 0.81 | (3, 5) N 0.12\n"));
+  EXPECT_THAT(r.out, HasSubstr("command     forward: completed\n"));
+  EXPECT_THAT(r.out, HasSubstr("controller  pivot -> yaw N, 0.50 rad left\n"));
+  EXPECT_THAT(r.out, HasSubstr("obstacle    clear, front 0.25 occupied, scan 0.12 s old\n"));
+  EXPECT_THAT(r.out, HasSubstr("devices     base ok, lidar stale\n"));
+  EXPECT_THAT(r.out, HasSubstr("faults      none\n"));
+  EXPECT_THAT(r.out, HasSubstr("loop        100 Hz, 1234 iterations, 2 overruns, 1 skipped, wake-up p50 12 p99 40 max 85 us\n"));
+  EXPECT_EQ(lines_in(r.out), 10);
+  EXPECT_EQ(r.err, "");
+}
+
+TEST_F(CmnctlCli, StatusShowsALatchedFaultAndNoGoal) {
+  status::StatusSnapshot s = cmn::testing::sample_snapshot();
+  s.mode = status::Mode::kStopped;
+  s.goal.reset();
+  s.faults = {true, {"lidar stale 0.6 s", "e-stop"}};
+  backend_.set_snapshot(s);
+  const auto r = run("status");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("mode        stopped"));
+  EXPECT_THAT(r.out, HasSubstr("goal        none\n"));
+  EXPECT_THAT(r.out, HasSubstr("faults      LATCHED: lidar stale 0.6 s; e-stop\n"));
+}
+
+TEST_F(CmnctlCli, StatusJsonIsTheStatusObject) {
+  const auto r = run("status --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(lines_in(r.out), 1);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["mode"], "exploring");
+  EXPECT_EQ(j["estimate"]["heading"], "E");
+  EXPECT_EQ(j["loop"]["overruns"], 2);
+}
+
+TEST_F(CmnctlCli, MotionCommandsReachTheDaemon) {
+  const std::pair<const char*, const char*> cases[] = {{"goal 3 2", "goal set to (3, 2)\n"},
+                                                       {"pause", "paused\n"},
+                                                       {"resume", "resumed\n"},
+                                                       {"stop", "stopped (latched until resume)\n"},
+                                                       {"relocalize", "relocalizing from a uniform belief\n"}};
+  for (const auto& [args, out] : cases) {
+    const auto r = run(args);
+    EXPECT_EQ(r.code, 0) << args << ": " << r.err;
+    EXPECT_EQ(r.out, out);
+  }
+  EXPECT_THAT(backend_.commands(), ElementsAre("goal 3 2", "pause", "resume", "stop", "relocalize"));
+}
+
+TEST_F(CmnctlCli, ARefusedGoalExitsOneWithTheDaemonsReason) {
+  const auto r = run("goal 40 3");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "cmnctl: " + sock_.string() + ": goal (40, 3) is outside the map\n");
+  EXPECT_EQ(r.out, "");
+}
+
+TEST_F(CmnctlCli, MetricsPrintsTheDaemonsJson) {
+  const auto r = run("metrics");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out), nlohmann::json({{"iterations", 42}, {"queue_rejections", 0}}));
+}
+
+TEST_F(CmnctlCli, SnapshotWritesAPngWhereTheUserAsks) {
+  const fs::path out = tmp_ / "belief.png";
+  const auto r = run("snapshot " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("wrote " + out.string()));
+  const cv::Mat img = cv::imread(out.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty());
+  EXPECT_GT(img.cols, 256);
+}
+
+TEST_F(CmnctlCli, SnapshotNeedsAPngName) {
+  expect_usage_error(run("snapshot " + (tmp_ / "belief.jpg").string()), "belief.jpg");
+  EXPECT_FALSE(fs::exists(tmp_ / "belief.jpg"));
+}
+
+TEST_F(CmnctlCli, SnapshotIntoAMissingFolderIsBadInput) {
+  const auto r = run("snapshot " + (tmp_ / "nowhere" / "b.png").string());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("nowhere"));
+}
+
+TEST_F(CmnctlCli, AnUnreachableDaemonExitsOneNamingTheSocket) {
+  const fs::path missing = tmp_ / "none.sock";
+  const auto r = cmn::testing::run_command(kBin.string() + " --socket " + missing.string() + " status", tmp_.path());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "cmnctl: cannot connect to " + missing.string() +
+                       ": No such file or directory (is cmnd running?)\n");
+}
+
+TEST_F(CmnctlCli, TheSocketComesFromTheEnvironmentWithoutTheOption) {
+  const auto r = cmn::testing::run_command("CMN_SOCKET=" + sock_.string() + " " + kBin.string() + " pause", tmp_.path());
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(backend_.commands(), ElementsAre("pause"));
+  const auto d = cmn::testing::run_command("env -u CMN_SOCKET " + kBin.string() + " pause", tmp_.path());
+  if (!fs::exists("/run/cmnd/cmnd.sock")) {
+    EXPECT_EQ(d.code, 1);
+    EXPECT_THAT(d.err, HasSubstr("/run/cmnd/cmnd.sock"));
+  }
+}
+
+TEST_F(CmnctlCli, BadUsageExitsTwoWithOneLine) {
+  expect_usage_error(run(""), "subcommand is required");
+  expect_usage_error(run("fly"), "unknown command 'fly'");
+  expect_usage_error(run("goal x 3"), "ROW");
+  expect_usage_error(run("goal 3"), "COL");
+  expect_usage_error(run("goal 1 2 3"), "3");
+  expect_usage_error(run("status --bogus"), "--bogus");
+  expect_usage_error(run("status --interval-s 2"), "--watch");
+  expect_usage_error(run("status --watch --interval-s 0"), "interval");
+  expect_usage_error(run("snapshot"), "OUT");
+}
+
+TEST_F(CmnctlCli, HelpEverywhere) {
+  for (const char* sub : {"", "status", "goal", "pause", "resume", "stop", "relocalize", "metrics", "snapshot"}) {
+    const auto r = run(std::string(sub) + " --help");
+    EXPECT_EQ(r.code, 0) << sub << ": " << r.err;
+    EXPECT_THAT(r.out, HasSubstr("Usage:")) << sub;
+  }
+  EXPECT_THAT(backend_.calls(), IsEmpty());
+}
+
+// Starts cmnctl with stdout into a file, waits until it has drawn `frames` frames, then sends
+// SIGINT. Returns the exit status and the output.
+std::pair<int, std::string> watch_until(const fs::path& bin, const std::vector<std::string>& args, const fs::path& out,
+                                        const std::string& frame_marker, int frames) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 1);
+    std::vector<char*> argv{const_cast<char*>(bin.c_str())};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(bin.c_str(), argv.data());
+    ::_exit(127);
+  }
+  std::string text;
+  const auto drawn = [&] {
+    text = cmn::testing::slurp(out);
+    std::size_t n = 0;
+    for (std::size_t at = text.find(frame_marker); at != std::string::npos; at = text.find(frame_marker, at + 1)) ++n;
+    return n >= static_cast<std::size_t>(frames);
+  };
+  for (int i = 0; i < 4000 && !drawn(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), cmn::testing::slurp(out)};
+}
+
+TEST_F(CmnctlCli, WatchRedrawsUntilCtrlC) {
+  const auto [code, out] = watch_until(kBin, {"--socket", sock_.string(), "status", "--watch", "--interval-s", "0.02"},
+                                       tmp_ / "watch.txt", "mode        exploring", 3);
+  EXPECT_EQ(code, 0);
+  std::size_t frames = 0;
+  for (std::size_t at = out.find("\nloop        100 Hz"); at != std::string::npos; at = out.find("\nloop        100 Hz", at + 1))
+    ++frames;
+  EXPECT_GE(frames, 3u) << out;
+}
+
+TEST_F(CmnctlCli, WatchJsonPrintsOneLinePerFrame) {
+  const auto [code, out] = watch_until(kBin, {"--socket", sock_.string(), "status", "--watch", "--json", "--interval-s", "0.02"},
+                                       tmp_ / "watch.jsonl", "\n", 3);
+  EXPECT_EQ(code, 0);
+  std::istringstream lines(out);
+  int parsed = 0;
+  for (std::string line; std::getline(lines, line);)
+    if (nlohmann::json::parse(line, nullptr, false).value("mode", "") == "exploring") ++parsed;
+  EXPECT_GE(parsed, 3);
+}
+
+}  // namespace
+}  // namespace cmn
