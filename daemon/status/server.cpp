@@ -60,7 +60,7 @@ struct Client {
 
 // Everything the status thread owns; built and destroyed on that thread.
 struct StatusServer::Loop {
-  Loop(StatusServer& s) : server(s), handler(s.backend_), policy(s.group_, ::geteuid()) {}
+  explicit Loop(StatusServer& s) : server(s), handler(s.backend_), policy(s.group_, ::geteuid()) {}
   ~Loop() {
     for (Client& c : clients) ::close(c.fd);
   }
