@@ -6,3 +6,7 @@ add_library(cmn_daemon ${CMN_DAEMON_SOURCES})
 target_link_libraries(cmn_daemon PUBLIC cmn_estimators cmn_hal cmn_rt PRIVATE cmn_warnings)
 # yaml-cpp: the config loader (daemon/config/); Threads: the watchdog supervisor (daemon/notify/).
 target_link_libraries(cmn_daemon PRIVATE yaml-cpp PUBLIC Threads::Threads)
+
+# The status server: sd_listen_fds for socket activation, JSON lines on the socket.
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+target_link_libraries(cmn_daemon PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBSYSTEMD)

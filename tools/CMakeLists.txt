@@ -13,3 +13,7 @@ target_link_libraries(cmn-sim PRIVATE cmn_daemon cmn_hal cmn_map_io CLI11::CLI11
 # it with cyclictest).
 add_executable(cmn-rt-jitter ${CMAKE_CURRENT_SOURCE_DIR}/rt-jitter/main.cpp)
 target_link_libraries(cmn-rt-jitter PRIVATE cmn_rt CLI11::CLI11 Threads::Threads cmn_warnings)
+
+file(GLOB CMNCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmnctl/*.cpp)
+add_executable(cmnctl ${CMNCTL_SOURCES})
+target_link_libraries(cmnctl PRIVATE cmn_daemon cmn_map_io CLI11::CLI11 nlohmann_json::nlohmann_json cmn_warnings)
