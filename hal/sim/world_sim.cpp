@@ -21,6 +21,11 @@ constexpr double kHalfDiagonalPx = 0.70711;  // a pixel's centre to its corner, 
 // centre-to-square distance: sqrt(2) - 1/2 - 1/sqrt(2), rounded up.
 constexpr double kClearanceSlackPx = 0.20711;
 constexpr int kMaxSampleTries = 1'000'000;
+constexpr double kDriveStepM = 0.01;      // drive() checks fits() at least every 1 cm ...
+constexpr double kDriveStepRad = 0.02;    // ... and every 0.02 rad of an arc
+constexpr double kMaxDriveDtS = 10.0;     // bounds the sub-step loop of one drive() call
+// Tags the physics stream's seed so it differs from the discrete stream's for the same seed.
+constexpr std::uint32_t kPhysicsStreamTag = 0x70687973;  // "phys"
 
 void require(bool ok, const std::string& key, double value, const std::string& rule) {
   if (ok) return;
@@ -52,6 +57,26 @@ void validate(const SimParams& p) {
           "must be finite and >= 0");
   require(finite_at_least(n.yaw_drift_sigma_rad_per_m, 0.0), "noise.yaw_drift_sigma_rad_per_m",
           n.yaw_drift_sigma_rad_per_m, "must be finite and >= 0");
+  const PhysicsParams& ph = p.physics;
+  // The upper bounds keep the sub-step count of one drive() call bounded.
+  require(ph.max_linear_mps > 0.0 && ph.max_linear_mps <= 100.0, "physics.max_linear_mps",
+          ph.max_linear_mps, "must be in (0, 100]");
+  require(ph.max_angular_radps > 0.0 && ph.max_angular_radps <= 100.0,
+          "physics.max_angular_radps", ph.max_angular_radps, "must be in (0, 100]");
+  require(finite_at_least(ph.wheel_lag_s, 0.0), "physics.wheel_lag_s", ph.wheel_lag_s,
+          "must be finite and >= 0");
+  require(finite_at_least(ph.step_fraction_sigma, 0.0), "physics.step_fraction_sigma",
+          ph.step_fraction_sigma, "must be finite and >= 0");
+  require(finite_at_least(ph.step_turn_fraction_sigma, 0.0), "physics.step_turn_fraction_sigma",
+          ph.step_turn_fraction_sigma, "must be finite and >= 0");
+  require(finite_at_least(ph.linear_slip_sigma, 0.0), "physics.linear_slip_sigma",
+          ph.linear_slip_sigma, "must be finite and >= 0");
+  require(finite_at_least(ph.angular_slip_sigma, 0.0), "physics.angular_slip_sigma",
+          ph.angular_slip_sigma, "must be finite and >= 0");
+  require(std::isfinite(ph.slip_time_s) && ph.slip_time_s > 0.0, "physics.slip_time_s",
+          ph.slip_time_s, "must be finite and > 0");
+  require(finite_at_least(ph.yaw_drift_sigma_rad_per_m, 0.0), "physics.yaw_drift_sigma_rad_per_m",
+          ph.yaw_drift_sigma_rad_per_m, "must be finite and >= 0");
   require(probability(p.invisible_fraction), "invisible_fraction", p.invisible_fraction,
           "must be in [0, 1]");
   require(finite_at_least(p.invisible_max_area_m2, 0.0), "invisible_max_area_m2",
@@ -76,6 +101,14 @@ double square_distance2(const Eigen::Vector2d& p, int col, int row) {
   return dx * dx + dy * dy;
 }
 
+// sin(x) / x, accurate near 0: the chord of an arc of length 1 turning by 2x is sinc(x).
+double sinc(double x) {
+  if (std::abs(x) < 1e-4) return 1.0 - x * x / 6.0;
+  return std::sin(x) / x;
+}
+
+double finite_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
+
 }  // namespace
 
 WorldSim::WorldSim(const WorldMap& world, const SimParams& params, std::uint64_t seed)
@@ -86,6 +119,12 @@ WorldSim::WorldSim(const WorldMap& world, const SimParams& params, std::uint64_t
   hide_small_obstacles();
   build_clearance();
   check_room();
+  std::seed_seq physics_seed{static_cast<std::uint32_t>(seed),
+                             static_cast<std::uint32_t>(seed >> 32), kPhysicsStreamTag};
+  physics_rng_.seed(physics_seed);
+  // The slip starts in its stationary distribution, as if the robot had been driving for a while.
+  linear_slip_ = params_.physics.linear_slip_sigma * physics_normal_(physics_rng_);
+  angular_slip_ = params_.physics.angular_slip_sigma * physics_normal_(physics_rng_);
   const int beams = params_.lidar.beams;
   beam_cos_.resize(static_cast<std::size_t>(beams));
   beam_sin_.resize(static_cast<std::size_t>(beams));
@@ -345,13 +384,13 @@ MoveResult WorldSim::forward(double distance_m) {
     if (!fits(next.x(), next.y())) {
       pose_.position_m = position;
       pose_.yaw_rad = wrap_angle_rad(yaw0 + drift_rad * k / steps);
-      return {step_m * k, true};
+      return {step_m * k, true, drift_rad * k / steps};
     }
     position = next;
   }
   pose_.position_m = position;
   pose_.yaw_rad = wrap_angle_rad(yaw0 + drift_rad);
-  return {actual, false};
+  return {actual, false, drift_rad};
 }
 
 void WorldSim::pivot(double angle_rad) {
@@ -360,6 +399,77 @@ void WorldSim::pivot(double angle_rad) {
       params_.noise.pivot_sigma_rad * std::abs(angle_rad) / (std::numbers::pi / 2.0) * normal_(rng_);
   pose_.yaw_rad = wrap_angle_rad(pose_.yaw_rad + angle_rad + noise);
 }
+
+// The exact response of a first-order lag to a command held over dt: no overshoot for any dt.
+void WorldSim::update_wheels(double linear_mps, double angular_radps, double dt_s) {
+  const PhysicsParams& ph = params_.physics;
+  const double v = std::clamp(finite_or_zero(linear_mps), -ph.max_linear_mps, ph.max_linear_mps);
+  const double w =
+      std::clamp(finite_or_zero(angular_radps), -ph.max_angular_radps, ph.max_angular_radps);
+  const double keep = ph.wheel_lag_s > 0.0 ? std::exp(-dt_s / ph.wheel_lag_s) : 0.0;
+  wheels_.linear_mps = v + (wheels_.linear_mps - v) * keep;
+  wheels_.angular_radps = w + (wheels_.angular_radps - w) * keep;
+}
+
+// The exact Ornstein-Uhlenbeck step, so the stationary sigma does not depend on dt.
+void WorldSim::update_slip(double dt_s) {
+  const PhysicsParams& ph = params_.physics;
+  const double keep = std::exp(-dt_s / ph.slip_time_s);
+  const double fresh = std::sqrt(1.0 - keep * keep);
+  linear_slip_ = keep * linear_slip_ + ph.linear_slip_sigma * fresh * physics_normal_(physics_rng_);
+  angular_slip_ =
+      keep * angular_slip_ + ph.angular_slip_sigma * fresh * physics_normal_(physics_rng_);
+}
+
+MoveResult WorldSim::drive(double linear_mps, double angular_radps, double dt_s) {
+  if (!std::isfinite(dt_s) || dt_s <= 0.0) return {};
+  dt_s = std::min(dt_s, kMaxDriveDtS);
+  const PhysicsParams& ph = params_.physics;
+  update_wheels(linear_mps, angular_radps, dt_s);
+  update_slip(dt_s);
+  const double step_error = ph.step_fraction_sigma * physics_normal_(physics_rng_);
+  const double turn_error = ph.step_turn_fraction_sigma * physics_normal_(physics_rng_);
+  const double drift_draw = physics_normal_(physics_rng_);
+  const double distance_m = wheels_.linear_mps * dt_s * (1.0 + linear_slip_ + step_error);
+  const double turn_rad = wheels_.angular_radps * dt_s * (1.0 + angular_slip_ + turn_error) +
+                          ph.yaw_drift_sigma_rad_per_m * std::sqrt(std::abs(distance_m)) *
+                              drift_draw;
+
+  const double yaw0 = pose_.yaw_rad;
+  const Eigen::Vector2d start = pose_.position_m;
+  // The point a fraction f along the arc: a chord of length f d sinc(f turn / 2) along the
+  // mean heading.
+  const auto along = [&](double f) {
+    const double half = 0.5 * f * turn_rad;
+    const double chord = f * distance_m * sinc(half);
+    return Eigen::Vector2d(start + chord * Eigen::Vector2d(std::cos(yaw0 + half),
+                                                           std::sin(yaw0 + half)));
+  };
+  MoveResult result{distance_m, false, turn_rad};
+  const bool moves = distance_m != 0.0;
+  if (moves && !fits(start.x(), start.y())) {
+    result = {0.0, true, turn_rad};
+  } else if (moves) {
+    const auto steps = static_cast<int>(std::max(std::ceil(std::abs(distance_m) / kDriveStepM),
+                                                 std::ceil(std::abs(turn_rad) / kDriveStepRad)));
+    Eigen::Vector2d position = start;
+    for (int k = 1; k <= steps; ++k) {
+      const Eigen::Vector2d next = along(static_cast<double>(k) / steps);
+      if (!fits(next.x(), next.y())) {
+        result = {distance_m * (k - 1) / steps, true, turn_rad};
+        break;
+      }
+      position = next;
+    }
+    pose_.position_m = position;
+  }
+  if (result.collided) wheels_.linear_mps = 0.0;
+  pose_.yaw_rad = wrap_angle_rad(yaw0 + turn_rad);
+  return result;
+}
+
+const WheelSpeeds& WorldSim::wheel_speeds() const { return wheels_; }
+std::mt19937_64& WorldSim::physics_rng() { return physics_rng_; }
 
 // Rejection sampling from the candidate pixels, a superset of the fit region made of whole pixels
 // of equal area, so accepted points are uniform over the fit region.

@@ -1,9 +1,10 @@
 #pragma once
 // The simulated world of cmn-sim (usable without threads): a ROS map (unknown = occupied), a
 // disc robot, a 360-beam LiDAR by ray casting, noisy discrete actions, collisions that stop the
-// robot. Deterministic per seed: every random draw comes from the simulator's own generator.
-// The next issue drives it with the real controllers through a twist interface; the discrete
-// actions here are the seam they replace.
+// robot, and continuous unicycle physics (drive()) for the real-time backend
+// (hal/sim/sim_backend.hpp). Deterministic per seed: every random draw comes from the
+// simulator's own generators. The discrete path (scan, forward, pivot, rng) and the continuous
+// one (drive) draw from two separate streams, so driving never changes a discrete trial.
 //
 // Geometry: every image pixel is a closed square; unknown and occupied pixels are obstacles, and
 // so is everything outside the image. The LiDAR measures to the edge of the first visible
@@ -41,10 +42,37 @@ struct ActionNoiseParams {
   double yaw_drift_sigma_rad_per_m = 0.01;
 };
 
+// Continuous motion (drive()): how the wheels follow a twist and how their motion differs from
+// the command. Defaults are in the spirit of ActionNoiseParams: a 1 m drive at 0.5 m/s is off by
+// about 5% (the slow slip dominates; the per-step error averages out), a quarter turn by about
+// 3 degrees, and the heading random-walks by 0.01 rad after 1 m.
+struct PhysicsParams {
+  double max_linear_mps = 0.7;        // (0, 100], the wheels' speed limit (Kobuki: 0.7 m/s)
+  double max_angular_radps = 3.1416;  // (0, 100], the turn-rate limit (Kobuki: 180 deg/s)
+  // >= 0, first-order time constant of the wheel speeds: motors do not jump to a new command.
+  // 0 means the wheels take the (limited) command at once.
+  double wheel_lag_s = 0.05;
+  // >= 0, white scale error of each drive() step: the step's distance (turn) is scaled by
+  // 1 + N(0, sigma), independently per step, so it averages out over many steps.
+  double step_fraction_sigma = 0.02;
+  double step_turn_fraction_sigma = 0.02;
+  // >= 0, slow slip: a scale bias on distance (turn) that wanders as a first-order Gauss-Markov
+  // process with this stationary sigma and correlation time slip_time_s. Over a motion much
+  // shorter than slip_time_s it is nearly constant, so it is the error of one discrete-sized
+  // action: 5% of a forward step, 3 deg / 90 deg = 0.0333 of a quarter turn.
+  double linear_slip_sigma = 0.05;
+  double angular_slip_sigma = 0.0333;
+  double slip_time_s = 10.0;  // > 0
+  // >= 0, heading random walk while driving, as ActionNoiseParams::yaw_drift_sigma_rad_per_m:
+  // sigma = yaw_drift_sigma_rad_per_m * sqrt(d / 1 m) after d metres.
+  double yaw_drift_sigma_rad_per_m = 0.01;
+};
+
 struct SimParams {
   double robot_radius_m = 0.18;  // > 0
   LidarParams lidar;
   ActionNoiseParams noise;
+  PhysicsParams physics;
   // [0, 1]. Fraction of the world's small obstacles (8-connected occupied blobs of area at most
   // invisible_max_area_m2) that the LiDAR does not see but the robot still collides with, as
   // tables whose tops are above the scan plane. round(fraction x count) blobs are chosen at
@@ -56,6 +84,13 @@ struct SimParams {
 struct MoveResult {
   double distance_m = 0.0;  // what the robot actually travelled (negative when driving backwards)
   bool collided = false;    // stopped by an obstacle before the commanded distance
+  double turned_rad = 0.0;  // how far the heading actually turned (counter-clockwise positive)
+};
+
+// The wheels' current speeds as drive() tracks them (the actual motion, before the noise).
+struct WheelSpeeds {
+  double linear_mps = 0.0;
+  double angular_radps = 0.0;
 };
 
 class WorldSim {
@@ -99,6 +134,26 @@ class WorldSim {
   // does nothing.
   void pivot(double angle_rad);
 
+  // One continuous step of dt_s seconds of a unicycle commanded with (linear, angular):
+  //  1. the command is clamped to the physics limits (a non-finite component counts as 0),
+  //  2. the wheel speeds follow it with the first-order lag (exact for a constant command),
+  //  3. the slip biases take one Gauss-Markov step,
+  //  4. the step's distance = v dt (1 + slip + N(0, step_fraction_sigma)) and its turn =
+  //     w dt (1 + slip + N(0, step_turn_fraction_sigma)) + the yaw drift of that distance,
+  //  5. the robot follows the exact arc of that distance and turn, checked with fits() at least
+  //     every 1 cm and 0.02 rad, so it cannot tunnel through a wall of any thickness.
+  // On contact it stops at the last point that fit, still completes the step's turn (a disc
+  // turning in place never collides), its linear wheel speed drops to 0 (the wheels stall) and
+  // collided is set. From a pose that does not fit it only turns (collided when it was asked to
+  // move). Every step draws five normals from the physics stream, whatever happens, so that
+  // stream does not depend on the geometry. dt_s is clamped to 10 s; a non-finite or
+  // non-positive dt_s does nothing.
+  MoveResult drive(double linear_mps, double angular_radps, double dt_s);
+  const WheelSpeeds& wheel_speeds() const;
+  // The continuous path's generator (seeded from the seed, separate from rng()): for anything
+  // that must be deterministic per seed beside drive(), e.g. the odometry noise's seed.
+  std::mt19937_64& physics_rng();
+
   // A pose drawn uniformly from the region where the robot fits, with a uniform yaw in
   // [-pi, pi). Uses only `rng` (pass rng() to keep a single stream). Throws std::runtime_error
   // if a million draws all miss, which needs a world whose room is a sliver of no area.
@@ -124,6 +179,8 @@ class WorldSim {
   bool fits_px(const Eigen::Vector2d& col_row_px) const;
   bool fits_exact_px(const Eigen::Vector2d& col_row_px) const;
   double cast_px(const Eigen::Vector2d& start_px, const Eigen::Vector2d& dir, double max_px) const;
+  void update_wheels(double linear_mps, double angular_radps, double dt_s);
+  void update_slip(double dt_s);
 
   WorldMap world_;
   SimParams params_;
@@ -139,6 +196,13 @@ class WorldSim {
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
   Pose2 pose_;
   std::uint64_t scans_taken_ = 0;
+  // The continuous path: its own generator and normal (a normal_distribution caches its second
+  // draw, so sharing normal_ would leak one stream into the other).
+  std::mt19937_64 physics_rng_;
+  std::normal_distribution<double> physics_normal_{0.0, 1.0};
+  WheelSpeeds wheels_;
+  double linear_slip_ = 0.0;   // the slow scale biases of drive()
+  double angular_slip_ = 0.0;
 };
 
 }  // namespace cmn
