@@ -1,0 +1,451 @@
+#include "hal/sim/sim_backend.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+
+namespace cmn::hal::sim {
+namespace {
+
+using Clock = std::chrono::steady_clock;  // CLOCK_MONOTONIC on Linux
+
+TimeNs monotonic_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+      .count();
+}
+
+void require(bool ok, const std::string& key, double value, const std::string& rule) {
+  if (ok) return;
+  std::ostringstream msg;
+  msg << "SimRobot: " << key << " = " << value << ": " << rule;
+  throw std::invalid_argument(msg.str());
+}
+
+bool in_range(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+
+const SimRobotParams& validated(const SimRobotParams& p) {
+  require(in_range(p.physics_rate_hz, 10.0, 10000.0), "physics_rate_hz", p.physics_rate_hz,
+          "must be in [10, 10000]");
+  require(std::isfinite(p.lidar_rate_hz) && p.lidar_rate_hz > 0.0 &&
+              p.lidar_rate_hz <= p.physics_rate_hz,
+          "lidar_rate_hz", p.lidar_rate_hz, "must be in (0, physics_rate_hz]");
+  require(in_range(p.time_scale, 0.01, 1000.0), "time_scale", p.time_scale,
+          "must be in [0.01, 1000]");
+  require(std::isfinite(p.base_timeout_s) && p.base_timeout_s > 0.0, "base_timeout_s",
+          p.base_timeout_s, "must be finite and > 0");
+  require(std::isfinite(p.lidar_timeout_s) && p.lidar_timeout_s > 0.0, "lidar_timeout_s",
+          p.lidar_timeout_s, "must be finite and > 0");
+  require(p.world.lidar.beams <= static_cast<int>(kMaxScanBeams), "world.lidar.beams",
+          p.world.lidar.beams, "must be <= kMaxScanBeams (2048) to fit a ScanSample");
+  return p;
+}
+
+TimeNs period_ns(double rate_hz) { return static_cast<TimeNs>(std::llround(1e9 / rate_hz)); }
+
+// A started view: failed if the robot failed, stale if its newest sample (or its start, before
+// the first one) is older than the timeout on the sim clock.
+DeviceState running_state(const SimRobot& robot, TimeNs newest_ns, TimeNs started_ns,
+                          double timeout_s) {
+  if (robot.failed()) return DeviceState::kFailed;
+  const TimeNs since = std::max(newest_ns, started_ns);
+  const auto timeout_ns = static_cast<TimeNs>(std::llround(timeout_s * 1e9));
+  return robot.now_ns() - since > timeout_ns ? DeviceState::kStale : DeviceState::kRunning;
+}
+
+std::string out_of_order(const std::string& device, const char* call, DeviceState s,
+                         const char* needed) {
+  return device + ": " + call + " called in state " + device_state_name(s) + "; " + needed;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------- SimRobot
+
+SimRobot::SimRobot(const WorldMap& world, const SimRobotParams& params, std::uint64_t seed)
+    : params_(validated(params)),
+      physics_period_ns_(period_ns(params.physics_rate_hz)),
+      lidar_period_ns_(period_ns(params.lidar_rate_hz)),
+      anchor_ns_(monotonic_ns()),
+      world_(world, params.world, seed),
+      odometry_(params.odometry, world_.physics_rng()()) {
+  next_scan_ns_ = lidar_period_ns_;
+  publish_true_pose();
+}
+
+SimRobot::~SimRobot() { stop_thread(); }
+
+TimeNs SimRobot::now_ns() const noexcept {
+  if (params_.mode == SimMode::kLockstep) return sim_time_ns_.load(std::memory_order_acquire);
+  return sim_of_monotonic(monotonic_ns());
+}
+
+TimeNs SimRobot::sim_of_monotonic(TimeNs monotonic) const noexcept {
+  if (params_.time_scale == 1.0) return monotonic;
+  const double elapsed = static_cast<double>(monotonic - anchor_ns_) * params_.time_scale;
+  return anchor_ns_ + static_cast<TimeNs>(std::llround(elapsed));
+}
+
+void SimRobot::advance(double dt_s) {
+  if (params_.mode != SimMode::kLockstep) {
+    throw HalError("sim: advance() is for lockstep mode; the physics thread steps this robot");
+  }
+  if (!std::isfinite(dt_s) || dt_s <= 0.0) return;
+  const TimeNs target = sim_time_ns_.load(std::memory_order_relaxed) +
+                        static_cast<TimeNs>(std::llround(dt_s * 1e9));
+  if (paused_.load(std::memory_order_acquire)) {  // the clock runs on, nothing is produced
+    sim_time_ns_.store(target, std::memory_order_release);
+    return;
+  }
+  try {
+    step_to(target);
+  } catch (const std::exception& e) {
+    fail("exception in a physics step");
+    throw HalError(std::string("sim: a physics step failed: ") + e.what());
+  }
+}
+
+void SimRobot::step_to(TimeNs target_ns) {
+  while (!failed()) {
+    const TimeNs left = target_ns - sim_time_ns_.load(std::memory_order_relaxed);
+    if (left <= 0) return;
+    step(std::min(left, physics_period_ns_));
+  }
+}
+
+// One physics step: twist in, drive, odometry, publish; a scan when its deadline has come.
+void SimRobot::step(TimeNs dt_ns) {
+  if (fault_requested_.exchange(false, std::memory_order_acq_rel)) {
+    fail("injected fault");
+    return;
+  }
+  if (odometry_reset_requested_.exchange(false, std::memory_order_acq_rel)) odometry_.reset();
+  const double dt_s = static_cast<double>(dt_ns) * 1e-9;
+  const Twist twist = current_twist();
+  const MoveResult moved = world_.drive(twist.linear_mps, twist.angular_radps, dt_s);
+  odometry_.integrate(moved, dt_s);
+  const TimeNs now = sim_time_ns_.load(std::memory_order_relaxed) + dt_ns;
+  sim_time_ns_.store(now, std::memory_order_release);
+  steps_.fetch_add(1, std::memory_order_relaxed);
+  publish_base(moved.collided);
+  publish_true_pose();
+  if (now >= next_scan_ns_) {
+    publish_scan();
+    while (next_scan_ns_ <= now) next_scan_ns_ += lidar_period_ns_;  // missed deadlines skipped
+  }
+}
+
+Twist SimRobot::current_twist() const noexcept {
+  if (!base_enabled_.load(std::memory_order_acquire)) return {};
+  PostedTwist posted;
+  if (!twist_slot_.try_read(posted)) return {};
+  if (posted.session != base_session_.load(std::memory_order_acquire)) return {};
+  return posted.twist;
+}
+
+void SimRobot::publish_base(bool collided) {
+  BaseState s;
+  s.odom.stamp_ns = sim_time_ns_.load(std::memory_order_relaxed);
+  s.odom.x_m = odometry_.pose().x();
+  s.odom.y_m = odometry_.pose().y();
+  s.odom.yaw_rad = odometry_.pose().yaw_rad;
+  s.odom.linear_mps = odometry_.linear_mps();
+  s.odom.angular_radps = odometry_.angular_radps();
+  s.safety.bumper = collided || injected_bumper_.load(std::memory_order_relaxed);
+  s.safety.cliff = injected_cliff_.load(std::memory_order_relaxed);
+  s.safety.wheel_drop = injected_wheel_drop_.load(std::memory_order_relaxed);
+  base_slot_.write(s);
+  last_base_ns_.store(s.odom.stamp_ns, std::memory_order_release);
+}
+
+void SimRobot::publish_scan() {
+  world_.scan(scan_);
+  const TimeNs stamp = sim_time_ns_.load(std::memory_order_relaxed);
+  scan_sample_ = to_sample(scan_, stamp);
+  scan_slot_.write(scan_sample_);
+  last_scan_ns_.store(stamp, std::memory_order_release);
+  scans_.fetch_add(1, std::memory_order_relaxed);
+}
+
+void SimRobot::publish_true_pose() {
+  const Pose2& p = world_.pose();
+  pose_slot_.write({sim_time_ns_.load(std::memory_order_relaxed), p.x(), p.y(), p.yaw_rad});
+}
+
+void SimRobot::fail(const char* why) noexcept {
+  const char* none = nullptr;
+  fault_.compare_exchange_strong(none, why, std::memory_order_acq_rel);  // the first reason
+}
+
+bool SimRobot::failed() const noexcept { return fault_.load(std::memory_order_acquire) != nullptr; }
+const char* SimRobot::fault() const noexcept {
+  const char* f = fault_.load(std::memory_order_acquire);
+  return f != nullptr ? f : "";
+}
+
+void SimRobot::set_true_pose(const Pose2& pose) {
+  if (thread_running()) throw HalError("sim: set_true_pose() while the physics thread runs");
+  world_.set_pose(pose);
+  publish_true_pose();
+}
+
+TruePose SimRobot::true_pose() const noexcept {
+  TruePose p;
+  if (!pose_slot_.try_read(p)) return {};
+  return p;
+}
+
+const WorldSim& SimRobot::world() const {
+  if (thread_running()) throw HalError("sim: world() while the physics thread runs");
+  return world_;
+}
+
+std::uint64_t SimRobot::steps() const noexcept { return steps_.load(std::memory_order_relaxed); }
+std::uint64_t SimRobot::scans() const noexcept { return scans_.load(std::memory_order_relaxed); }
+std::uint64_t SimRobot::overruns() const noexcept {
+  return overruns_.load(std::memory_order_relaxed);
+}
+
+void SimRobot::test_pause_physics(bool paused) noexcept {
+  paused_.store(paused, std::memory_order_release);
+}
+void SimRobot::test_inject_fault() noexcept {
+  fault_requested_.store(true, std::memory_order_release);
+}
+void SimRobot::test_inject_safety(const SafetyFlags& flags) noexcept {
+  injected_bumper_.store(flags.bumper, std::memory_order_relaxed);
+  injected_cliff_.store(flags.cliff, std::memory_order_relaxed);
+  injected_wheel_drop_.store(flags.wheel_drop, std::memory_order_relaxed);
+}
+
+void SimRobot::acquire_stream() {
+  if (stream_users_ == 0 && params_.mode == SimMode::kThreaded) start_thread();
+  ++stream_users_;
+}
+
+void SimRobot::release_stream() noexcept {
+  if (stream_users_ == 0) return;
+  if (--stream_users_ == 0) stop_thread();
+}
+
+void SimRobot::enable_base() {
+  base_session_.fetch_add(1, std::memory_order_acq_rel);
+  base_enabled_.store(true, std::memory_order_release);
+}
+
+void SimRobot::disable_base() noexcept { base_enabled_.store(false, std::memory_order_release); }
+
+// Directly while nothing steps the world (then published at once), else by the next step.
+void SimRobot::request_odometry_reset() {
+  if (thread_running()) {
+    odometry_reset_requested_.store(true, std::memory_order_release);
+    return;
+  }
+  odometry_.reset();
+  publish_base(false);
+}
+
+void SimRobot::rt_post_twist(const Twist& t) noexcept {
+  twist_slot_.write({t, base_session_.load(std::memory_order_acquire)});
+}
+TimeNs SimRobot::rt_last_base_ns() const noexcept {
+  return last_base_ns_.load(std::memory_order_acquire);
+}
+TimeNs SimRobot::rt_last_scan_ns() const noexcept {
+  return last_scan_ns_.load(std::memory_order_acquire);
+}
+
+bool SimRobot::thread_running() const noexcept {
+  return thread_running_.load(std::memory_order_acquire);
+}
+
+// The world's time jumps to the clock's (it stood still while no thread ran).
+void SimRobot::start_thread() {
+  if (failed()) throw HalError(std::string("sim: the simulator has failed: ") + fault());
+  const TimeNs now = now_ns();
+  sim_time_ns_.store(now, std::memory_order_release);
+  next_scan_ns_ = now + lidar_period_ns_;
+  publish_true_pose();
+  {
+    std::lock_guard lock(wake_mutex_);
+    stop_requested_ = false;
+  }
+  try {
+    thread_ = std::thread([this] { run_physics(); });
+  } catch (const std::system_error& e) {
+    throw HalError(std::string("sim: cannot start the physics thread: ") + e.what());
+  }
+  thread_running_.store(true, std::memory_order_release);
+}
+
+void SimRobot::stop_thread() noexcept {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard lock(wake_mutex_);
+    stop_requested_ = true;
+  }
+  wake_.notify_all();
+  thread_.join();
+  thread_running_.store(false, std::memory_order_release);
+}
+
+// Absolute deadlines every physics period / time_scale of CLOCK_MONOTONIC. A wake-up later than
+// one period skips the missed deadlines (counted) and the world skips that time unsimulated.
+void SimRobot::run_physics() noexcept {
+  const double wall_period_ns = static_cast<double>(physics_period_ns_) / params_.time_scale;
+  const TimeNs start_ns = monotonic_ns();
+  const auto deadline_of = [&](std::uint64_t k) {
+    return start_ns + static_cast<TimeNs>(std::llround(static_cast<double>(k) * wall_period_ns));
+  };
+  std::uint64_t k = 0;
+  std::unique_lock lock(wake_mutex_);
+  while (!stop_requested_ && !failed()) {
+    ++k;
+    const Clock::time_point wake_at{std::chrono::nanoseconds(deadline_of(k))};
+    if (wake_.wait_until(lock, wake_at, [this] { return stop_requested_; })) break;
+    lock.unlock();
+    const auto missed = static_cast<std::uint64_t>(
+        std::floor(static_cast<double>(monotonic_ns() - deadline_of(k)) / wall_period_ns));
+    if (missed > 0) {
+      overruns_.fetch_add(missed, std::memory_order_relaxed);
+      k += missed;
+    }
+    const TimeNs target = sim_of_monotonic(deadline_of(k));
+    if (!paused_.load(std::memory_order_acquire)) {
+      // Never more than one step per wake-up: after a skip or a pause the gap is jumped.
+      const TimeNs from = target - physics_period_ns_;
+      if (sim_time_ns_.load(std::memory_order_relaxed) < from) {
+        sim_time_ns_.store(from, std::memory_order_release);
+      }
+      try {
+        step_to(target);
+      } catch (...) {
+        fail("exception in a physics step");
+      }
+    }
+    lock.lock();
+  }
+}
+
+// ---------------------------------------------------------------------------------- SimBase
+
+SimBase::SimBase(SimRobot& robot) : robot_(robot) {}
+SimBase::~SimBase() { close(); }
+
+void SimBase::open() {
+  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
+  if (s != DeviceState::kClosed) {
+    throw HalError(out_of_order(name(), "open()", s, "close() it first"));
+  }
+  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
+}
+
+void SimBase::start() {
+  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
+  if (s != DeviceState::kOpen) {
+    throw HalError(out_of_order(name(), "start()", s,
+                                s == DeviceState::kClosed ? "call open() first" : "stop() it first"));
+  }
+  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  robot_.request_odometry_reset();
+  robot_.enable_base();
+  try {
+    robot_.acquire_stream();
+  } catch (...) {
+    robot_.disable_base();
+    throw;
+  }
+  started_ns_.store(robot_.now_ns(), std::memory_order_release);
+  lifecycle_.store(DeviceState::kRunning, std::memory_order_release);
+}
+
+// The physics drives with a zero twist from the moment the base is disabled.
+void SimBase::stop() noexcept {
+  if (lifecycle_.load(std::memory_order_acquire) != DeviceState::kRunning) return;
+  lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
+  robot_.disable_base();
+  robot_.release_stream();
+}
+
+void SimBase::close() noexcept {
+  stop();
+  lifecycle_.store(DeviceState::kClosed, std::memory_order_release);
+}
+
+DeviceState SimBase::state() const noexcept {
+  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
+  if (s != DeviceState::kRunning) return s;
+  return running_state(robot_, robot_.rt_last_base_ns(),
+                       started_ns_.load(std::memory_order_acquire),
+                       robot_.params_.base_timeout_s);
+}
+
+std::string SimBase::name() const { return "sim base"; }
+
+void SimBase::rt_send_twist(const Twist& t) noexcept {
+  if (lifecycle_.load(std::memory_order_acquire) != DeviceState::kRunning) {
+    ignored_twists_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  robot_.rt_post_twist(t);
+}
+
+bool SimBase::rt_read(BaseState& out) noexcept { return robot_.base_slot_.try_read(out); }
+
+std::uint64_t SimBase::ignored_twists() const noexcept {
+  return ignored_twists_.load(std::memory_order_relaxed);
+}
+
+// ---------------------------------------------------------------------------------- SimLidar
+
+SimLidar::SimLidar(SimRobot& robot) : robot_(robot) {}
+SimLidar::~SimLidar() { close(); }
+
+void SimLidar::open() {
+  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
+  if (s != DeviceState::kClosed) {
+    throw HalError(out_of_order(name(), "open()", s, "close() it first"));
+  }
+  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
+}
+
+void SimLidar::start() {
+  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
+  if (s != DeviceState::kOpen) {
+    throw HalError(out_of_order(name(), "start()", s,
+                                s == DeviceState::kClosed ? "call open() first" : "stop() it first"));
+  }
+  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  robot_.acquire_stream();
+  started_ns_.store(robot_.now_ns(), std::memory_order_release);
+  lifecycle_.store(DeviceState::kRunning, std::memory_order_release);
+}
+
+void SimLidar::stop() noexcept {
+  if (lifecycle_.load(std::memory_order_acquire) != DeviceState::kRunning) return;
+  lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
+  robot_.release_stream();
+}
+
+void SimLidar::close() noexcept {
+  stop();
+  lifecycle_.store(DeviceState::kClosed, std::memory_order_release);
+}
+
+DeviceState SimLidar::state() const noexcept {
+  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
+  if (s != DeviceState::kRunning) return s;
+  return running_state(robot_, robot_.rt_last_scan_ns(),
+                       started_ns_.load(std::memory_order_acquire),
+                       robot_.params_.lidar_timeout_s);
+}
+
+std::string SimLidar::name() const { return "sim lidar"; }
+
+bool SimLidar::rt_latest_scan(ScanSample& out) noexcept { return robot_.scan_slot_.try_read(out); }
+
+}  // namespace cmn::hal::sim

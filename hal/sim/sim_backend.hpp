@@ -1,0 +1,224 @@
+#pragma once
+// The simulator behind the HAL: a SimRobot owns a WorldSim (physics, LiDAR) and WheelOdometry and
+// steps them at the physics rate; SimBase and SimLidar are hal::Base / hal::Lidar views of it, so
+// the daemon runs unchanged on `hal: sim`.
+//
+// Two modes:
+//  - threaded: a physics thread steps the world on absolute deadlines (CLOCK_MONOTONIC) at
+//    physics_rate_hz, time_scale times faster than real time. It runs while at least one view
+//    is started. A late thread skips the missed deadlines (counted in overruns()) and the world
+//    stands still for the skipped time; it never bursts to catch up.
+//  - lockstep: no thread; the caller steps the world with advance(dt_s), deterministically.
+//    The threaded mode calls the same step on its schedule.
+//
+// The sim clock (now_ns(), and every stamp the views publish):
+//  - threaded: anchor + (CLOCK_MONOTONIC - anchor) x time_scale, with the anchor taken at
+//    construction. With time_scale = 1 this IS CLOCK_MONOTONIC; otherwise it is SIM time in ns
+//    and the daemon must use now_ns() as its clock (its staleness checks compare stamps with it).
+//  - lockstep: the simulated time, 0 at construction, advanced only by advance().
+// Each physics step is stamped with the sim time it ends at; a scan is taken at the end of the
+// first step at or past each LiDAR deadline (every 1 / lidar_rate_hz of sim time from the start).
+//
+// Threads: construction, the views' lifecycle, set_true_pose, advance and the test hooks come
+// from one owner thread; rt_send_twist from one control thread; rt_read / rt_latest_scan,
+// state(), now_ns(), true_pose() and the counters from any thread. The rt calls only touch
+// atomics and seqlock slots: they never allocate, lock, block or throw.
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "estimators/map_io/world_map.hpp"
+#include "estimators/pose.hpp"
+#include "estimators/scan.hpp"
+#include "hal/devices.hpp"
+#include "hal/sim/seqlock_slot.hpp"
+#include "hal/sim/wheel_odometry.hpp"
+#include "hal/sim/world_sim.hpp"
+#include "hal/types.hpp"
+
+namespace cmn::hal::sim {
+
+enum class SimMode : std::uint8_t { kThreaded, kLockstep };
+
+struct SimRobotParams {
+  SimParams world;               // WorldSim: robot, LiDAR, discrete noise, continuous physics
+  OdometryNoiseParams odometry;  // the odometry's own errors
+  SimMode mode = SimMode::kThreaded;
+  double physics_rate_hz = 200.0;  // [10, 10000], sim time
+  double lidar_rate_hz = 10.0;     // (0, physics_rate_hz], sim time
+  double time_scale = 1.0;         // [0.01, 1000]: 1 = real time, 10 = ten times faster
+  // > 0, sim seconds: a started view whose newest sample is older than this reports kStale.
+  double base_timeout_s = 0.1;
+  double lidar_timeout_s = 0.5;
+};
+
+// The robot's true pose in the world with the sim time it holds at (for tests and status).
+struct TruePose {
+  TimeNs stamp_ns = 0;
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+};
+
+class SimRobot {
+ public:
+  // Throws std::invalid_argument naming the key (SimRobotParams or WorldSim's) and the reason.
+  // The robot starts at the world's origin: place it with set_true_pose before starting.
+  SimRobot(const WorldMap& world, const SimRobotParams& params, std::uint64_t seed);
+  ~SimRobot();  // joins the physics thread
+  SimRobot(const SimRobot&) = delete;
+  SimRobot& operator=(const SimRobot&) = delete;
+
+  // Any thread: the sim clock (see the file comment). The daemon's clock source on `hal: sim`.
+  TimeNs now_ns() const noexcept;
+
+  // Owner thread, lockstep mode only (throws HalError otherwise): steps the world by dt_s of sim
+  // time in physics steps of at most 1 / physics_rate_hz, publishing odometry every step and a
+  // scan at each LiDAR deadline. dt_s is rounded to whole nanoseconds; <= 0 does nothing.
+  void advance(double dt_s);
+
+  // Owner thread, while the physics thread is not running (throws HalError otherwise): moves the
+  // robot (the odometry does not see a teleport) and publishes its true pose.
+  void set_true_pose(const Pose2& pose);
+  // Any thread: the latest published true pose (published from construction on, after every
+  // step and by set_true_pose; the stamp is the sim time it holds at).
+  TruePose true_pose() const noexcept;
+  // Owner thread, while the physics thread is not running: the world, e.g. for fits().
+  const WorldSim& world() const;
+
+  // Counters (any thread). steps(): physics steps taken; scans(): scans published;
+  // overruns(): deadlines the physics thread missed and skipped.
+  std::uint64_t steps() const noexcept;
+  std::uint64_t scans() const noexcept;
+  std::uint64_t overruns() const noexcept;
+  bool failed() const noexcept;
+  const char* fault() const noexcept;  // why it failed, "" if it has not
+
+  // Test hooks (owner thread, any time). pause: the physics stops producing while the clock
+  // runs on (so the views go stale); on resume the paused time is skipped, not replayed.
+  // inject_fault: the next step fails as an internal error would (latched kFailed).
+  // inject_safety: flags OR-ed into every published BaseState (the sim has no cliff or wheel
+  // drop of its own).
+  void test_pause_physics(bool paused) noexcept;
+  void test_inject_fault() noexcept;
+  void test_inject_safety(const SafetyFlags& flags) noexcept;
+
+ private:
+  friend class SimBase;
+  friend class SimLidar;
+
+  // What the control thread posts: the twist and the base session it belongs to, so a twist
+  // from before a stop() is never obeyed after the next start().
+  struct PostedTwist {
+    Twist twist;
+    std::uint64_t session = 0;
+  };
+
+  // For the views (owner thread): the physics thread runs while any view is started.
+  void acquire_stream();
+  void release_stream() noexcept;
+  void enable_base();           // a new base session: the posted twist is ignored until the next
+  void disable_base() noexcept;  // the physics drives with a zero twist
+  void request_odometry_reset();
+  // For the views (rt side).
+  void rt_post_twist(const Twist& t) noexcept;
+  TimeNs rt_last_base_ns() const noexcept;
+  TimeNs rt_last_scan_ns() const noexcept;
+
+  // Physics (the physics thread, or the owner in lockstep).
+  void step_to(TimeNs target_ns);
+  void step(TimeNs dt_ns);
+  Twist current_twist() const noexcept;
+  void publish_base(bool collided);
+  void publish_scan();
+  void publish_true_pose();
+  void fail(const char* why) noexcept;
+  void run_physics() noexcept;
+  void start_thread();
+  void stop_thread() noexcept;
+  bool thread_running() const noexcept;
+  TimeNs sim_of_monotonic(TimeNs monotonic_ns) const noexcept;
+
+  SimRobotParams params_;
+  TimeNs physics_period_ns_ = 0;
+  TimeNs lidar_period_ns_ = 0;
+  TimeNs anchor_ns_ = 0;  // CLOCK_MONOTONIC at construction (threaded clock)
+
+  // Physics state: the physics thread (or the lockstep owner) only.
+  WorldSim world_;
+  WheelOdometry odometry_;
+  Scan scan_;
+  ScanSample scan_sample_;
+  TimeNs next_scan_ns_ = 0;
+
+  // Shared.
+  std::atomic<TimeNs> sim_time_ns_{0};  // the end of the last step taken
+  std::atomic<std::uint64_t> steps_{0}, scans_{0}, overruns_{0};
+  std::atomic<const char*> fault_{nullptr};
+  std::atomic<bool> paused_{false}, fault_requested_{false}, odometry_reset_requested_{false};
+  std::atomic<bool> base_enabled_{false};
+  std::atomic<std::uint64_t> base_session_{0};
+  std::atomic<bool> injected_bumper_{false}, injected_cliff_{false}, injected_wheel_drop_{false};
+  std::atomic<TimeNs> last_base_ns_{0}, last_scan_ns_{0};
+  SeqlockSlot<PostedTwist> twist_slot_;  // writer: the control thread
+  SeqlockSlot<BaseState> base_slot_;     // writer: physics
+  SeqlockSlot<TruePose> pose_slot_;      // writer: physics (or the owner while it is stopped)
+  SeqlockSlot<ScanSample> scan_slot_;    // writer: physics
+
+  // The physics thread and its wake-up (the mutex only guards the sleep; no rt call takes it).
+  int stream_users_ = 0;  // owner thread
+  std::thread thread_;
+  std::mutex wake_mutex_;
+  std::condition_variable wake_;
+  bool stop_requested_ = false;  // guarded by wake_mutex_
+  std::atomic<bool> thread_running_{false};
+};
+
+// The base view. Lifecycle per hal/devices.hpp; open() and start() throw HalError when called
+// out of order (start() before open(), open() twice) or when the robot has failed.
+class SimBase final : public Base {
+ public:
+  explicit SimBase(SimRobot& robot);
+  ~SimBase() override;
+  void open() override;
+  void start() override;  // resets the odometry to the zero pose
+  void stop() noexcept override;
+  void close() noexcept override;
+  DeviceState state() const noexcept override;
+  std::string name() const override;
+  void rt_send_twist(const Twist& t) noexcept override;  // one control thread
+  bool rt_read(BaseState& out) noexcept override;
+  std::uint64_t ignored_twists() const noexcept;  // sent while not running
+
+ private:
+  SimRobot& robot_;
+  std::atomic<DeviceState> lifecycle_{DeviceState::kClosed};  // kClosed, kOpen or kRunning
+  std::atomic<TimeNs> started_ns_{0};
+  std::atomic<std::uint64_t> ignored_twists_{0};
+};
+
+// The LiDAR view; same lifecycle rules as SimBase.
+class SimLidar final : public Lidar {
+ public:
+  explicit SimLidar(SimRobot& robot);
+  ~SimLidar() override;
+  void open() override;
+  void start() override;
+  void stop() noexcept override;
+  void close() noexcept override;
+  DeviceState state() const noexcept override;
+  std::string name() const override;
+  bool rt_latest_scan(ScanSample& out) noexcept override;
+
+ private:
+  SimRobot& robot_;
+  std::atomic<DeviceState> lifecycle_{DeviceState::kClosed};
+  std::atomic<TimeNs> started_ns_{0};
+};
+
+}  // namespace cmn::hal::sim
