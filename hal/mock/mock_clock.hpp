@@ -23,7 +23,9 @@ class ManualClock {
   TimeNs now_ns() const noexcept { return now_ns_.load(std::memory_order_acquire); }
   void set_ns(TimeNs t) noexcept { now_ns_.store(t, std::memory_order_release); }
   void advance_ns(TimeNs dt) noexcept { now_ns_.fetch_add(dt, std::memory_order_acq_rel); }
-  void advance_s(double dt_s) noexcept { advance_ns(static_cast<TimeNs>(std::llround(dt_s * 1e9))); }
+  void advance_s(double dt_s) noexcept {
+    advance_ns(static_cast<TimeNs>(std::llround(dt_s * 1e9)));
+  }
   // A ClockFn reading this clock; the clock must outlive every device given it.
   ClockFn fn() const {
     return [this] { return now_ns(); };

@@ -17,7 +17,9 @@ MockLifecycle::MockLifecycle(std::string name, ClockFn clock)
 
 void MockLifecycle::open() {
   const DeviceState s = lifecycle_.load(std::memory_order_acquire);
-  if (s != DeviceState::kClosed) throw HalError(out_of_order(name_, "open()", s, "close() it first"));
+  if (s != DeviceState::kClosed) {
+    throw HalError(out_of_order(name_, "open()", s, "close() it first"));
+  }
   if (!open_error_.empty()) {
     const std::string reason = std::exchange(open_error_, std::string());
     throw HalError(name_ + ": " + reason);
@@ -28,8 +30,8 @@ void MockLifecycle::open() {
 void MockLifecycle::start() {
   const DeviceState s = lifecycle_.load(std::memory_order_acquire);
   if (s != DeviceState::kOpen) {
-    throw HalError(out_of_order(name_, "start()", s,
-                                s == DeviceState::kClosed ? "call open() first" : "stop() it first"));
+    const char* needed = s == DeviceState::kClosed ? "call open() first" : "stop() it first";
+    throw HalError(out_of_order(name_, "start()", s, needed));
   }
   session_.fetch_add(1, std::memory_order_acq_rel);
   lifecycle_.store(DeviceState::kRunning, std::memory_order_release);

@@ -23,9 +23,8 @@ struct StampOf {
 // Throws std::invalid_argument naming `what` unless the stamps are non-decreasing.
 template <class Sample>
 void require_sorted_by_stamp(const std::vector<Sample>& script, const std::string& what) {
-  const bool sorted = std::is_sorted(script.begin(), script.end(), [](const Sample& a, const Sample& b) {
-    return StampOf{}(a) < StampOf{}(b);
-  });
+  const auto earlier = [](const Sample& a, const Sample& b) { return StampOf{}(a) < StampOf{}(b); };
+  const bool sorted = std::is_sorted(script.begin(), script.end(), earlier);
   if (!sorted) throw std::invalid_argument(what + ": the script's stamps must not decrease");
 }
 

@@ -60,6 +60,25 @@ std::string out_of_order(const std::string& device, const char* call, DeviceStat
   return device + ": " + call + " called in state " + device_state_name(s) + "; " + needed;
 }
 
+void require_healthy(const std::string& device, const SimRobot& robot) {
+  if (robot.failed()) throw HalError(device + ": the simulator has failed: " + robot.fault());
+}
+
+void require_can_open(const std::string& device, DeviceState s, const SimRobot& robot) {
+  if (s != DeviceState::kClosed) {
+    throw HalError(out_of_order(device, "open()", s, "close() it first"));
+  }
+  require_healthy(device, robot);
+}
+
+void require_can_start(const std::string& device, DeviceState s, const SimRobot& robot) {
+  if (s != DeviceState::kOpen) {
+    const char* needed = s == DeviceState::kClosed ? "call open() first" : "stop() it first";
+    throw HalError(out_of_order(device, "start()", s, needed));
+  }
+  require_healthy(device, robot);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------- SimRobot
@@ -335,21 +354,12 @@ SimBase::SimBase(SimRobot& robot) : robot_(robot) {}
 SimBase::~SimBase() { close(); }
 
 void SimBase::open() {
-  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
-  if (s != DeviceState::kClosed) {
-    throw HalError(out_of_order(name(), "open()", s, "close() it first"));
-  }
-  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  require_can_open(name(), lifecycle_.load(std::memory_order_acquire), robot_);
   lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
 }
 
 void SimBase::start() {
-  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
-  if (s != DeviceState::kOpen) {
-    throw HalError(out_of_order(name(), "start()", s,
-                                s == DeviceState::kClosed ? "call open() first" : "stop() it first"));
-  }
-  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  require_can_start(name(), lifecycle_.load(std::memory_order_acquire), robot_);
   robot_.request_odometry_reset();
   robot_.enable_base();
   try {
@@ -405,21 +415,12 @@ SimLidar::SimLidar(SimRobot& robot) : robot_(robot) {}
 SimLidar::~SimLidar() { close(); }
 
 void SimLidar::open() {
-  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
-  if (s != DeviceState::kClosed) {
-    throw HalError(out_of_order(name(), "open()", s, "close() it first"));
-  }
-  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  require_can_open(name(), lifecycle_.load(std::memory_order_acquire), robot_);
   lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
 }
 
 void SimLidar::start() {
-  const DeviceState s = lifecycle_.load(std::memory_order_acquire);
-  if (s != DeviceState::kOpen) {
-    throw HalError(out_of_order(name(), "start()", s,
-                                s == DeviceState::kClosed ? "call open() first" : "stop() it first"));
-  }
-  if (robot_.failed()) throw HalError(name() + ": the simulator has failed: " + robot_.fault());
+  require_can_start(name(), lifecycle_.load(std::memory_order_acquire), robot_);
   robot_.acquire_stream();
   started_ns_.store(robot_.now_ns(), std::memory_order_release);
   lifecycle_.store(DeviceState::kRunning, std::memory_order_release);

@@ -48,8 +48,9 @@ void open_and_start(Device& d) {
 
 TEST(MockBase, ReplaysTheScriptByStamp) {
   ManualClock clock;
-  MockBase base("mock base", {odom_at(10 * kMs, 0.1), odom_at(20 * kMs, 0.2), odom_at(30 * kMs, 0.3)},
-                clock.fn());
+  const std::vector<BaseState> script = {odom_at(10 * kMs, 0.1), odom_at(20 * kMs, 0.2),
+                                         odom_at(30 * kMs, 0.3)};
+  MockBase base("mock base", script, clock.fn());
   BaseState out;
   EXPECT_FALSE(base.rt_read(out)) << "not started";
   open_and_start(base);
@@ -200,7 +201,8 @@ TEST(MockBase, AnInjectedFailureIsLatchedUntilClose) {
 
 TEST(MockBase, UnsortedScriptIsRefused) {
   ManualClock clock;
-  EXPECT_THROW(MockBase("b", {odom_at(2, 0.0), odom_at(1, 0.0)}, clock.fn()), std::invalid_argument);
+  EXPECT_THROW(MockBase("b", {odom_at(2, 0.0), odom_at(1, 0.0)}, clock.fn()),
+               std::invalid_argument);
   EXPECT_THROW(MockBase("b", MockBase::PlantFn{}, clock.fn()), std::invalid_argument);
 }
 
@@ -255,7 +257,8 @@ TEST(MockBase, AControlThreadAndAWatcherShareIt) {
 
 TEST(MockLidar, ReplaysScansByStampAndFreezesWhenStale) {
   ManualClock clock;
-  MockLidar lidar("mock lidar", {scan_at(100 * kMs, 1.0f), scan_at(200 * kMs, 2.0f), scan_at(300 * kMs, 3.0f)},
+  MockLidar lidar("mock lidar",
+                  {scan_at(100 * kMs, 1.0f), scan_at(200 * kMs, 2.0f), scan_at(300 * kMs, 3.0f)},
                   clock.fn());
   auto out = std::make_unique<ScanSample>();
   open_and_start(lidar);

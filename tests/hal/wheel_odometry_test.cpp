@@ -123,7 +123,8 @@ TEST(WorldSimOdometry, DriftsFromTheTruthWithNoise) {
 }
 
 TEST(WorldSimOdometry, DeterministicPerSeed) {
-  WheelOdometry a(OdometryNoiseParams{}, 3), b(OdometryNoiseParams{}, 3), c(OdometryNoiseParams{}, 4);
+  const OdometryNoiseParams p;
+  WheelOdometry a(p, 3), b(p, 3), c(p, 4);
   for (int k = 0; k < 100; ++k) {
     for (WheelOdometry* o : {&a, &b, &c}) o->integrate({0.01, false, 0.01}, 0.01);
   }
