@@ -8,6 +8,7 @@ hal:
     world: maps/aws_small_house.yaml
     time_scale: 1        # real time
     seed: 1
+    registration: maps/aws_small_house_0.4m.reg.yaml   # only for the true cell in `cmnctl metrics`
     # start: [0.0, 0.0, 0.0]   # x_m, y_m, yaw_rad in the world's frame; unset: random free pose
 
 map:

@@ -10,3 +10,8 @@ target_link_libraries(cmn_daemon PRIVATE yaml-cpp PUBLIC Threads::Threads)
 # The status server: sd_listen_fds for socket activation, JSON lines on the socket.
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 target_link_libraries(cmn_daemon PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBSYSTEMD)
+
+# cmnd itself.
+add_executable(cmnd ${CMAKE_CURRENT_SOURCE_DIR}/cmnd_main.cpp)
+target_link_libraries(cmnd PRIVATE cmn_daemon cmn_map_io CLI11::CLI11 Threads::Threads cmn_warnings)
+target_include_directories(cmnd PRIVATE ${PROJECT_SOURCE_DIR})

@@ -24,6 +24,9 @@ struct SimHalConfig {
   double time_scale = 1.0;      // simulated seconds per wall-clock second
   std::uint64_t seed = 1;
   std::optional<Pose2> start;   // absent: a random free pose drawn from the seed
+  // Where the coarse map lies on the world (*.reg.yaml, docs/DESIGN.md §6.2); empty: none. Only
+  // for reporting the robot's true cell in `metrics`, never read by the navigation.
+  std::filesystem::path registration;
   SimParams params;             // params.robot_radius_m comes from RobotConfig
 };
 

@@ -33,6 +33,8 @@ const KeySpec kSchema[] = {
      "seed of every random draw of the simulator (start pose, noise)"},
     {"hal.sim.start", [](C& c) -> auto& { return c.hal.sim.start; }, "", {},
      "start pose in the world's frame; unset: a random free pose from the seed"},
+    {"hal.sim.registration", [](C& c) -> auto& { return c.hal.sim.registration; }, "", {},
+     "where the coarse map lies on the world (*.reg.yaml), relative to this file; only to report the true cell in metrics"},
     {"hal.sim.lidar.beams", [](C& c) -> auto& { return c.hal.sim.params.lidar.beams; }, "",
      closed(4, static_cast<double>(hal::kMaxScanBeams)), "LiDAR beams over 360 degrees"},
     {"hal.sim.lidar.range_min_m", [](C& c) -> auto& { return c.hal.sim.params.lidar.range_min_m; }, "m",

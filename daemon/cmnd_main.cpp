@@ -1,0 +1,247 @@
+// cmnd: the navigation daemon (docs/DESIGN.md §3-6). Loads the config, opens the devices, starts
+// the control thread, the worker, the status server and the watchdog supervisor, tells systemd it
+// is ready, and runs until SIGTERM / SIGINT (or, with --exit-when-arrived, until the robot has
+// declared arrival).
+//   cmnd --config FILE [--socket PATH] [--goal ROW COL] [--exit-when-arrived]
+
+// GCC 12 at -O2 reports a false -Wnull-dereference inside CLI11's own code.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#include <CLI/CLI.hpp>
+#pragma GCC diagnostic pop
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <random>
+#include <thread>
+
+#include "daemon/config/config_error.hpp"
+#include "daemon/config/load_config.hpp"
+#include "daemon/notify/notifier.hpp"
+#include "daemon/notify/supervisor.hpp"
+#include "daemon/notify/watchdog_interval.hpp"
+#include "daemon/runtime/control_thread.hpp"
+#include "daemon/runtime/sim_clock.hpp"
+#include "daemon/runtime/worker.hpp"
+#include "daemon/status/server.hpp"
+#include "estimators/map_io/map_file.hpp"
+#include "estimators/map_io/registration.hpp"
+#include "estimators/map_io/world_map.hpp"
+#include "hal/sim/sim_backend.hpp"
+#include "rt/rt_setup.hpp"
+#include "tools/cli_main.hpp"
+
+namespace cmn {
+namespace {
+
+struct Options {
+  std::string config = "/etc/cmn/cmnd.yaml";
+  std::string socket;
+  std::vector<int> goal;
+  bool exit_when_arrived = false;
+};
+
+void say(const std::string& line) { std::fprintf(stderr, "cmnd: %s\n", line.c_str()); }
+
+rt::ControlStepParams control_params(const DaemonConfig& c) {
+  rt::ControlStepParams p;
+  p.controllers.min_linear_mps = c.control.min_linear_mps;
+  p.controllers.max_linear_mps = c.control.max_linear_mps;
+  p.controllers.min_angular_radps = c.control.min_angular_radps;
+  p.controllers.max_angular_radps = c.control.max_angular_radps;
+  p.controllers.pivot_tolerance_rad = c.control.pivot_tolerance_rad;
+  p.controllers.overturn_margin_rad = std::max(p.controllers.overturn_margin_rad, c.control.pivot_tolerance_rad);
+  p.controllers.forward_tolerance_m = c.control.forward_tolerance_m;
+  p.controllers.linear_accel_mps2 = c.control.max_linear_accel_mps2;
+  p.controllers.angular_accel_radps2 = c.control.max_angular_accel_radps2;
+  // The stop zone is the cell ahead of the navigator's local grid (its "wall ahead").
+  p.obstacle.grid = c.navigation.grid;
+  p.obstacle.cells = c.navigation.filter.patch_cells;
+  p.obstacle.ray_width_px = c.navigation.rays.ray_width_px;
+  p.obstacle.occupied_fraction = c.safety.obstacle_fraction;
+  p.obstacle.max_scan_age_s = c.safety.max_scan_age_s;
+  p.validate();
+  return p;
+}
+
+status::LoopTiming loop_timing(const rt::LoopStats& s) {
+  status::LoopTiming t;
+  t.iterations = s.iterations;
+  t.overruns = s.overruns;
+  t.skipped = s.skipped_periods;
+  t.wake_latency_p50_us = static_cast<double>(s.wake_latency_p50_ns()) * 1e-3;
+  t.wake_latency_p99_us = static_cast<double>(s.wake_latency_p99_ns()) * 1e-3;
+  t.wake_latency_max_us = static_cast<double>(s.wake_latency_max_ns()) * 1e-3;
+  t.period_s = static_cast<double>(s.period_ns) * 1e-9;
+  return t;
+}
+
+// The signals cmnd stops on are blocked in every thread and taken by the main thread alone.
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  return set;
+}
+
+int run_daemon(const Options& o) {
+  DaemonConfig cfg = load_config(o.config);
+  if (!o.socket.empty()) cfg.status.socket = o.socket;
+  if (cfg.hal.kind != HalKind::kSim)
+    throw tools::UsageError(o.config + ": hal.kind: " + hal_kind_name(cfg.hal.kind) +
+                            " is not available in this build (only sim)");
+  const sigset_t signals = stop_signals();
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  rt::LinuxRtSystem rt_system;
+  rt::RtReport rt_report = rt::setup_process({}, rt_system);
+
+  // The simulated robot behind the HAL.
+  const WorldMap world = load_world_map(cfg.hal.sim.world);
+  auto map = std::make_shared<const CoarseMap>(load_coarse_map(cfg.map.coarse).with_unknown_as(UnknownPolicy::kAsOccupied));
+  hal::sim::SimRobotParams sim_params;
+  sim_params.world = cfg.hal.sim.params;
+  sim_params.time_scale = cfg.hal.sim.time_scale;
+  hal::sim::SimRobot robot(world, sim_params, cfg.hal.sim.seed);
+  if (cfg.hal.sim.start) {
+    robot.set_true_pose(*cfg.hal.sim.start);
+  } else {
+    std::mt19937_64 rng(cfg.hal.sim.seed);
+    robot.set_true_pose(robot.world().sample_free_pose(rng));
+  }
+  const hal::sim::TruePose start = robot.true_pose();
+  say("sim: the robot starts at x " + std::to_string(start.x_m) + " m, y " + std::to_string(start.y_m) +
+      " m, yaw " + std::to_string(start.yaw_rad) + " rad (it does not know where)");
+  hal::sim::SimBase base(robot);
+  hal::sim::SimLidar lidar(robot);
+  base.open();
+  lidar.open();
+  base.start();
+  lidar.start();
+
+  auto channels = std::make_unique<daemon::ControlChannels>();
+  daemon::SimLoopClock loop_clock(robot, cfg.hal.sim.time_scale);
+  daemon::ControlThread<daemon::SimLoopClock> control(loop_clock, cfg.control.rate_hz, control_params(cfg), base, lidar, *channels);
+
+  daemon::WorkerParams wp;
+  wp.navigation = cfg.navigation;
+  wp.pivot_tolerance_rad = cfg.control.pivot_tolerance_rad;
+  const auto devices_alive = [&] {
+    return base.state() == hal::DeviceState::kRunning && lidar.state() == hal::DeviceState::kRunning;
+  };
+  std::function<nlohmann::json()> worker_truth;
+  daemon::Worker worker(map, wp,
+                        {[&] { return loop_clock.now_ns(); }, lidar, *channels,
+                         [&] {
+                           return std::map<std::string, std::string>{
+                               {base.name(), hal::device_state_name(base.state())},
+                               {lidar.name(), hal::device_state_name(lidar.state())}};
+                         },
+                         [&] {
+                           rt::LoopStats stats;
+                           std::uint64_t version = 0;
+                           (void)control.read_stats(stats, version);
+                           return loop_timing(stats);
+                         },
+                         [&] { return worker_truth ? worker_truth() : nlohmann::json(); }});
+  if (!cfg.hal.sim.registration.empty()) {
+    const Registration reg = read_registration(cfg.hal.sim.registration);
+    worker_truth = [&robot, reg] {
+      const hal::sim::TruePose p = robot.true_pose();
+      const CellIndex c = reg.cell_of({p.x_m, p.y_m});
+      return nlohmann::json{{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}, {"cell", {c.row, c.col}}};
+    };
+  }
+  if (o.goal.size() == 2) {
+    const status::CommandResult r = worker.set_goal(o.goal[0], o.goal[1]);
+    if (!r.ok) throw tools::UsageError("--goal: " + r.error);
+  }
+
+  status::StatusServerParams sp;
+  sp.listen.path = cfg.status.socket;
+  sp.group = cfg.status.group;
+  status::StatusServer server(sp, worker);
+
+  const Notifier notifier = Notifier::from_environment();
+  Supervisor supervisor(notifier, control.heartbeat(), devices_alive,
+                        ping_period(cfg.supervisor.rate_hz, watchdog_interval_from_environment()));
+
+  control.start(rt_system);
+  while (!control.running() || control.heartbeat().load() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  rt_report.merge(control.rt_report());
+  say(rt_report.summary());
+  std::atomic<bool> stop_worker{false};
+  std::thread worker_thread([&] {
+    (void)rt::apply_thread_spec(rt::thread_spec(rt::ThreadRole::kWorker), rt_system, 0);
+    worker.run(stop_worker);
+  });
+  server.start();
+  supervisor.start();
+  say("ready: " + std::string(hal_kind_name(cfg.hal.kind)) + " robot, map " + cfg.map.coarse.string() + " (" +
+      std::to_string(map->rows()) + " x " + std::to_string(map->cols()) + "), status socket " +
+      server.path().string());
+  notifier.ready();
+
+  status::Mode last_mode = status::Mode::kIdle;
+  for (;;) {
+    const timespec half_second{0, 500'000'000};
+    const int sig = sigtimedwait(&signals, nullptr, &half_second);
+    if (sig == SIGTERM || sig == SIGINT) {
+      say(std::string("stopping on ") + (sig == SIGTERM ? "SIGTERM" : "SIGINT"));
+      break;
+    }
+    const status::Mode mode = worker.mode();
+    if (mode != last_mode) {
+      const status::StatusSnapshot s = worker.snapshot();
+      const std::string line = std::string(status::mode_name(mode)) + ", estimate (" +
+                               std::to_string(s.estimate.cell.row) + ", " + std::to_string(s.estimate.cell.col) +
+                               ") " + heading_name(s.estimate.heading) + ", confidence " +
+                               std::to_string(s.confidence).substr(0, 4) + ", iteration " +
+                               std::to_string(s.iteration);
+      notifier.status(line);
+      say(line);
+      last_mode = mode;
+    }
+    if (o.exit_when_arrived && mode == status::Mode::kArrived) {
+      if (worker_truth) say("sim: the robot is really at " + worker_truth().dump());
+      break;
+    }
+  }
+  notifier.stopping();
+  stop_worker.store(true);
+  worker_thread.join();
+  control.stop();  // the base is sent a zero twist
+  supervisor.stop();
+  server.stop();
+  base.stop();
+  lidar.stop();
+  base.close();
+  lidar.close();
+  return 0;
+}
+
+}  // namespace
+}  // namespace cmn
+
+int main(int argc, char** argv) {
+  CLI::App app{"cmnd: Coarse Map Navigation daemon (docs/DESIGN.md)"};
+  cmn::Options o;
+  app.add_option("--config", o.config, "YAML config (docs/config.md)")->capture_default_str();
+  app.add_option("--socket", o.socket, "status socket path, overrides status.socket");
+  app.add_option("--goal", o.goal, "drive to this cell from the start: ROW COL")->expected(2);
+  app.add_flag("--exit-when-arrived", o.exit_when_arrived, "exit 0 once the robot has declared arrival");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return cmn::tools::guarded_main("cmnd", [&] {
+    try {
+      return cmn::run_daemon(o);
+    } catch (const cmn::ConfigError& e) {
+      std::fprintf(stderr, "cmnd: %s\n", e.what());
+      return 2;
+    }
+  });
+}

@@ -1,0 +1,109 @@
+#pragma once
+// cmnd's control thread (docs/DESIGN.md §3: SCHED_FIFO 80, 100 Hz by default): every period it
+// reads the latest odometry and scan, runs the active controller and the obstacle stop
+// (rt::ControlStep), sends the twist and pushes the events. The body allocates, locks, logs and
+// blocks nothing; the loop sleeps to absolute deadlines and skips missed periods.
+//
+// Threads: construction, start() and stop() from the daemon's main thread; the rest is the
+// control thread's own. heartbeat() and read_stats() from any thread.
+
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "daemon/runtime/queues.hpp"
+#include "hal/devices.hpp"
+#include "rt/control_step.hpp"
+#include "rt/periodic_loop.hpp"
+#include "rt/rt_setup.hpp"
+#include "rt/thread_table.hpp"
+
+namespace cmn::daemon {
+
+template <rt::LoopClock Clock>
+class ControlThread {
+ public:
+  ControlThread(Clock& clock, double rate_hz, const rt::ControlStepParams& params, hal::Base& base,
+                hal::Lidar& lidar, ControlChannels& channels)
+      : loop_(clock, static_cast<hal::TimeNs>(1e9 / rate_hz)),
+        clock_(clock),
+        step_(params),
+        base_(base),
+        lidar_(lidar),
+        channels_(channels) {}
+  ~ControlThread() { stop(); }
+  ControlThread(const ControlThread&) = delete;
+  ControlThread& operator=(const ControlThread&) = delete;
+
+  // Starts the thread; it applies the control row of the thread table to itself first and leaves
+  // what it could (not) get in rt_report() once running() is true.
+  void start(rt::RtSystem& system) {
+    thread_ = std::thread([this, &system] {
+      rt_report_ = rt::apply_thread_spec(rt::thread_spec(rt::ThreadRole::kControl), system);
+      running_.store(true, std::memory_order_release);
+      loop_.rt_run([this](rt::LoopTick<Clock>& tick) { rt_tick(tick); }, stop_);
+      base_.rt_send_twist(hal::Twist{});  // whatever happened, the base is left still
+    });
+  }
+
+  // Stops the loop (within one period) and joins; the base is sent a zero twist.
+  void stop() {
+    stop_.store(true, std::memory_order_release);
+    if (thread_.joinable()) thread_.join();
+  }
+
+  bool running() const { return running_.load(std::memory_order_acquire); }
+  const rt::RtReport& rt_report() const { return rt_report_; }  // after running()
+  const std::atomic<std::uint64_t>& heartbeat() const { return heartbeat_; }
+  rt::SlotRead read_stats(rt::LoopStats& out, std::uint64_t& version) const { return loop_.read_stats(out, version); }
+
+ private:
+  // One period: read inputs, run the controller with the safety rules, write the twist, publish.
+  void rt_tick(rt::LoopTick<Clock>& tick) {
+    const hal::TimeNs now = clock_.now_ns();
+    if (!base_.rt_read(base_state_)) base_state_ = hal::BaseState{};  // stamp 0: invalid odometry
+    have_scan_ = lidar_.rt_latest_scan(scan_) || have_scan_;
+    std::optional<rt::Command> command;
+    rt::Command popped;
+    if (channels_.commands.try_pop(popped)) command = popped;
+    tick.rt_end_phase(rt::LoopPhase::kRead);
+
+    const rt::StepOutput out = step_.rt_step(now, base_state_, have_scan_ ? &scan_ : nullptr, command);
+    tick.rt_end_phase(rt::LoopPhase::kCompute);
+
+    base_.rt_send_twist(out.twist);
+    tick.rt_end_phase(rt::LoopPhase::kWrite);
+
+    for (const rt::Event& e : out.event_list()) (void)channels_.events.try_push(e);  // counted when full
+    report_.controller = step_.state();
+    report_.commands_rejected = channels_.commands.rejected();
+    report_.events_rejected = channels_.events.rejected();
+    report_.scans_seen += have_scan_ ? 1 : 0;
+    channels_.report.write(report_);
+    heartbeat_.fetch_add(1, std::memory_order_release);
+    tick.rt_end_phase(rt::LoopPhase::kPublish);
+  }
+
+  rt::PeriodicLoop<Clock> loop_;
+  Clock& clock_;
+  rt::ControlStep step_;
+  hal::Base& base_;
+  hal::Lidar& lidar_;
+  ControlChannels& channels_;
+
+  // Control thread only.
+  hal::BaseState base_state_;
+  hal::ScanSample scan_;  // 16 KiB: a member, not on the control thread's stack
+  bool have_scan_ = false;
+  ControlReport report_;
+
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> running_{false};
+  std::atomic<std::uint64_t> heartbeat_{0};
+  rt::RtReport rt_report_;
+};
+
+}  // namespace cmn::daemon

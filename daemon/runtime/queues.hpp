@@ -1,0 +1,30 @@
+#pragma once
+// The hand-offs between cmnd's threads (docs/DESIGN.md §4): commands worker -> control, events
+// control -> worker, and what the control thread publishes for status. One producer and one
+// consumer each; the control side only ever try_push / try_pop / write.
+
+#include <cstdint>
+
+#include "rt/commands.hpp"
+#include "rt/control_step.hpp"
+#include "rt/latest_slot.hpp"
+#include "rt/periodic_loop.hpp"
+#include "rt/spsc_queue.hpp"
+
+namespace cmn::daemon {
+
+// What the control thread publishes once per period: the controller's state and its loop timing.
+struct ControlReport {
+  rt::ControllerState controller;
+  std::uint64_t commands_rejected = 0;  // worker -> control pushes refused (queue full)
+  std::uint64_t events_rejected = 0;    // control -> worker pushes refused
+  std::uint64_t scans_seen = 0;
+};
+
+struct ControlChannels {
+  rt::SpscQueue<rt::Command, 16> commands;  // producer: worker; consumer: control
+  rt::SpscQueue<rt::Event, 64> events;      // producer: control; consumer: worker
+  rt::LatestSlot<ControlReport> report;     // writer: control; readers: worker, status
+};
+
+}  // namespace cmn::daemon

@@ -1,0 +1,379 @@
+#include "daemon/runtime/worker.hpp"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <thread>
+
+#include "hal/types.hpp"
+
+namespace cmn::daemon {
+
+namespace {
+
+constexpr double kQuarterTurn = std::numbers::pi / 2.0;
+
+status::Mode mode_of(NavMode m) {
+  switch (m) {
+    case NavMode::kExploring: return status::Mode::kExploring;
+    case NavMode::kPlanning: return status::Mode::kPlanning;
+    case NavMode::kArrived: return status::Mode::kArrived;
+    case NavMode::kUnreachable: return status::Mode::kUnreachable;
+  }
+  return status::Mode::kExploring;
+}
+
+std::string fault_text(std::uint32_t flags) {
+  std::string s;
+  const auto add = [&](std::uint32_t bit, const char* what) {
+    if (!(flags & bit)) return;
+    if (!s.empty()) s += ", ";
+    s += what;
+  };
+  add(rt::fault::kBumper, "bumper");
+  add(rt::fault::kCliff, "cliff");
+  add(rt::fault::kWheelDrop, "wheel drop");
+  add(rt::fault::kOdometryInvalid, "odometry missing or stale");
+  add(rt::fault::kInvalidCommand, "invalid command");
+  return s.empty() ? "fault" : s;
+}
+
+const char* controller_unit(rt::ActiveController a) {
+  switch (a) {
+    case rt::ActiveController::kPivot: return "rad";
+    case rt::ActiveController::kForward: return "m";
+    case rt::ActiveController::kTwist: return "s";
+    case rt::ActiveController::kNone: return "";
+  }
+  return "";
+}
+
+}  // namespace
+
+Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params, WorkerContext context)
+    : map_(std::move(map)), params_(params), ctx_(std::move(context)) {
+  if (!map_) throw std::invalid_argument("worker: no coarse map");
+  // Validate the navigation parameters now (the navigator itself is built with the first goal).
+  for (int r = 0; r < map_->rows(); ++r)
+    for (int c = 0; c < map_->cols(); ++c)
+      if (map_->is_free({r, c})) {
+        DiscreteNavigator probe(*map_, params_.navigation, {r, c});
+        publish(nullptr, nullptr);
+        return;
+      }
+  throw std::invalid_argument("worker: the coarse map has no free cell");
+}
+
+// ---- the worker thread ----
+
+void Worker::run(const std::atomic<bool>& stop) {
+  rest_since_ns_ = ctx_.now_ns();
+  while (!stop.load(std::memory_order_acquire)) {
+    apply_requests();
+    if (!should_move()) {
+      publish(last_decision_ ? &*last_decision_ : nullptr, nullptr);
+      idle_wait();
+      continue;
+    }
+    const std::optional<Scan> scan = scan_after(rest_since_ns_);
+    if (!scan) continue;  // no fresh scan yet: requests are looked at again first
+    iterate(*scan);
+  }
+  send_now(rt::Command::stop(next_id_++));
+}
+
+bool Worker::should_move() const { return nav_ && !paused_ && !stopped_ && !arrived_; }
+
+void Worker::idle_wait() const {
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+}
+
+void Worker::apply_requests() {
+  Requests r;
+  {
+    std::lock_guard lock(requests_mutex_);
+    r = requests_;
+    requests_ = Requests{};
+  }
+  if (r.goal) {
+    if (!nav_) nav_.emplace(*map_, params_.navigation, *r.goal);
+    else nav_->set_goal(*r.goal);
+    arrived_ = false;
+  }
+  if (r.relocalize && nav_) {
+    nav_->relocalize();
+    arrived_ = false;
+  }
+  if (r.stop) {
+    stopped_ = true;
+    stop_now_.store(false, std::memory_order_release);  // nothing runs between iterations
+  }
+  if (r.pause) paused_ = true;
+  if (r.resume) {
+    paused_ = false;
+    if (stopped_ || latched_flags_) {
+      const MotionResult m = send_and_wait(rt::Command::clear_fault(next_id_++));
+      if (m.outcome == Outcome::kDone) {
+        stopped_ = false;
+        latched_flags_ = 0;
+      }
+    }
+  }
+}
+
+// The newest scan, once it was taken after `rest_ns` (when the robot came to rest), so the
+// measurement is of where the robot is now, not of where it was moving.
+std::optional<Scan> Worker::scan_after(hal::TimeNs rest_ns) {
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(params_.scan_timeout_s);
+  auto sample = std::make_unique<hal::ScanSample>();
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (ctx_.lidar.rt_latest_scan(*sample) && sample->stamp_ns > rest_ns) return hal::to_scan(*sample);
+    std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));
+  }
+  return std::nullopt;
+}
+
+void Worker::iterate(const Scan& scan) {
+  const Decision d = nav_->step(scan);
+  last_decision_ = d;
+  ++iterations_;
+  if (d.mode == NavMode::kArrived) {
+    arrived_ = true;
+    publish(&d, &scan);
+    return;
+  }
+  publish(&d, &scan);
+  act(d);
+}
+
+// One action as controller commands in the odometry frame: the heading trim moves the held
+// cardinal first, a turn moves it by a quarter turn, a forward drives one step along it.
+void Worker::act(const Decision& d) {
+  keeper_yaw_rad_ += d.heading_trim_rad;
+  const NavigatorParams& nav = params_.navigation;
+  if (d.action == Action::kForward) {
+    if (std::abs(d.heading_trim_rad) > params_.pivot_tolerance_rad) {
+      last_command_ = {"pivot_trim", "pending"};
+      const MotionResult t = send_and_wait(rt::Command::pivot_to(next_id_++, keeper_yaw_rad_));
+      if (t.outcome != Outcome::kDone) {
+        last_command_.result = t.outcome == Outcome::kCancelled ? "aborted" : "failed";
+        return;
+      }
+    }
+    last_command_ = {"forward", "pending"};
+    const MotionResult m = send_and_wait(rt::Command::forward(next_id_++, nav.step_m, keeper_yaw_rad_));
+    const bool blocked = m.outcome != Outcome::kDone;
+    last_command_.result = m.outcome == Outcome::kDone      ? "completed"
+                           : m.outcome == Outcome::kBlocked ? "blocked"
+                           : m.outcome == Outcome::kCancelled ? "aborted"
+                                                              : "failed";
+    if (blocked) ++blocked_;
+    nav_->executed(Action::kForward, m.travelled_m, blocked);
+    return;
+  }
+  const bool left = d.action == Action::kTurnLeft;
+  const double before = keeper_yaw_rad_;
+  keeper_yaw_rad_ += left ? kQuarterTurn : -kQuarterTurn;
+  last_command_ = {left ? "pivot_left" : "pivot_right", "pending"};
+  const MotionResult m = send_and_wait(rt::Command::pivot_to(next_id_++, keeper_yaw_rad_));
+  if (m.outcome == Outcome::kDone) {
+    last_command_.result = "completed";
+    nav_->executed(d.action, 0.0, false);
+  } else {
+    // The turn did not happen (or not all of it): hold the old cardinal, the next command
+    // turns back to it, and the belief keeps its heading.
+    keeper_yaw_rad_ = before;
+    last_command_.result = m.outcome == Outcome::kCancelled ? "aborted" : "failed";
+  }
+}
+
+void Worker::send_now(const rt::Command& c) {
+  // The control thread drains one command per period; a full queue means it is not running.
+  for (int i = 0; i < 100 && !ctx_.channels.commands.try_push(c); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+}
+
+Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
+  send_now(c);
+  const hal::TimeNs sent_ns = ctx_.now_ns();
+  const auto timeout_ns = static_cast<hal::TimeNs>(params_.command_timeout_s * 1e9);
+  MotionResult result;
+  bool cancel_sent = false;
+  for (;;) {
+    if (!cancel_sent && c.kind != rt::CommandKind::kClearFault && stop_now_.exchange(false)) {
+      send_now(rt::Command::stop(next_id_++));  // ends this command with "cancelled"
+      cancel_sent = true;
+    }
+    rt::Event e;
+    while (ctx_.channels.events.try_pop(e)) {
+      if (e.command_id != c.id) continue;  // a notice, or the end of an older command
+      switch (e.kind) {
+        case rt::EventKind::kDone: result.outcome = Outcome::kDone; break;
+        case rt::EventKind::kBlocked:
+        case rt::EventKind::kTimeout: result.outcome = Outcome::kBlocked; break;
+        case rt::EventKind::kFault: result.outcome = Outcome::kFault; break;
+        case rt::EventKind::kCancelled: result.outcome = Outcome::kCancelled; break;
+        default: continue;  // notices tied to the command do not end it
+      }
+      result.travelled_m = e.travelled_m;
+      result.flags = e.flags;
+      rest_since_ns_ = ctx_.now_ns();
+      if (result.outcome == Outcome::kFault && c.kind != rt::CommandKind::kClearFault) on_fault(e.flags);
+      return result;
+    }
+    if (ctx_.now_ns() - sent_ns > timeout_ns) {
+      ++no_answer_;
+      stopped_ = true;
+      result.outcome = Outcome::kNoAnswer;
+      return result;
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));
+  }
+}
+
+// A bumper, cliff or wheel drop latched in the control loop: the robot holds still until
+// `resume` clears it (docs/DESIGN.md §6.4).
+void Worker::on_fault(std::uint32_t flags) {
+  ++faults_;
+  latched_flags_ |= flags;
+  stopped_ = true;
+}
+
+void Worker::publish(const Decision* d, const Scan* scan) {
+  status::StatusSnapshot s;
+  s.map = map_;
+  if (nav_) {
+    s.goal = nav_->goal();
+    const DiscreteBayesFilter& f = nav_->filter();
+    std::array<Hypothesis, status::StatusSnapshot::kMaxHypotheses> top{};
+    const std::size_t n = f.top_k(top);
+    for (std::size_t i = 0; i < n; ++i) s.hypotheses.push_back({{top[i].cell, top[i].heading}, top[i].p});
+    s.entropy_nats = f.entropy();
+    for (int l = 0; l < f.layers(); ++l) {
+      const auto b = f.belief(l);
+      s.belief.emplace_back(b.begin(), b.end());
+    }
+    s.path = nav_->path();
+  }
+  if (d) {
+    s.mode = mode_of(d->mode);
+    s.estimate = {d->estimate.cell, d->estimate.heading};
+    s.confidence = d->confidence;
+    s.obstacle.blocked = d->wall_ahead;
+  }
+  if (!nav_) s.mode = status::Mode::kIdle;
+  if (paused_) s.mode = status::Mode::kPaused;
+  if (stopped_) s.mode = status::Mode::kStopped;
+  if (arrived_) s.mode = status::Mode::kArrived;
+  if (scan) s.obstacle.scan_age_s = static_cast<double>(ctx_.now_ns()) * 1e-9 - scan->stamp_s;
+  s.last_command = last_command_;
+  s.faults.latched = latched_flags_ != 0;
+  if (latched_flags_) s.faults.active.push_back(fault_text(latched_flags_));
+  if (no_answer_) s.faults.active.push_back("the control loop did not answer a command");
+  s.iteration = iterations_;
+  published_mode_.store(s.mode, std::memory_order_release);
+  std::lock_guard lock(snapshot_mutex_);
+  published_ = std::move(s);
+}
+
+// ---- the status thread ----
+
+status::StatusSnapshot Worker::snapshot() {
+  status::StatusSnapshot s;
+  {
+    std::lock_guard lock(snapshot_mutex_);
+    s = published_;
+  }
+  ControlReport report;
+  std::uint64_t version = 0;
+  if (ctx_.channels.report.read(report, version) == rt::SlotRead::kNew) {
+    const rt::ControllerState& c = report.controller;
+    s.controller.active = rt::active_controller_name(c.active);
+    s.controller.remaining = c.remaining;
+    s.controller.remaining_unit = controller_unit(c.active);
+    if (c.active == rt::ActiveController::kPivot || c.active == rt::ActiveController::kForward)
+      s.controller.target = "yaw " + std::to_string(c.target_yaw_rad * 180.0 / std::numbers::pi) + " deg";
+    s.obstacle.front_occupied_fraction = c.front_occupied_fraction;
+    s.obstacle.blocked = c.forward_verdict != rt::ForwardVerdict::kClear;
+    if (c.latched_faults) {
+      s.faults.latched = true;
+      if (s.faults.active.empty()) s.faults.active.push_back(fault_text(c.latched_faults));
+    }
+  }
+  if (ctx_.devices) s.devices = ctx_.devices();
+  if (ctx_.loop_timing) s.loop = ctx_.loop_timing();
+  return s;
+}
+
+status::CommandResult Worker::set_goal(int row, int col) {
+  const CellIndex c{row, col};
+  if (!map_->in_bounds(c))
+    return status::CommandResult::failure("goal (" + std::to_string(row) + ", " + std::to_string(col) +
+                                          ") is outside the map (" + std::to_string(map_->rows()) + " x " +
+                                          std::to_string(map_->cols()) + " cells)");
+  if (!map_->is_free(c))
+    return status::CommandResult::failure("goal (" + std::to_string(row) + ", " + std::to_string(col) +
+                                          ") is not a free cell of the map");
+  std::lock_guard lock(requests_mutex_);
+  requests_.goal = c;
+  return status::CommandResult::success();
+}
+
+status::CommandResult Worker::pause() {
+  std::lock_guard lock(requests_mutex_);
+  requests_.pause = true;
+  requests_.resume = false;
+  return status::CommandResult::success();
+}
+
+status::CommandResult Worker::resume() {
+  std::lock_guard lock(requests_mutex_);
+  requests_.resume = true;
+  requests_.pause = false;
+  return status::CommandResult::success();
+}
+
+status::CommandResult Worker::stop() {
+  {
+    std::lock_guard lock(requests_mutex_);
+    requests_.stop = true;
+    requests_.resume = false;
+  }
+  // The worker may be waiting for a command to end: the latched stop must not wait for it. The
+  // command queue has one producer, the worker, so the status thread does not push the stop
+  // itself; the worker sends it within one poll period and the running command ends "cancelled".
+  stop_now_.store(true, std::memory_order_release);
+  return status::CommandResult::success();
+}
+
+status::CommandResult Worker::relocalize() {
+  std::lock_guard lock(requests_mutex_);
+  requests_.relocalize = true;
+  return status::CommandResult::success();
+}
+
+nlohmann::json Worker::metrics() {
+  const status::StatusSnapshot s = snapshot();
+  ControlReport report;
+  std::uint64_t version = 0;
+  (void)ctx_.channels.report.read(report, version);
+  nlohmann::json j = {{"iterations", s.iteration},
+          {"mode", status::mode_name(s.mode)},
+          {"commands_rejected", report.commands_rejected},
+          {"events_rejected", report.events_rejected},
+          {"loop", {{"iterations", s.loop.iterations},
+                    {"overruns", s.loop.overruns},
+                    {"skipped", s.loop.skipped},
+                    {"period_s", s.loop.period_s},
+                    {"wake_latency_p50_us", s.loop.wake_latency_p50_us},
+                    {"wake_latency_p99_us", s.loop.wake_latency_p99_us},
+                    {"wake_latency_max_us", s.loop.wake_latency_max_us}}}};
+  if (ctx_.truth)
+    if (nlohmann::json t = ctx_.truth(); !t.is_null()) j["sim_truth"] = std::move(t);
+  return j;
+}
+
+}  // namespace cmn::daemon

@@ -1,0 +1,122 @@
+#pragma once
+// cmnd's worker (docs/DESIGN.md §3-4): the discrete CMN iteration on live HAL data. Each
+// iteration takes the latest scan (one taken after the robot came to rest), measures and plans
+// with the DiscreteNavigator, sends one command to the control thread, waits for its terminal
+// event and feeds what the robot really did (distance travelled, blocked) to the prediction.
+// Goal changes, pause / resume, stop and relocalize take effect between iterations (stop also
+// cancels the running command at once).
+//
+// It is also the status server's backend: the status thread calls the StatusBackend methods; they
+// only queue a request or copy the published snapshot, under a mutex the control thread never
+// sees.
+//
+// Threads: run() on the worker thread; the StatusBackend methods on the status thread; request_stop
+// from any thread.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "daemon/navigator.hpp"
+#include "daemon/runtime/queues.hpp"
+#include "daemon/status/backend.hpp"
+#include "hal/devices.hpp"
+
+namespace cmn::daemon {
+
+struct WorkerParams {
+  NavigatorParams navigation;
+  double pivot_tolerance_rad = 0.0087;  // a heading trim smaller than this is not worth a pivot
+  // A command the control thread does not answer within this much clock time is a fault (the
+  // controllers time out on their own well before).
+  double command_timeout_s = 60.0;
+  // How long to wait for a scan taken after the robot came to rest.
+  double scan_timeout_s = 2.0;
+  // Real (wall-clock) poll period while waiting for events or scans.
+  double poll_s = 0.002;
+};
+
+// What the worker needs from the rest of the daemon, injected.
+struct WorkerContext {
+  std::function<hal::TimeNs()> now_ns;  // the daemon's clock (the control loop's)
+  hal::Lidar& lidar;
+  ControlChannels& channels;
+  // Filled into each snapshot by the status thread: device health and the control loop's timing.
+  std::function<std::map<std::string, std::string>()> devices;
+  std::function<status::LoopTiming()> loop_timing;
+  // Optional, simulator only: the robot's true pose and cell, reported under "sim_truth" in
+  // metrics (tests and the demo check arrival against it). Never read by the navigation.
+  std::function<nlohmann::json()> truth;
+};
+
+class Worker final : public status::StatusBackend {
+ public:
+  // Throws std::invalid_argument for bad navigation parameters.
+  Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params, WorkerContext context);
+
+  void run(const std::atomic<bool>& stop);  // the worker thread's body
+
+  // StatusBackend (status thread).
+  status::StatusSnapshot snapshot() override;
+  status::CommandResult set_goal(int row, int col) override;
+  status::CommandResult pause() override;
+  status::CommandResult resume() override;
+  status::CommandResult stop() override;
+  status::CommandResult relocalize() override;
+  nlohmann::json metrics() override;
+
+  // Any thread: the mode of the latest snapshot (for STATUS= lines and --exit-when-arrived).
+  status::Mode mode() const { return published_mode_.load(std::memory_order_acquire); }
+
+ private:
+  struct Requests {  // guarded by requests_mutex_
+    std::optional<CellIndex> goal;
+    bool pause = false, resume = false, stop = false, relocalize = false;
+  };
+  enum class Outcome : std::uint8_t { kDone, kBlocked, kFault, kCancelled, kNoAnswer };
+  struct MotionResult {
+    Outcome outcome = Outcome::kDone;
+    double travelled_m = 0.0;
+    std::uint32_t flags = 0;
+  };
+
+  void apply_requests();
+  bool should_move() const;
+  std::optional<Scan> scan_after(hal::TimeNs rest_ns);
+  void iterate(const Scan& scan);
+  void act(const Decision& d);
+  MotionResult send_and_wait(const rt::Command& c);
+  void send_now(const rt::Command& c);
+  void on_fault(std::uint32_t flags);
+  void publish(const Decision* d, const Scan* scan);
+  void idle_wait() const;
+
+  std::shared_ptr<const CoarseMap> map_;
+  WorkerParams params_;
+  WorkerContext ctx_;
+
+  // Worker thread only.
+  std::optional<DiscreteNavigator> nav_;
+  double keeper_yaw_rad_ = 0.0;  // the cardinal the robot holds, odometry frame (0 = start heading)
+  std::uint32_t next_id_ = 1;
+  bool paused_ = false, stopped_ = false, arrived_ = false;
+  std::uint32_t latched_flags_ = 0;
+  hal::TimeNs rest_since_ns_ = 0;
+  std::uint64_t iterations_ = 0, blocked_ = 0, faults_ = 0, no_answer_ = 0;
+  status::CommandRecord last_command_;
+  std::optional<Decision> last_decision_;
+
+  std::mutex requests_mutex_;
+  Requests requests_;
+
+  mutable std::mutex snapshot_mutex_;
+  status::StatusSnapshot published_;  // guarded by snapshot_mutex_
+  std::atomic<status::Mode> published_mode_{status::Mode::kIdle};
+  std::atomic<bool> stop_now_{false};  // set by stop(): the worker cancels the running command
+};
+
+}  // namespace cmn::daemon
