@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "estimators/wall_direction.hpp"
 #include "hal/types.hpp"
 
 namespace cmn::daemon {
@@ -104,6 +105,7 @@ void Worker::apply_requests() {
   }
   if (r.relocalize && nav_) {
     nav_->relocalize();
+    aligned_ = false;
     arrived_ = false;
   }
   if (r.stop) {
@@ -137,6 +139,10 @@ std::optional<Scan> Worker::scan_after(hal::TimeNs rest_ns) {
 }
 
 void Worker::iterate(const Scan& scan) {
+  if (!aligned_) {
+    aligned_ = true;
+    if (align_with_walls(scan)) return;  // measure from the new heading next iteration
+  }
   const Decision d = nav_->step(scan);
   last_decision_ = d;
   ++iterations_;
@@ -149,10 +155,34 @@ void Worker::iterate(const Scan& scan) {
   act(d);
 }
 
+// The robot may start at any heading: before the first iteration it turns so its axes line up
+// with the walls the scan shows (the map is drawn along them), leaving the filter only the four
+// cardinal headings to tell apart. Returns true when it turned.
+bool Worker::align_with_walls(const Scan& scan) {
+  const std::optional<double> wall = dominant_wall_direction_rad(scan);
+  keeper_yaw_rad_ = odometry_yaw_rad();
+  if (!wall || std::abs(*wall) <= params_.pivot_tolerance_rad) return false;
+  keeper_yaw_rad_ += *wall;
+  last_command_ = {"pivot_align", "pending"};
+  const MotionResult m = send_and_wait(rt::Command::pivot_to(next_id_++, keeper_yaw_rad_));
+  last_command_.result = m.outcome == Outcome::kDone ? "completed" : "failed";
+  return true;
+}
+
+// The odometry-frame yaw the control loop last reported (0 before it has one).
+double Worker::odometry_yaw_rad() const {
+  ControlReport report;
+  std::uint64_t version = 0;
+  if (ctx_.channels.report.read(report, version) == rt::SlotRead::kNew) return report.controller.pose.yaw_rad;
+  return keeper_yaw_rad_;
+}
+
 // One action as controller commands in the odometry frame: the heading trim moves the held
 // cardinal first, a turn moves it by a quarter turn, a forward drives one step along it.
 void Worker::act(const Decision& d) {
-  keeper_yaw_rad_ += d.heading_trim_rad;
+  // The walls say where the cardinal frame is: the yaw the scan was taken at, trimmed, is the
+  // cardinal from now on (odometry's yaw drifts; a pivot ends within its tolerance).
+  if (d.heading_trim_rad != 0.0) keeper_yaw_rad_ = odometry_yaw_rad() + d.heading_trim_rad;
   const NavigatorParams& nav = params_.navigation;
   if (d.action == Action::kForward) {
     if (std::abs(d.heading_trim_rad) > params_.pivot_tolerance_rad) {

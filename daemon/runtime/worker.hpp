@@ -88,6 +88,8 @@ class Worker final : public status::StatusBackend {
   bool should_move() const;
   std::optional<Scan> scan_after(hal::TimeNs rest_ns);
   void iterate(const Scan& scan);
+  bool align_with_walls(const Scan& scan);
+  double odometry_yaw_rad() const;
   void act(const Decision& d);
   MotionResult send_and_wait(const rt::Command& c);
   void send_now(const rt::Command& c);
@@ -102,6 +104,7 @@ class Worker final : public status::StatusBackend {
   // Worker thread only.
   std::optional<DiscreteNavigator> nav_;
   double keeper_yaw_rad_ = 0.0;  // the cardinal the robot holds, odometry frame (0 = start heading)
+  bool aligned_ = false;         // the cardinal frame has been lined up with the walls
   std::uint32_t next_id_ = 1;
   bool paused_ = false, stopped_ = false, arrived_ = false;
   std::uint32_t latched_flags_ = 0;
