@@ -1,0 +1,184 @@
+// cmnd as a user runs it: on the simulator, started as systemd would (NOTIFY_SOCKET), driven over
+// its status socket to a goal, stopped with SIGTERM.
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <vector>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "tests/support/line_client.hpp"
+#include "tests/support/notify_socket.hpp"
+#include "tests/support/run_binary.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace cmn {
+namespace {
+
+const std::filesystem::path kCmnd = std::filesystem::path(CMN_BIN_DIR) / "cmnd";
+const std::filesystem::path kMaps = std::filesystem::path(CMN_SOURCE_DIR) / "configs" / "maps";
+
+// The demo's robot and maps, faster than real time, with the socket in `dir`.
+std::string sim_config(const std::filesystem::path& dir, double time_scale, int seed) {
+  std::ostringstream y;
+  y << "hal:\n  kind: sim\n  sim:\n"
+    << "    world: " << (kMaps / "aws_small_house.yaml").string() << "\n"
+    << "    registration: " << (kMaps / "aws_small_house_0.4m.reg.yaml").string() << "\n"
+    << "    time_scale: " << time_scale << "\n    seed: " << seed << "\n"
+    << "map:\n  coarse: " << (kMaps / "aws_small_house_0.4m.cmap").string() << "\n  cell_size_hint_m: 0.4\n"
+    << "status:\n  socket: " << (dir / "cmnd.sock").string() << "\n  group: root\n";
+  return y.str();
+}
+
+void write(const std::filesystem::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+// cmnd started in the background with NOTIFY_SOCKET set; killed if the test ends early.
+class Daemon {
+ public:
+  Daemon(const std::filesystem::path& config, const std::string& notify_socket, const std::filesystem::path& log) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::setenv("NOTIFY_SOCKET", notify_socket.c_str(), 1);
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(fd, 2);
+      ::execl(kCmnd.c_str(), "cmnd", "--config", config.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+  }
+  ~Daemon() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  // SIGTERM, then the exit status (-1 if it did not exit within the guard).
+  int terminate() {
+    ::kill(pid_, SIGTERM);
+    for (int i = 0; i < 300; ++i) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// Everything cmnd sends to its NOTIFY_SOCKET, read as it arrives (a datagram socket's queue is
+// short, and an unread queue full of WATCHDOG=1 would make the daemon's later sends fail).
+class NotifyLog {
+ public:
+  explicit NotifyLog(const std::string& address) : socket_(address), reader_([this] { read(); }) {}
+  ~NotifyLog() {
+    done_ = true;
+    reader_.join();
+  }
+  // Waits up to 60 s for a message equal to or starting with `prefix`.
+  bool wait_for(const std::string& prefix) {
+    for (int i = 0; i < 600; ++i) {
+      {
+        std::lock_guard lock(mutex_);
+        for (const std::string& m : messages_)
+          if (m.rfind(prefix, 0) == 0) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+  std::string all() {
+    std::lock_guard lock(mutex_);
+    std::string s;
+    for (const std::string& m : messages_) s += m + "\n";
+    return s;
+  }
+
+ private:
+  void read() {
+    while (!done_) {
+      if (std::optional<std::string> m = socket_.receive(std::chrono::milliseconds(50))) {
+        std::lock_guard lock(mutex_);
+        messages_.push_back(std::move(*m));
+      }
+    }
+  }
+  testing::NotifySocket socket_;
+  std::atomic<bool> done_{false};
+  std::mutex mutex_;
+  std::vector<std::string> messages_;
+  std::thread reader_;
+};
+
+TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
+  testing::TempDir dir("cmnd-it");
+  write(dir / "sim.yaml", sim_config(dir.path(), 20.0, 7));
+  NotifyLog notify((dir / "notify").string());
+  Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
+  ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
+
+  testing::LineClient client(dir / "cmnd.sock");
+  ASSERT_TRUE(client.connected());
+  const nlohmann::json goal = client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}});
+  ASSERT_TRUE(goal["ok"].get<bool>()) << goal.dump();
+  EXPECT_FALSE(client.call({{"cmd", "goal"}, {"row", 0}, {"col", 0}})["ok"].get<bool>()) << "a wall is no goal";
+  ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
+
+  // Up to 10 simulated minutes (30 s of wall clock at x20) to localize and arrive.
+  std::string mode;
+  nlohmann::json status;
+  for (int i = 0; i < 1500 && mode != "arrived" && mode != "stopped"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    status = client.call({{"cmd", "status"}});
+    ASSERT_TRUE(status["ok"].get<bool>()) << status.dump();
+    mode = status["status"]["mode"].get<std::string>();
+  }
+  ASSERT_EQ(mode, "arrived") << status.dump() << "\n" << testing::slurp(dir / "cmnd.log");
+  const nlohmann::json metrics = client.call({{"cmd", "metrics"}});
+  const auto& cell = metrics["metrics"]["sim_truth"]["cell"];
+  EXPECT_LE(std::abs(cell[0].get<int>() - 10), 1) << metrics.dump();
+  EXPECT_LE(std::abs(cell[1].get<int>() - 20), 1) << metrics.dump();
+  EXPECT_GT(metrics["metrics"]["loop"]["iterations"].get<int>(), 100);
+  client.close();
+
+  EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
+  EXPECT_TRUE(notify.wait_for("STOPPING=1")) << notify.all();
+  EXPECT_TRUE(notify.wait_for("STATUS=exploring")) << notify.all();  // progress lines for systemctl status
+}
+
+TEST(CmndIntegration, BadConfigIsOneLineAndExitTwo) {
+  testing::TempDir dir("cmnd-bad");
+  std::string text = sim_config(dir.path(), 1.0, 1);
+  write(dir / "typo.yaml", text + "control:\n  rate_hz: 5000\n");
+  testing::RunResult r = testing::run_command(kCmnd.string() + " --config " + (dir / "typo.yaml").string(), dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("control.rate_hz"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+
+  r = testing::run_command(kCmnd.string() + " --config " + (dir / "missing.yaml").string(), dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("missing.yaml"), std::string::npos) << r.err;
+
+  write(dir / "can.yaml", "hal:\n  kind: odrive_can\nmap:\n  coarse: " + (kMaps / "aws_small_house_0.4m.cmap").string() + "\n");
+  r = testing::run_command(kCmnd.string() + " --config " + (dir / "can.yaml").string(), dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("not available"), std::string::npos) << r.err;
+
+  r = testing::run_command(kCmnd.string() + " --help", dir.path());
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("--config"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cmn
