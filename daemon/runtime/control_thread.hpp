@@ -5,7 +5,7 @@
 // blocks nothing; the loop sleeps to absolute deadlines and skips missed periods.
 //
 // Threads: construction, start() and stop() from the daemon's main thread; the rest is the
-// control thread's own. heartbeat() and read_stats() from any thread.
+// control thread's own (or, with rt_run_ticks, the caller's). heartbeat() and read_stats() from any thread.
 
 #include <atomic>
 #include <cstdint>
@@ -52,6 +52,12 @@ class ControlThread {
   void stop() {
     stop_.store(true, std::memory_order_release);
     if (thread_.joinable()) thread_.join();
+  }
+
+  // Lockstep, instead of start(): runs `n` periods on the calling thread (which is then the
+  // control thread), e.g. on a ManualClock in tests and simulations.
+  void rt_run_ticks(std::uint64_t n) {
+    for (std::uint64_t i = 0; i < n; ++i) loop_.rt_step([this](rt::LoopTick<Clock>& tick) { rt_tick(tick); });
   }
 
   bool running() const { return running_.load(std::memory_order_acquire); }
