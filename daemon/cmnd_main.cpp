@@ -71,6 +71,7 @@ status::LoopTiming loop_timing(const rt::LoopStats& s) {
   t.skipped = s.skipped_periods;
   t.wake_latency_p50_us = static_cast<double>(s.wake_latency_p50_ns()) * 1e-3;
   t.wake_latency_p99_us = static_cast<double>(s.wake_latency_p99_ns()) * 1e-3;
+  t.wake_latency_p999_us = static_cast<double>(s.wake_latency_p999_ns()) * 1e-3;
   t.wake_latency_max_us = static_cast<double>(s.wake_latency_max_ns()) * 1e-3;
   t.period_s = static_cast<double>(s.period_ns) * 1e-9;
   return t;

@@ -39,6 +39,7 @@ json loop_json(const LoopTiming& t) {
           {"skipped", t.skipped},
           {"wake_latency_p50_us", number(t.wake_latency_p50_us)},
           {"wake_latency_p99_us", number(t.wake_latency_p99_us)},
+          {"wake_latency_p999_us", number(t.wake_latency_p999_us)},
           {"wake_latency_max_us", number(t.wake_latency_max_us)},
           {"period_s", number(t.period_s)}};
 }

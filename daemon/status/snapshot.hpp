@@ -68,6 +68,8 @@ struct LoopTiming {
   double wake_latency_p99_us = 0.0;
   double wake_latency_max_us = 0.0;
   double period_s = 0.0;
+  // Last so positional initializers written before it still mean what they said.
+  double wake_latency_p999_us = 0.0;
 };
 
 struct StatusSnapshot {
