@@ -251,7 +251,12 @@ Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
       result.travelled_m = e.travelled_m;
       result.flags = e.flags;
       rest_since_ns_ = ctx_.now_ns();
-      if (result.outcome == Outcome::kFault && c.kind != rt::CommandKind::kClearFault) on_fault(e.flags);
+      // Only a bumper, cliff or wheel drop latches; stale odometry (a stall of the machine) or a
+      // refused command ends this command, and the next iteration tries again.
+      if (result.outcome == Outcome::kFault && c.kind != rt::CommandKind::kClearFault) {
+        if (e.flags & rt::fault::kLatchedMask) on_fault(e.flags & rt::fault::kLatchedMask);
+        else ++transient_faults_;
+      }
       return result;
     }
     if (ctx_.now_ns() - sent_ns > timeout_ns) {
@@ -393,6 +398,7 @@ nlohmann::json Worker::metrics() {
   nlohmann::json j = {{"iterations", s.iteration},
           {"mode", status::mode_name(s.mode)},
           {"commands_rejected", report.commands_rejected},
+          {"transient_faults", transient_faults_.load()},
           {"events_rejected", report.events_rejected},
           {"loop", {{"iterations", s.loop.iterations},
                     {"overruns", s.loop.overruns},

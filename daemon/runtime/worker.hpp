@@ -119,7 +119,8 @@ class Worker final : public status::StatusBackend {
   mutable std::mutex snapshot_mutex_;
   status::StatusSnapshot published_;  // guarded by snapshot_mutex_
   std::atomic<status::Mode> published_mode_{status::Mode::kIdle};
-  std::atomic<bool> stop_now_{false};  // set by stop(): the worker cancels the running command
+  std::atomic<bool> stop_now_{false};
+  std::atomic<std::uint64_t> transient_faults_{0};  // commands ended by stale odometry and the like  // set by stop(): the worker cancels the running command
 };
 
 }  // namespace cmn::daemon

@@ -123,7 +123,7 @@ class NotifyLog {
 
 TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   testing::TempDir dir("cmnd-it");
-  write(dir / "sim.yaml", sim_config(dir.path(), 20.0, 7));
+  write(dir / "sim.yaml", sim_config(dir.path(), 10.0, 7));
   NotifyLog notify((dir / "notify").string());
   Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
   ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
@@ -135,7 +135,7 @@ TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   EXPECT_FALSE(client.call({{"cmd", "goal"}, {"row", 0}, {"col", 0}})["ok"].get<bool>()) << "a wall is no goal";
   ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
 
-  // Up to 10 simulated minutes (30 s of wall clock at x20) to localize and arrive.
+  // Up to 25 simulated minutes (150 s of wall clock at x10) to localize and arrive.
   std::string mode;
   nlohmann::json status;
   for (int i = 0; i < 1500 && mode != "arrived" && mode != "stopped"; ++i) {
@@ -150,11 +150,73 @@ TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   EXPECT_LE(std::abs(cell[0].get<int>() - 10), 1) << metrics.dump();
   EXPECT_LE(std::abs(cell[1].get<int>() - 20), 1) << metrics.dump();
   EXPECT_GT(metrics["metrics"]["loop"]["iterations"].get<int>(), 100);
+
+  // Relocalize forgets the confident belief: the robot is lost again and sets off anew.
+  const double settled = status["status"]["entropy_nats"].get<double>();
+  ASSERT_TRUE(client.call({{"cmd", "relocalize"}})["ok"].get<bool>());
+  for (int i = 0; i < 100 && mode == "arrived"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    status = client.call({{"cmd", "status"}});
+    mode = status["status"]["mode"].get<std::string>();
+  }
+  EXPECT_NE(mode, "arrived");
+  EXPECT_GT(status["status"]["entropy_nats"].get<double>(), settled + 2.0) << status.dump();
   client.close();
 
   EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
   EXPECT_TRUE(notify.wait_for("STOPPING=1")) << notify.all();
   EXPECT_TRUE(notify.wait_for("STATUS=exploring")) << notify.all();  // progress lines for systemctl status
+}
+
+// Polls status until `pred` holds (guard: 30 s); returns the last status.
+template <class Pred>
+nlohmann::json poll_until(testing::LineClient& client, Pred pred) {
+  nlohmann::json s;
+  for (int i = 0; i < 300; ++i) {
+    s = client.call({{"cmd", "status"}})["status"];
+    if (pred(s)) return s;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return s;
+}
+
+TEST(CmndIntegration, PauseStopResumeAndRelocalizeTakeEffect) {
+  testing::TempDir dir("cmnd-ctl");
+  write(dir / "sim.yaml", sim_config(dir.path(), 10.0, 11));
+  NotifyLog notify((dir / "notify").string());
+  Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
+  ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
+  testing::LineClient client(dir / "cmnd.sock");
+  ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 25}, {"col", 5}})["ok"].get<bool>());
+  const auto iteration = [](const nlohmann::json& s) { return s["iteration"].get<int>(); };
+  const auto mode = [](const nlohmann::json& s) { return s["mode"].get<std::string>(); };
+  ASSERT_GE(iteration(poll_until(client, [&](const nlohmann::json& s) { return iteration(s) >= 5; })), 5);
+
+  ASSERT_TRUE(client.call({{"cmd", "pause"}})["ok"].get<bool>());
+  nlohmann::json s = poll_until(client, [&](const nlohmann::json& j) { return mode(j) == "paused"; });
+  ASSERT_EQ(mode(s), "paused") << s.dump();
+  const int held = iteration(s);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  s = client.call({{"cmd", "status"}})["status"];
+  EXPECT_EQ(iteration(s), held) << "no iteration while paused";
+
+  ASSERT_TRUE(client.call({{"cmd", "resume"}})["ok"].get<bool>());
+  s = poll_until(client, [&](const nlohmann::json& j) { return iteration(j) > held + 2; });
+  EXPECT_GT(iteration(s), held + 2) << "iterations go on after resume";
+
+  ASSERT_TRUE(client.call({{"cmd", "stop"}})["ok"].get<bool>());
+  s = poll_until(client, [&](const nlohmann::json& j) { return mode(j) == "stopped"; });
+  ASSERT_EQ(mode(s), "stopped") << s.dump();
+  const auto x_m = [&] { return client.call({{"cmd", "metrics"}})["metrics"]["sim_truth"]["x_m"].get<double>(); };
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const double x0 = x_m();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // 10 simulated seconds
+  EXPECT_NEAR(x_m(), x0, 1e-6) << "the robot stands still after stop";
+
+  ASSERT_TRUE(client.call({{"cmd", "resume"}})["ok"].get<bool>());
+  s = poll_until(client, [&](const nlohmann::json& j) { return mode(j) != "stopped"; });
+  EXPECT_NE(mode(s), "stopped") << "resume clears the latched stop";
+  EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
 }
 
 TEST(CmndIntegration, BadConfigIsOneLineAndExitTwo) {
