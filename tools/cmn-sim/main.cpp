@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <numbers>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
@@ -44,6 +45,8 @@ struct Options {
   double odom_drift_deg = 0.5;
   double odom_distance_noise = 0.02;
   double heading_trim_max_deg = 16.0;  // PolicyParams::heading_trim_max_rad
+  MotionMode motion = MotionMode::kPhysics;
+  double control_rate_hz = 100.0;
   bool quiet = false;
   bool scale_hint = false;
   std::string markdown;  // print a markdown table row labelled with this name
@@ -91,6 +94,9 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   const double det = std::abs(sc.reg.affine.block<2, 2>(0, 0).determinant());
   sc.cell_size_m = 1.0 / std::sqrt(det);
   sc.budget = o.budget;
+  sc.motion = o.motion;
+  sc.lockstep.control_rate_hz = o.control_rate_hz;
+  sc.lockstep.validate();
   sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
   sc.odom_distance_sigma_fraction = o.odom_distance_noise;
   if (o.goal.size() == 2) {
@@ -163,6 +169,9 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["cell_size_m"] = sc.cell_size_m;
   j["trials"] = o.trials;
   j["seed"] = o.seed;
+  j["motion"] = motion_mode_name(sc.motion);
+  j["control_rate_hz"] = sc.motion == MotionMode::kPhysics ? nlohmann::json(sc.lockstep.control_rate_hz)
+                                                           : nlohmann::json();
   j["budget"] = o.budget == 0 ? nlohmann::json("max(500, 4*shortest+200)") : nlohmann::json(o.budget);
   j["robot_radius_m"] = sc.sim.robot_radius_m;
   j["lidar_beams"] = sc.sim.lidar.beams;
@@ -170,8 +179,17 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["lidar_dropout"] = sc.sim.lidar.dropout_probability;
   j["forward_noise"] = sc.sim.noise.forward_fraction_sigma;
   j["pivot_noise_deg"] = o.pivot_noise_deg;
-  j["odom_drift_deg"] = o.odom_drift_deg;
-  j["odom_distance_noise"] = o.odom_distance_noise;
+  if (sc.motion == MotionMode::kDiscrete) {
+    j["odom_drift_deg"] = o.odom_drift_deg;
+    j["odom_distance_noise"] = o.odom_distance_noise;
+  } else {
+    j["odom_distance_scale_sigma"] = sc.lockstep.odometry.distance_scale_sigma;
+    j["odom_yaw_drift_rad_per_rad"] = sc.lockstep.odometry.yaw_drift_sigma_rad_per_rad;
+    j["odom_yaw_drift_rad_per_m"] = sc.lockstep.odometry.yaw_drift_sigma_rad_per_m;
+    j["linear_slip_sigma"] = sc.sim.physics.linear_slip_sigma;
+    j["angular_slip_sigma"] = sc.sim.physics.angular_slip_sigma;
+    j["wheel_lag_s"] = sc.sim.physics.wheel_lag_s;
+  }
   j["subcells"] = sc.nav.filter.subcells;
   j["invisible_fraction"] = sc.sim.invisible_fraction;
   j["gamma"] = sc.nav.filter.gamma;
@@ -221,6 +239,14 @@ int run(int argc, char** argv) {
   app.add_option("--render", o.render, "draw the first trial (frames over time) into this PNG");
   app.add_option("--trace", o.trace, "write the first trial step by step into this CSV");
   app.add_flag("--quiet", o.quiet, "no progress bar");
+  const std::map<std::string, MotionMode> motions{{"physics", MotionMode::kPhysics},
+                                                  {"discrete", MotionMode::kDiscrete}};
+  app.add_option("--motion", o.motion,
+                 "physics: the real controllers drive a unicycle with slip at the control rate; "
+                 "discrete: WorldSim's noisy forward and pivot actions (faster, the older model)")
+      ->transform(CLI::CheckedTransformer(motions, CLI::ignore_case))->default_str("physics");
+  app.add_option("--control-rate-hz", o.control_rate_hz, "physics mode: control (and physics) rate, sim time")
+      ->check(CLI::Range(10.0, 10000.0))->capture_default_str();
   app.add_flag("--scale-hint", o.scale_hint,
                "the robot uses the coarse map's nominal cell size: local grid = 3 cells, one step = one cell");
   app.add_option("--markdown", o.markdown, "also print the summary as a markdown table row labelled NAME");
@@ -230,10 +256,11 @@ int run(int argc, char** argv) {
   app.add_option("--lidar-noise-m", sim.lidar.range_noise_sigma_m, "LiDAR range noise sigma")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--dropout", sim.lidar.dropout_probability, "LiDAR beam dropout probability")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--invisible-fraction", sim.invisible_fraction, "share of small obstacles the LiDAR misses")->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  app.add_option("--forward-noise", sim.noise.forward_fraction_sigma, "forward distance error sigma, fraction")->check(CLI::NonNegativeNumber)->capture_default_str();
-  app.add_option("--pivot-noise-deg", o.pivot_noise_deg, "pivot angle error sigma, degrees")->check(CLI::NonNegativeNumber)->capture_default_str();
-  app.add_option("--odom-drift-deg", o.odom_drift_deg, "odometry yaw drift per pivot, degrees sigma")->check(CLI::NonNegativeNumber)->capture_default_str();
-  app.add_option("--odom-distance-noise", o.odom_distance_noise, "odometry distance error sigma, fraction")->check(CLI::Range(0.0, 0.5))->capture_default_str();
+  app.add_option("--forward-noise", sim.noise.forward_fraction_sigma,
+                 "forward distance error sigma, fraction (physics mode: the slow wheel slip's sigma)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--pivot-noise-deg", o.pivot_noise_deg, "quarter-turn pivot error sigma, degrees (physics mode: the turn slip's, per quarter turn)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--odom-drift-deg", o.odom_drift_deg, "discrete mode: odometry yaw drift per pivot, degrees sigma")->check(CLI::NonNegativeNumber)->capture_default_str();
+  app.add_option("--odom-distance-noise", o.odom_distance_noise, "discrete mode: odometry distance error sigma, fraction")->check(CLI::Range(0.0, 0.5))->capture_default_str();
   // Filter and policy.
   app.add_option("--gamma", nav.filter.gamma, "likelihood exponent")->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--likelihood-floor", nav.filter.likelihood_floor, "likelihood floor")->check(CLI::Range(1e-300, 0.999))->capture_default_str();
@@ -290,6 +317,9 @@ int run(int argc, char** argv) {
   if (!o.cell_size_m && o.registration.empty())
     throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
   sim.noise.pivot_sigma_rad = o.pivot_noise_deg * std::numbers::pi / 180.0;
+  // The continuous model's slow slip is the error of one action-sized motion (PhysicsParams).
+  sim.physics.linear_slip_sigma = sim.noise.forward_fraction_sigma;
+  sim.physics.angular_slip_sigma = sim.noise.pivot_sigma_rad / (std::numbers::pi / 2);
   nav.robot_radius_m = sim.robot_radius_m;  // the robot knows its own footprint
   if (grid_res->count() == 0) nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;
   nav.policy.heading_trim_max_rad = o.heading_trim_max_deg * std::numbers::pi / 180.0;
@@ -297,7 +327,7 @@ int run(int argc, char** argv) {
   const Scenario sc = load_scenario(o, sim, nav);
   std::cerr << "cmn-sim: " << o.world.filename().string() << ": coarse map " << sc.coarse.rows() << "x"
             << sc.coarse.cols() << " cells of " << sc.cell_size_m << " m, " << o.trials << " trials, "
-            << o.jobs << " jobs\n";
+            << o.jobs << " jobs, " << motion_mode_name(sc.motion) << " motion\n";
   const std::vector<TrialResult> results = run_all(sc, o);
   const Summary s = summarize(results);
   std::cout << o.world.filename().string() << ": " << summary_line(s) << "\n";

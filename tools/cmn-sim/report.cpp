@@ -65,6 +65,9 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["distance_m"] = r.distance_m;
   j["collisions"] = r.collisions;
   j["steps_off_map"] = r.steps_off_map;
+  j["sim_seconds"] = r.sim_seconds;
+  j["control_ticks"] = r.control_ticks;
+  j["timeouts"] = r.timeouts;
   j["final_cell"] = {r.final_cell.row, r.final_cell.col};
   j["final_estimate"] = {r.final_estimate.row, r.final_estimate.col};
   j["spl"] = r.spl;

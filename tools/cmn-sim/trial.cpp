@@ -56,36 +56,121 @@ bool localized_at(const Scenario& sc, const Decision& d, const Pose2& truth) {
   return chebyshev(cell, d.estimate.cell) <= 1 && sc.reg.heading_of(truth.yaw_rad) == d.estimate.heading;
 }
 
-// The robot's controller pivots to absolute cardinal yaws in its odometry frame, so pivot
-// errors do not add up; only odometry's own drift does.
-struct HeadingKeeper {
-  double target_yaw_rad = 0.0;
-  double odom_error_rad = 0.0;
+// What carrying out one decision did: the true distance, what odometry told the navigator, and
+// whether the way was blocked.
+struct Executed {
+  double true_m = 0.0;
+  double odometry_m = 0.0;
+  bool blocked = false;
+  bool collided = false;
+  int timeouts = 0;
 };
 
-void align_with_walls(WorldSim& sim, Scan& scan, HeadingKeeper& keeper) {
-  sim.scan(scan);
-  const std::optional<double> wall = dominant_wall_direction_rad(scan, WallDirectionParams{});
-  if (wall) sim.pivot(*wall);  // the wall's direction becomes the robot's forward, one of four
-  keeper.target_yaw_rad = sim.pose().yaw_rad;  // odometry frame reset: this is "east"
-}
+// Discrete mode. The robot's controller pivots to absolute cardinal yaws in its odometry frame,
+// so pivot errors do not add up; only odometry's own drift does.
+class DiscreteExecutor {
+ public:
+  DiscreteExecutor(const Scenario& sc, WorldSim& sim, std::mt19937_64& rng) : sc_(sc), sim_(sim), rng_(rng) {}
 
-MoveResult execute(const Scenario& sc, WorldSim& sim, HeadingKeeper& keeper, const Decision& d,
-                   std::mt19937_64& rng) {
-  const Action a = d.action;
-  if (d.heading_trim_rad != 0.0) {
-    // The walls say where the cardinal frame is: from here on the odometry yaw at which the
-    // robot lines up with them is the target, and the robot turns onto it now.
-    keeper.target_yaw_rad = sim.pose().yaw_rad + keeper.odom_error_rad + d.heading_trim_rad;
-    sim.pivot(d.heading_trim_rad);
+  void align_with_walls(Scan& scan) {
+    sim_.scan(scan);
+    const std::optional<double> wall = dominant_wall_direction_rad(scan, WallDirectionParams{});
+    if (wall) sim_.pivot(*wall);  // the wall's direction becomes the robot's forward, one of four
+    target_yaw_rad_ = sim_.pose().yaw_rad;  // odometry frame reset: this is "east"
   }
-  if (a == Action::kForward) return sim.forward(sc.nav.step_m);
-  keeper.target_yaw_rad += a == Action::kTurnLeft ? std::numbers::pi / 2 : -std::numbers::pi / 2;
-  keeper.odom_error_rad += std::normal_distribution<double>(0.0, sc.odom_yaw_drift_sigma_rad)(rng);
-  const double believed_yaw = sim.pose().yaw_rad + keeper.odom_error_rad;
-  sim.pivot(wrap_angle_rad(keeper.target_yaw_rad - believed_yaw));
-  return {};
-}
+
+  Executed execute(const Decision& d) {
+    const MoveResult m = move(d);
+    // The robot knows how far it went from its odometry, which has its own error.
+    const double odometry_m =
+        m.distance_m * (1.0 + std::normal_distribution<double>(0.0, sc_.odom_distance_sigma_fraction)(rng_));
+    return {m.distance_m, odometry_m, m.collided, m.collided, 0};
+  }
+
+  void finish(TrialResult&) const {}
+
+ private:
+  MoveResult move(const Decision& d) {
+    const Action a = d.action;
+    if (d.heading_trim_rad != 0.0) {
+      // The walls say where the cardinal frame is: from here on the odometry yaw at which the
+      // robot lines up with them is the target, and the robot turns onto it now.
+      target_yaw_rad_ = sim_.pose().yaw_rad + odom_error_rad_ + d.heading_trim_rad;
+      sim_.pivot(d.heading_trim_rad);
+    }
+    if (a == Action::kForward) return sim_.forward(sc_.nav.step_m);
+    target_yaw_rad_ += a == Action::kTurnLeft ? std::numbers::pi / 2 : -std::numbers::pi / 2;
+    odom_error_rad_ += std::normal_distribution<double>(0.0, sc_.odom_yaw_drift_sigma_rad)(rng_);
+    const double believed_yaw = sim_.pose().yaw_rad + odom_error_rad_;
+    sim_.pivot(wrap_angle_rad(target_yaw_rad_ - believed_yaw));
+    return {};
+  }
+
+  const Scenario& sc_;
+  WorldSim& sim_;
+  std::mt19937_64& rng_;
+  double target_yaw_rad_ = 0.0;  // the heading keeper, in the (simulated) odometry frame
+  double odom_error_rad_ = 0.0;
+};
+
+// Physics mode: the decision becomes commands for the real controllers. The heading keeper is
+// the cardinal yaw the controller holds, in the odometry frame (yaw 0 = the robot's heading at
+// the start): a turn adds or subtracts a quarter turn, a heading trim moves it to where the walls
+// say the frame is. The controllers pivot to it and drive along it, so turn errors do not add up.
+class PhysicsExecutor {
+ public:
+  PhysicsExecutor(const Scenario& sc, WorldSim& sim) : sc_(sc), robot_(sim, sc.lockstep), sim_(sim) {}
+
+  // The wall's direction becomes the keeper: one of the four cardinal yaws from here on.
+  void align_with_walls(Scan& scan) {
+    sim_.scan(scan);
+    const std::optional<double> wall = dominant_wall_direction_rad(scan, WallDirectionParams{});
+    if (!wall) return;
+    keeper_yaw_rad_ = wrap_angle_rad(*wall);
+    timeouts_ += timed_out(robot_.run(rt::Command::pivot_to(0, keeper_yaw_rad_))) ? 1 : 0;
+  }
+
+  Executed execute(const Decision& d) {
+    const double distance_before = robot_.true_distance_m();
+    if (d.heading_trim_rad != 0.0)
+      keeper_yaw_rad_ = wrap_angle_rad(robot_.odometry_pose().yaw_rad + d.heading_trim_rad);
+    Executed e;
+    if (d.action == Action::kForward) {
+      // The forward's heading hold is a trim, not a turn: pivot first when the keeper moved.
+      if (std::abs(wrap_angle_rad(keeper_yaw_rad_ - robot_.odometry_pose().yaw_rad)) > robot_.pivot_tolerance_rad())
+        note(robot_.run(rt::Command::pivot_to(0, keeper_yaw_rad_)), e);
+      const CommandOutcome f = robot_.run(rt::Command::forward(0, sc_.nav.step_m, keeper_yaw_rad_));
+      note(f, e);
+      e.odometry_m = f.travelled_m;
+      e.blocked = f.kind == rt::EventKind::kBlocked || f.collided;
+    } else {
+      keeper_yaw_rad_ = wrap_angle_rad(keeper_yaw_rad_ + (d.action == Action::kTurnLeft ? std::numbers::pi / 2
+                                                                                       : -std::numbers::pi / 2));
+      note(robot_.run(rt::Command::pivot_to(0, keeper_yaw_rad_)), e);
+    }
+    e.true_m = robot_.true_distance_m() - distance_before;
+    return e;
+  }
+
+  void finish(TrialResult& r) const {
+    r.sim_seconds = robot_.sim_seconds();
+    r.control_ticks = robot_.ticks();
+    r.timeouts += timeouts_;
+  }
+
+ private:
+  static bool timed_out(const CommandOutcome& o) { return o.kind == rt::EventKind::kTimeout; }
+  static void note(const CommandOutcome& o, Executed& e) {
+    e.collided = e.collided || o.collided;
+    e.timeouts += timed_out(o) ? 1 : 0;
+  }
+
+  const Scenario& sc_;
+  LockstepRobot robot_;
+  WorldSim& sim_;
+  double keeper_yaw_rad_ = 0.0;
+  int timeouts_ = 0;  // of the alignment
+};
 
 TrialFrame frame_of(int step, const WorldSim& sim, const Scenario& sc, const Decision& d,
                     const DiscreteNavigator& nav) {
@@ -183,6 +268,52 @@ bool prepare_scenario(Scenario& sc) {
                      [](const auto& kv) { return kv.second >= kMinStartGoalCells + 1; });
 }
 
+namespace {
+
+template <class Executor>
+void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& exec, TrialResult& res,
+              std::vector<TrialFrame>* frames) {
+  DiscreteNavigator nav(sc.coarse, sc.nav, sg.goal);
+  Scan scan;
+  exec.align_with_walls(scan);
+
+  Decision d;
+  int converged_since = -1;
+  for (int step = 0;; ++step) {
+    sim.scan(scan);  // the robot at rest: the last command has ended and the wheels settled
+    d = nav.step(scan);
+    const bool loc = localized_at(sc, d, sim.pose());
+    res.steps_off_map += sc.coarse.is_free(sc.reg.cell_of(sim.pose().position_m)) ? 0 : 1;
+    converged_since = loc ? (converged_since < 0 ? step : converged_since) : -1;
+    if (frames) frames->push_back(frame_of(step, sim, sc, d, nav));
+    if (d.mode == NavMode::kArrived) {
+      res.declared_arrival = true;
+      break;
+    }
+    if (step >= res.budget) break;
+    const Executed e = exec.execute(d);
+    nav.executed(d.action, e.odometry_m, e.blocked);
+    res.distance_m += e.true_m;
+    res.collisions += e.collided ? 1 : 0;
+    res.timeouts += e.timeouts;
+    res.steps = step + 1;
+  }
+  exec.finish(res);
+  res.localized = localized_at(sc, d, sim.pose());
+  if (res.localized) res.steps_to_converge = converged_since;
+  res.final_estimate = d.estimate.cell;
+}
+
+}  // namespace
+
+const char* motion_mode_name(MotionMode m) {
+  switch (m) {
+    case MotionMode::kPhysics: return "physics";
+    case MotionMode::kDiscrete: return "discrete";
+  }
+  return "?";
+}
+
 TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialFrame>* frames) {
   std::mt19937_64 rng(seed);
   const StartGoal sg = draw_start_goal(sc, rng);
@@ -197,38 +328,14 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
 
   WorldSim sim(sc.world, sc.sim, rng());
   sim.set_pose(sg.start);
-  DiscreteNavigator nav(sc.coarse, sc.nav, sg.goal);
-  Scan scan;
-  HeadingKeeper keeper;
-  align_with_walls(sim, scan, keeper);
-
-  Decision d;
-  int converged_since = -1;
-  for (int step = 0;; ++step) {
-    sim.scan(scan);
-    d = nav.step(scan);
-    const bool loc = localized_at(sc, d, sim.pose());
-    res.steps_off_map += sc.coarse.is_free(sc.reg.cell_of(sim.pose().position_m)) ? 0 : 1;
-    converged_since = loc ? (converged_since < 0 ? step : converged_since) : -1;
-    if (frames) frames->push_back(frame_of(step, sim, sc, d, nav));
-    if (d.mode == NavMode::kArrived) {
-      res.declared_arrival = true;
-      break;
-    }
-    if (step >= res.budget) break;
-    const MoveResult m = execute(sc, sim, keeper, d, rng);
-    // The robot knows how far it went from its odometry, which has its own error.
-    const double odometry_m =
-        m.distance_m * (1.0 + std::normal_distribution<double>(0.0, sc.odom_distance_sigma_fraction)(rng));
-    nav.executed(d.action, odometry_m, m.collided);
-    res.distance_m += m.distance_m;
-    res.collisions += m.collided ? 1 : 0;
-    res.steps = step + 1;
+  if (sc.motion == MotionMode::kPhysics) {
+    PhysicsExecutor exec(sc, sim);
+    navigate(sc, sg, sim, exec, res, frames);
+  } else {
+    DiscreteExecutor exec(sc, sim, rng);
+    navigate(sc, sg, sim, exec, res, frames);
   }
-  res.localized = localized_at(sc, d, sim.pose());
-  if (res.localized) res.steps_to_converge = converged_since;
   res.final_cell = sc.reg.cell_of(sim.pose().position_m);
-  res.final_estimate = d.estimate.cell;
   res.reached_goal = chebyshev(res.final_cell, sg.goal) <= 1;
   if (res.success()) {
     const double taken_cells = res.distance_m / sc.cell_size_m;

@@ -2,6 +2,14 @@
 // One cmn-sim trial: a robot dropped at a random pose with an unknown heading on a world map,
 // navigating with the discrete CMN loop on a coarse map of it until it declares arrival or runs
 // out of steps. Deterministic for a seed.
+//
+// Two ways to carry out the navigator's actions (MotionMode):
+//  - physics (the default): each action becomes pivot_to / forward commands in the odometry
+//    frame, executed by the real control law against continuous physics in lockstep
+//    (tools/cmn-sim/lockstep_robot.hpp); the distance the navigator is told is what the wheel
+//    odometry measured;
+//  - discrete: WorldSim's noisy forward() and pivot() actions, with odometry's error drawn per
+//    action (the original, fast model).
 
 #include <cstdint>
 #include <optional>
@@ -11,8 +19,12 @@
 #include "estimators/map_io/registration.hpp"
 #include "estimators/map_io/world_map.hpp"
 #include "hal/sim/world_sim.hpp"
+#include "tools/cmn-sim/lockstep_robot.hpp"
 
 namespace cmn::sim {
+
+enum class MotionMode : std::uint8_t { kPhysics, kDiscrete };
+const char* motion_mode_name(MotionMode m);
 
 // Everything trials share; built once, read by every worker thread.
 struct Scenario {
@@ -32,6 +44,9 @@ struct Scenario {
   // gap narrower than the robot can still be a free cell.
   std::vector<int> room_point_region;
   std::vector<int> component;                 // free-space component of each coarse cell, -1 if none
+  MotionMode motion = MotionMode::kPhysics;
+  LockstepParams lockstep;  // physics mode: control law, odometry noise, rates
+  // Discrete mode only (physics mode has WheelOdometry's errors, lockstep.odometry):
   double odom_yaw_drift_sigma_rad = 0.0087;  // per pivot (0.5 degrees), odometry's own error
   double odom_distance_sigma_fraction = 0.02;  // odometry's distance error, fraction of the distance
   int budget = 0;                            // 0: max(500, 4 x shortest path + 200)
@@ -66,6 +81,11 @@ struct TrialResult {
   // Steps at which the robot stood in a cell the coarse map calls occupied (the filter cannot
   // hold it there): a measure of how well the coarse map fits the world.
   int steps_off_map = 0;
+  // Physics mode (0 in discrete mode): simulated time and control periods of the whole trial,
+  // and commands that ended in a timeout (the controller's own or the safety cap).
+  double sim_seconds = 0.0;
+  std::uint64_t control_ticks = 0;
+  int timeouts = 0;
   CellIndex final_cell;      // where the robot really ended
   CellIndex final_estimate;  // where it believed it was
   double spl = 0.0;
