@@ -60,7 +60,8 @@ TEST_F(CmnSimCli, JsonFollowsTheContractAndJobsDoNotChangeResults) {
   ASSERT_EQ(a["trials"].size(), 6u);
   for (const auto& t : a["trials"]) {
     for (const char* key : {"seed", "start", "goal", "reached_goal", "declared_arrival", "localized", "steps",
-                            "steps_to_converge", "distance_m", "collisions", "spl"})
+                            "steps_to_converge", "distance_m", "collisions", "spl", "sim_seconds", "control_ticks",
+                            "timeouts"})
       EXPECT_TRUE(t.contains(key)) << key;
     EXPECT_EQ(t["start"].size(), 2u);
     EXPECT_LE(t["steps"].get<int>(), 120);
@@ -75,6 +76,99 @@ TEST_F(CmnSimCli, JsonFollowsTheContractAndJobsDoNotChangeResults) {
   EXPECT_LE(ci[0].get<double>(), a["summary"]["success_rate"].get<double>());
   EXPECT_GE(ci[1].get<double>(), a["summary"]["success_rate"].get<double>());
   EXPECT_THAT(one.out, HasSubstr("success"));
+}
+
+TEST_F(CmnSimCli, PhysicsIsTheDefaultAndReachesTheGoalMostOfTheTime) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 5 --seed 1 --jobs 2 --quiet --json " +
+                                 (tmp_ / "p.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "p.json"));
+  EXPECT_EQ(j["config"]["motion"], "physics");
+  EXPECT_EQ(j["config"]["control_rate_hz"].get<double>(), 100.0);
+  int successes = 0;
+  for (const auto& t : j["trials"]) {
+    successes += t["success"].get<bool>() ? 1 : 0;
+    // The controllers ran: a tick is one period of 10 ms, and an action takes many of them.
+    const auto ticks = t["control_ticks"].get<std::uint64_t>();
+    EXPECT_NEAR(t["sim_seconds"].get<double>(), 0.01 * static_cast<double>(ticks), 1e-6) << t.dump();
+    EXPECT_GT(ticks, 10u * t["steps"].get<std::uint64_t>()) << t.dump();
+    EXPECT_GT(t["distance_m"].get<double>(), 0.0);
+  }
+  EXPECT_GE(successes, 3) << j["trials"].dump();
+}
+
+TEST_F(CmnSimCli, ControlRateSetsTheTickLength) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 2 --budget 10 --quiet "
+                                 "--control-rate-hz 50 --json " + (tmp_ / "c.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "c.json"));
+  EXPECT_EQ(j["config"]["control_rate_hz"].get<double>(), 50.0);
+  const auto& t = j["trials"][0];
+  EXPECT_GT(t["control_ticks"].get<std::uint64_t>(), 0u);
+  EXPECT_NEAR(t["sim_seconds"].get<double>(), 0.02 * t["control_ticks"].get<double>(), 1e-6);
+}
+
+TEST_F(CmnSimCli, DiscreteMotionGivesTheResultsOfTheDiscreteModel) {
+  // The first four trials of seed 1 on the house as the discrete-only cmn-sim (before the physics
+  // mode) reported them: --motion discrete must not have changed.
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 4 --seed 1 --jobs 2 --quiet "
+                                 "--motion discrete --json " + (tmp_ / "d.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "d.json"));
+  EXPECT_EQ(j["config"]["motion"], "discrete");
+  EXPECT_TRUE(j["config"]["control_rate_hz"].is_null());
+  const struct {
+    int steps;
+    double distance_m;
+    int final_row, final_col;
+  } before[] = {{65, 24.268318304329078, 9, 40}, {66, 24.32662530960276, 24, 30},
+                {42, 13.749901175457406, 10, 27}, {88, 26.49394818002968, 16, 45}};
+  ASSERT_EQ(j["trials"].size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const auto& t = j["trials"][i];
+    EXPECT_EQ(t["steps"].get<int>(), before[i].steps) << i;
+    EXPECT_NEAR(t["distance_m"].get<double>(), before[i].distance_m, 1e-9) << i;
+    EXPECT_EQ(t["final_cell"][0].get<int>(), before[i].final_row) << i;
+    EXPECT_EQ(t["final_cell"][1].get<int>(), before[i].final_col) << i;
+    EXPECT_TRUE(t["success"].get<bool>()) << i;
+    EXPECT_EQ(t["control_ticks"].get<int>(), 0) << i;
+  }
+  // The same seed in physics mode draws the same starts and goals but moves differently.
+  const Result p = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 4 --seed 1 --jobs 2 --quiet --json " +
+                                 (tmp_ / "p.json").string());
+  ASSERT_EQ(p.code, 0) << p.err;
+  const auto k = nlohmann::json::parse(slurp(tmp_ / "p.json"));
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(k["trials"][i]["start"], j["trials"][i]["start"]) << i;
+    EXPECT_EQ(k["trials"][i]["goal"], j["trials"][i]["goal"]) << i;
+    EXPECT_NE(k["trials"][i]["distance_m"], j["trials"][i]["distance_m"]) << i;
+  }
+}
+
+TEST_F(CmnSimCli, PhysicsResultsDoNotDependOnJobs) {
+  const std::string common = "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 4 --seed 11 --budget 60 --quiet";
+  ASSERT_EQ(run(kSim, common + " --jobs 1 --json " + (tmp_ / "one.json").string()).code, 0);
+  ASSERT_EQ(run(kSim, common + " --jobs 2 --json " + (tmp_ / "two.json").string()).code, 0);
+  const auto a = nlohmann::json::parse(slurp(tmp_ / "one.json"));
+  const auto b = nlohmann::json::parse(slurp(tmp_ / "two.json"));
+  EXPECT_EQ(a["config"]["motion"], "physics");
+  EXPECT_EQ(a["trials"], b["trials"]);
+  EXPECT_EQ(a["summary"], b["summary"]);
+}
+
+TEST_F(CmnSimCli, RenderAndTraceWorkInBothMotionModes) {
+  for (const char* motion : {"physics", "discrete"}) {
+    const std::string m = motion;
+    const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 5 --budget 15 --quiet --motion " +
+                                   m + " --render " + (tmp_ / (m + ".png")).string() + " --trace " + (tmp_ / (m + ".csv")).string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_GT(fs::file_size(tmp_ / (m + ".png")), 0u) << m;
+    std::istringstream csv(slurp(tmp_ / (m + ".csv")));
+    std::string line;
+    int rows = 0;
+    while (std::getline(csv, line)) ++rows;
+    EXPECT_GE(rows, 2) << m;  // the header and at least the first decision
+  }
 }
 
 TEST_F(CmnSimCli, RegistrationFromCmnMapDeriveWorks) {
@@ -171,6 +265,8 @@ TEST_F(CmnSimCli, BadInputIsOneLineAndExitTwo) {
   expect_bad_input(run(kSim, "--world " + (tmp_ / "box.yaml").string() + " --cell-size-m 0.2 --robot-radius-m 2"),
                    "room");
   expect_bad_input(run(kSim, "--world " + kHouse.string() + " --cell-size-m -1"), "--cell-size-m");
+  expect_bad_input(run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --motion teleport"), "--motion");
+  expect_bad_input(run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --control-rate-hz 5"), "--control-rate-hz");
 }
 
 }  // namespace

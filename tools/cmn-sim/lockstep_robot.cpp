@@ -62,17 +62,21 @@ LockstepRobot::LockstepRobot(WorldSim& world, const LockstepParams& params)
       now_ns_(dt_ns_),
       start_ns_(dt_ns_) {
   take_scan();
-  next_scan_ns_ = now_ns_ + lidar_period_ns_;
 }
 
 double LockstepRobot::sim_seconds() const { return static_cast<double>(now_ns_ - start_ns_) * 1e-9; }
 
 void LockstepRobot::take_scan() {
   world_.scan(scan_);
-  latest_scan_ = hal::to_sample(scan_, now_ns_);
+  use_scan(scan_);
 }
 
-rt::StepOutput LockstepRobot::tick(std::optional<rt::Command> cmd) {
+void LockstepRobot::use_scan(const Scan& scan) {
+  latest_scan_ = hal::to_sample(scan, now_ns_);
+  next_scan_ns_ = now_ns_ + lidar_period_ns_;
+}
+
+rt::StepOutput LockstepRobot::tick(std::optional<rt::Command> cmd, bool lidar_on) {
   hal::BaseState base;
   base.odom = {now_ns_,           odometry_.pose().x(),      odometry_.pose().y(), odometry_.pose().yaw_rad,
                odometry_.linear_mps(), odometry_.angular_radps()};
@@ -85,10 +89,7 @@ rt::StepOutput LockstepRobot::tick(std::optional<rt::Command> cmd) {
   true_distance_m_ += std::abs(moved.distance_m);
   now_ns_ += dt_ns_;
   ++ticks_;
-  if (now_ns_ >= next_scan_ns_) {
-    take_scan();
-    while (next_scan_ns_ <= now_ns_) next_scan_ns_ += lidar_period_ns_;
-  }
+  if (lidar_on && now_ns_ >= next_scan_ns_) take_scan();
   return out;
 }
 
@@ -97,12 +98,13 @@ CommandOutcome LockstepRobot::run(rt::Command cmd) {
   const auto cap_ticks = static_cast<std::uint64_t>(std::ceil(params_.command_cap_s * params_.control_rate_hz));
   CommandOutcome res;
   std::optional<rt::Command> pending = cmd;
+  const bool lidar_on = cmd.kind == rt::CommandKind::kForward || cmd.kind == rt::CommandKind::kTwist;
   for (std::uint64_t t = 0;; ++t) {
     if (t == cap_ticks) {  // stop ends the command with cancelled, at the latest on this tick
       pending = rt::Command::stop(next_id());
       res.capped = true;
     }
-    const rt::StepOutput out = tick(pending);
+    const rt::StepOutput out = tick(pending, lidar_on);
     pending.reset();
     res.collided = res.collided || bumper_;
     if (const rt::Event* e = terminal_event(out, cmd.id)) {
@@ -123,7 +125,7 @@ void LockstepRobot::settle() {
   for (std::uint64_t t = 0; t < cap_ticks; ++t) {
     const WheelSpeeds& w = world_.wheel_speeds();
     if (std::abs(w.linear_mps) < kRestLinearMps && std::abs(w.angular_radps) < kRestAngularRadps) return;
-    tick(std::nullopt);
+    tick(std::nullopt, false);
   }
 }
 
@@ -134,11 +136,11 @@ void LockstepRobot::clear_latched_fault() {
   for (int attempt = 0; attempt < kClearFaultAttempts && control_.state().latched_faults != rt::fault::kNone;
        ++attempt) {
     if (bumper_) {
-      tick(std::nullopt);
+      tick(std::nullopt, false);
       continue;
     }
     const std::uint32_t id = next_id();
-    const rt::StepOutput out = tick(rt::Command::clear_fault(id));
+    const rt::StepOutput out = tick(rt::Command::clear_fault(id), false);
     const rt::Event* e = terminal_event(out, id);
     if (e != nullptr && e->kind == rt::EventKind::kDone) return;
   }

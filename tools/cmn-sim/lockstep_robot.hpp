@@ -2,10 +2,16 @@
 // cmn-sim's physics mode: the simulated robot driven by the real per-tick control law
 // (rt::ControlStep) in lockstep, one control period at a time on a simulated clock. Each tick
 // reads the base state from wheel odometry (pose, speeds, stamp; the bumper from the last
-// drive step's collision), hands the latest LiDAR scan (taken every 1 / lidar_rate_hz of sim
-// time, not every tick) to the obstacle stop, runs rt_step and applies its twist with
-// WorldSim::drive for one period. The same loop as hal/sim's SimRobot in lockstep mode, without
-// the HAL's queues, slots and threads, so a trial can run thousands of commands per second.
+// drive step's collision), hands the latest LiDAR scan to the obstacle stop, runs rt_step and
+// applies its twist with WorldSim::drive for one period. The same loop as hal/sim's SimRobot in
+// lockstep mode, without the HAL's queues, slots and threads.
+//
+// The LiDAR: ray casting is most of a trial's cost, so it is cast only where a reader needs it.
+// While a forward runs (the only motion the obstacle stop gates) a scan is taken every
+// 1 / lidar_rate_hz of sim time, never every tick. Before a command the caller hands in the scan
+// it measured with at rest (use_scan), which is the LiDAR's latest: a forward starts on a fresh
+// scan. During pivots and settling nothing is cast; the obstacle stop sees the scan go stale,
+// which a pivot ignores.
 //
 // Threads: a value-like owner of its control step and odometry; one thread at a time. The
 // WorldSim it drives is the caller's and must outlive it.
@@ -56,6 +62,9 @@ class LockstepRobot {
   // lets the wheels settle and clears a latched bumper fault once the bumper is released, so
   // the next command is not refused.
   CommandOutcome run(rt::Command cmd);
+  // The robot at rest took `scan` now (e.g. the navigator's measurement): it becomes the latest
+  // scan, and the next one is due a LiDAR period later.
+  void use_scan(const Scan& scan);
 
   // The control step's pose in the odometry frame (yaw 0 = the heading at construction).
   const rt::PlanarPose& odometry_pose() const { return control_.state().pose; }
@@ -66,7 +75,7 @@ class LockstepRobot {
 
  private:
   // One control period: rt_step with the current inputs, drive, odometry, clock, scan deadline.
-  rt::StepOutput tick(std::optional<rt::Command> cmd);
+  rt::StepOutput tick(std::optional<rt::Command> cmd, bool lidar_on);
   void take_scan();
   void settle();
   void clear_latched_fault();

@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <map>
 #include <numbers>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
@@ -239,12 +238,11 @@ int run(int argc, char** argv) {
   app.add_option("--render", o.render, "draw the first trial (frames over time) into this PNG");
   app.add_option("--trace", o.trace, "write the first trial step by step into this CSV");
   app.add_flag("--quiet", o.quiet, "no progress bar");
-  const std::map<std::string, MotionMode> motions{{"physics", MotionMode::kPhysics},
-                                                  {"discrete", MotionMode::kDiscrete}};
-  app.add_option("--motion", o.motion,
+  std::string motion = "physics";
+  app.add_option("--motion", motion,
                  "physics: the real controllers drive a unicycle with slip at the control rate; "
                  "discrete: WorldSim's noisy forward and pivot actions (faster, the older model)")
-      ->transform(CLI::CheckedTransformer(motions, CLI::ignore_case))->default_str("physics");
+      ->check(CLI::IsMember({"physics", "discrete"}))->capture_default_str();
   app.add_option("--control-rate-hz", o.control_rate_hz, "physics mode: control (and physics) rate, sim time")
       ->check(CLI::Range(10.0, 10000.0))->capture_default_str();
   app.add_flag("--scale-hint", o.scale_hint,
@@ -316,6 +314,7 @@ int run(int argc, char** argv) {
   }
   if (!o.cell_size_m && o.registration.empty())
     throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
+  o.motion = motion == "discrete" ? MotionMode::kDiscrete : MotionMode::kPhysics;
   sim.noise.pivot_sigma_rad = o.pivot_noise_deg * std::numbers::pi / 180.0;
   // The continuous model's slow slip is the error of one action-sized motion (PhysicsParams).
   sim.physics.linear_slip_sigma = sim.noise.forward_fraction_sigma;

@@ -79,7 +79,7 @@ class DiscreteExecutor {
     target_yaw_rad_ = sim_.pose().yaw_rad;  // odometry frame reset: this is "east"
   }
 
-  Executed execute(const Decision& d) {
+  Executed execute(const Decision& d, const Scan&) {
     const MoveResult m = move(d);
     // The robot knows how far it went from its odometry, which has its own error.
     const double odometry_m =
@@ -126,11 +126,14 @@ class PhysicsExecutor {
     sim_.scan(scan);
     const std::optional<double> wall = dominant_wall_direction_rad(scan, WallDirectionParams{});
     if (!wall) return;
+    robot_.use_scan(scan);
     keeper_yaw_rad_ = wrap_angle_rad(*wall);
     timeouts_ += timed_out(robot_.run(rt::Command::pivot_to(0, keeper_yaw_rad_))) ? 1 : 0;
   }
 
-  Executed execute(const Decision& d) {
+  // `scan` is the navigator's measurement of this step, taken at rest just now.
+  Executed execute(const Decision& d, const Scan& scan) {
+    robot_.use_scan(scan);
     const double distance_before = robot_.true_distance_m();
     if (d.heading_trim_rad != 0.0)
       keeper_yaw_rad_ = wrap_angle_rad(robot_.odometry_pose().yaw_rad + d.heading_trim_rad);
@@ -291,7 +294,7 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
       break;
     }
     if (step >= res.budget) break;
-    const Executed e = exec.execute(d);
+    const Executed e = exec.execute(d, scan);
     nav.executed(d.action, e.odometry_m, e.blocked);
     res.distance_m += e.true_m;
     res.collisions += e.collided ? 1 : 0;
