@@ -171,6 +171,31 @@ TEST_F(CmnSimCli, RenderAndTraceWorkInBothMotionModes) {
   }
 }
 
+TEST_F(CmnSimCli, PhysicsBumpsDoNotStallTheTrial) {
+  // A 4 x 4 m room with 0.1 m posts every 0.8 m that the LiDAR does not see (tables): the obstacle
+  // stop cannot help, the bumper latches a fault, and unless the trial clears it once the bumper
+  // releases, every later command is refused and the robot never moves again (one collision).
+  const int w = 80, h = 80;
+  std::string pgm = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      const bool border = r == 0 || c == 0 || r == h - 1 || c == w - 1;
+      const bool post = (r % 16 == 7 || r % 16 == 8) && (c % 16 == 7 || c % 16 == 8);
+      pgm.push_back(static_cast<char>(border || post ? 0 : 254));
+    }
+  std::ofstream(tmp_ / "posts.pgm", std::ios::binary) << pgm;
+  std::ofstream(tmp_ / "posts.yaml") << "image: posts.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
+                                         "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  const Result r = run(kSim, "--world " + (tmp_ / "posts.yaml").string() +
+                                 " --cell-size-m 0.4 --occupied-fraction 0.5 --invisible-fraction 1 --trials 4 --seed 1"
+                                 " --budget 60 --quiet --json " + (tmp_ / "posts.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "posts.json"));
+  int most = 0;
+  for (const auto& t : j["trials"]) most = std::max(most, t["collisions"].get<int>());
+  EXPECT_GE(most, 3) << j["trials"].dump();
+}
+
 TEST_F(CmnSimCli, RegistrationFromCmnMapDeriveWorks) {
   ASSERT_EQ(run(kMapTool, "derive " + kHouse.string() + " " + (tmp_ / "house.cmap").string() + " --cell-size-m 0.4").code, 0);
   const Result r = run(kSim, "--world " + kHouse.string() + " --coarse " + (tmp_ / "house.cmap").string() +
