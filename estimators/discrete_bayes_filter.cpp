@@ -270,7 +270,12 @@ void DiscreteBayesFilter::update_marginals() {
     for (int r = 0; r < frows_; ++r) {
       const double* row = fine.data() + static_cast<std::size_t>(r) * fcols_;
       double* out = coarse.data() + static_cast<std::size_t>(r / s) * cols_;
-      for (int c = 0; c < fcols_; ++c) out[c / s] += row[c];
+      for (int c = 0; c < cols_; ++c) {  // no division per state: it was a fifth of the time
+        const double* q = row + static_cast<std::size_t>(c) * s;
+        double sum = 0.0;
+        for (int i = 0; i < s; ++i) sum += q[i];
+        out[c] += sum;
+      }
     }
   }
 }
@@ -461,7 +466,7 @@ void DiscreteBayesFilter::subcell_block_sums(int n, Heading h, int shift_r, int 
 void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs) {
   integral_images(obs);  // throws before the belief is touched
   const int n = obs.size_px(), k = params_.patch_cells, s = params_.subcells, w = window();
-  const double pixels = static_cast<double>(n) * n;
+  const double inv_pixels = 1.0 / (static_cast<double>(n) * n);
   for (std::size_t l = 0; l < layer_count(); ++l) {
     double* lik = likelihood_[l].data();
     for (int qr = 0; qr < s; ++qr) {
@@ -484,11 +489,16 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs) {
         for (int r = 0; r < rows_; ++r) {
           double* out = lik + static_cast<std::size_t>(r * s + qr) * fcols_ + qc;
           const std::uint64_t* codes = code_.data() + static_cast<std::size_t>(r) * cols_;
+          const std::uint8_t* free_cell = coarse_free_.data() + static_cast<std::size_t>(r) * cols_;
           for (int c = 0; c < cols_; ++c) {
+            if (!free_cell[c]) {  // no state there ever holds mass: not worth scoring
+              out[c * s] = 0.0;
+              continue;
+            }
             double sse = err.base;
             for (int jr = 0; jr < w; ++jr)
               sse += row_table_[static_cast<std::size_t>(jr) * kRowCodes + ((codes[c] >> (jr * w)) & row_mask)];
-            out[c * s] = likelihood_of_error(sse, pixels);
+            out[c * s] = likelihood_of_error_fast(sse, inv_pixels);
           }
         }
       }
@@ -497,11 +507,12 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs) {
     for (std::size_t i = 0; i < fine_count(); ++i) b[i] = flushed(b[i] * lik[i]);
     std::vector<double>& best = coarse_likelihood_[l];
     std::fill(best.begin(), best.end(), 0.0);
-    for (int r = 0; r < frows_; ++r)
-      for (int c = 0; c < fcols_; ++c) {
-        double& m = best[static_cast<std::size_t>(r / s) * cols_ + c / s];
-        m = std::max(m, lik[static_cast<std::size_t>(r) * fcols_ + c]);
-      }
+    for (int r = 0; r < frows_; ++r) {
+      const double* row = lik + static_cast<std::size_t>(r) * fcols_;
+      double* out = best.data() + static_cast<std::size_t>(r / s) * cols_;
+      for (int c = 0; c < cols_; ++c)
+        for (int i = 0; i < s; ++i) out[c] = std::max(out[c], row[static_cast<std::size_t>(c) * s + i]);
+    }
   }
   normalise(total_mass());
 }

@@ -129,7 +129,9 @@ class DiscreteBayesFilter {
 
   // Layer l's belief, rows*cols row-major; and the likelihood of the last measurement (all ones
   // before the first; with sub-cells, the best of the cell's sub-cells), for every cell including
-  // occupied ones. Throw std::out_of_range for a bad l.
+  // occupied ones, except that with sub-cells an occupied cell's states are not scored and read 0
+  // (they never hold mass; skipping them halves the measurement on a typical building map).
+  // Throw std::out_of_range for a bad l.
   std::span<const double> belief(int layer) const;
   std::span<const double> likelihood(int layer) const;
   // The same over the sub-cell states: (rows*s) x (cols*s) row-major, sub-cell (qr, qc) of cell
@@ -173,6 +175,18 @@ class DiscreteBayesFilter {
   void scatter_moves(int longest);
   const std::vector<double>& coarse_layer(std::size_t l) const;
   double likelihood_of_error(double sse, double pixels) const;
+  // The same with 1 / pixels given, inlined for the sub-cell measurement's per-state loop.
+  double likelihood_of_error_fast(double sse, double inv_pixels) const {
+    double agreement = 1.0 - sse * inv_pixels;
+    agreement = agreement < 0.0 ? 0.0 : (agreement > 1.0 ? 1.0 : agreement);
+    if (integer_gamma_ == 0) return likelihood_of_error(sse, 1.0 / inv_pixels);
+    double result = 1.0, base = agreement;
+    for (int e = integer_gamma_; e > 0; e >>= 1) {
+      if (e & 1) result *= base;
+      base *= base;
+    }
+    return result > params_.likelihood_floor ? result : params_.likelihood_floor;
+  }
   void fill_code_table(const BlockErrors& err, double pixels, CodeTable& table) const;
   double wide_patch_likelihood(const BlockErrors& err, std::uint64_t code, double pixels) const;
   // Scales the belief to total 1 (`total` is its current sum); resets to uniform if the total

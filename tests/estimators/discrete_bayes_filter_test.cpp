@@ -678,8 +678,12 @@ TEST_P(DiscreteBayesFilterSubcells, FineLikelihoodEqualsNaiveAndTheCellViewsAreI
       expected[static_cast<std::size_t>(l)] = testing::naive_fine_likelihood(map, obs, params, f.layer_heading(l));
       const auto got = f.fine_likelihood(l);
       ASSERT_EQ(got.size(), expected[static_cast<std::size_t>(l)].size());
-      for (std::size_t i = 0; i < got.size(); ++i)
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        // Occupied cells' states are not scored with sub-cells (the header says so): 0.
+        const CellIndex at{static_cast<int>(i) / fcols / s, static_cast<int>(i) % fcols / s};
+        if (!map.is_free(at)) expected[static_cast<std::size_t>(l)][i] = 0.0;
         ASSERT_NEAR(got[i], expected[static_cast<std::size_t>(l)][i], 1e-9) << "layer " << l << " state " << i;
+      }
       // Uniform prior over free states: the posterior is the likelihood on free states.
       for (std::size_t i = 0; i < got.size(); ++i) {
         const CellIndex cell{static_cast<int>(i) / fcols / s, static_cast<int>(i) % fcols / s};
