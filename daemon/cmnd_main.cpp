@@ -96,7 +96,13 @@ int run_daemon(const Options& o) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   rt::LinuxRtSystem rt_system;
-  rt::RtReport rt_report = rt::setup_process({}, rt_system);
+  rt::ProcessRtOptions process_options;
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // A sanitizer maps terabytes of shadow memory: locking it all would exhaust the machine.
+  process_options.lock_memory = false;
+  say("sanitizer build: memory is not locked");
+#endif
+  rt::RtReport rt_report = rt::setup_process(process_options, rt_system);
 
   // The simulated robot behind the HAL.
   const WorldMap world = load_world_map(cfg.hal.sim.world);
