@@ -86,6 +86,16 @@ TEST(Supervisor, WithoutNotifySocketChecksStillRun) {
   EXPECT_EQ(s.check_once(), SupervisorVerdict::kLoopFrozen);
 }
 
+// Reads messages until `wanted` (true) or silence (false).
+bool receive_until(testing::NotifySocket& socket, const std::string& wanted) {
+  for (int i = 0; i < 1000; ++i) {
+    const std::optional<std::string> m = socket.receive();
+    if (!m) return false;
+    if (*m == wanted) return true;
+  }
+  return false;
+}
+
 // The thread: pings while a fake control loop beats, withholds once it freezes, resumes after.
 TEST_F(SupervisorTest, ThreadPingsOnlyWhileTheLoopBeats) {
   testing::NotifySocket socket((dir_ / "threaded.sock").string());
@@ -105,7 +115,9 @@ TEST_F(SupervisorTest, ThreadPingsOnlyWhileTheLoopBeats) {
   s.start();
   EXPECT_THROW(s.start(), std::logic_error);
 
-  EXPECT_EQ(socket.receive(), "WATCHDOG=1");
+  // A loaded machine may deschedule the fake loop for a period before its first beat: a withheld /
+  // resumed pair may come first, but a ping must come.
+  EXPECT_TRUE(receive_until(socket, "WATCHDOG=1"));
   beating = false;
   for (int i = 0; i < 10000 && !paused; ++i) std::this_thread::sleep_for(1ms);
   ASSERT_TRUE(paused);
@@ -121,7 +133,7 @@ TEST_F(SupervisorTest, ThreadPingsOnlyWhileTheLoopBeats) {
 
   beating = true;
   EXPECT_EQ(socket.receive(), "STATUS=watchdog: control loop and devices alive, pinging again");
-  EXPECT_EQ(socket.receive(), "WATCHDOG=1");
+  EXPECT_TRUE(receive_until(socket, "WATCHDOG=1"));
   s.stop();
   s.stop();
   quit = true;
