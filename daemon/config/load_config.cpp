@@ -13,6 +13,7 @@
 #include <sstream>
 #include <vector>
 
+#include "daemon/config/overloaded.hpp"
 #include "daemon/config/did_you_mean.hpp"
 #include "daemon/config/schema.hpp"
 
@@ -20,10 +21,7 @@ namespace cmn {
 
 namespace {
 
-template <class... F>
-struct Overloaded : F... {
-  using F::operator()...;
-};
+using config_detail::Overloaded;
 
 // Every dotted prefix of a schema key that is itself not a key: "hal", "hal.sim", ...
 std::set<std::string, std::less<>> section_names() {

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <numbers>
 
+#include "daemon/config/overloaded.hpp"
 #include "hal/types.hpp"
 
 namespace cmn {
@@ -172,10 +173,7 @@ const KeySpec kSchema[] = {
      "watchdog checks per second (faster when WatchdogSec asks for it)"},
 };
 
-template <class... F>
-struct Overloaded : F... {
-  using F::operator()...;
-};
+using config_detail::Overloaded;
 
 }  // namespace
 
