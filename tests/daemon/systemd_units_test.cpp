@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "daemon/config/daemon_config.hpp"
+#include "rt/thread_table.hpp"
 #include "tests/support/run_binary.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -74,9 +75,9 @@ TEST(SystemdUnits, VerifyWithoutWarnings) {
 
 TEST(SystemdUnits, ServiceLimitsMatchTheThreadTable) {
   const auto unit = read_unit(kSystemd / "cmnd.service");
-  // docs/DESIGN.md §3: the control thread is SCHED_FIFO 80, the highest priority of the thread
-  // table. TODO(issue 4 wiring): compare with the constant of rt/thread_table.hpp once it exists.
-  EXPECT_EQ(one(unit, "Service.LimitRTPRIO"), "80");
+  // docs/DESIGN.md §3: the unit must allow the thread table's highest SCHED_FIFO priority (the
+  // control thread's).
+  EXPECT_EQ(one(unit, "Service.LimitRTPRIO"), std::to_string(rt::max_fifo_priority()));
   EXPECT_EQ(one(unit, "Service.LimitMEMLOCK"), "infinity");
   EXPECT_EQ(unit.count("Service.RestrictRealtime"), 0u) << "RestrictRealtime forbids SCHED_FIFO";
   EXPECT_EQ(unit.count("Service.CPUSchedulingPolicy"), 0u) << "priorities are per thread, not the process";
