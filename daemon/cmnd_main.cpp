@@ -9,7 +9,10 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 #include <CLI/CLI.hpp>
 #pragma GCC diagnostic pop
+#include <chrono>
+#include <cmath>
 #include <csignal>
+#include <cstdlib>
 #include <cstdio>
 #include <memory>
 #include <random>
@@ -41,6 +44,9 @@ struct Options {
   bool exit_when_arrived = false;
 };
 
+// How long a shutdown waits for the worker to end once cancelled (systemd's TimeoutStopSec is 5 s).
+constexpr int kWorkerJoinDeadlineMs = 1000;
+
 void say(const std::string& line) { std::fprintf(stderr, "cmnd: %s\n", line.c_str()); }
 
 rt::ControlStepParams control_params(const DaemonConfig& c) {
@@ -54,12 +60,13 @@ rt::ControlStepParams control_params(const DaemonConfig& c) {
   p.controllers.forward_tolerance_m = c.control.forward_tolerance_m;
   p.controllers.linear_accel_mps2 = c.control.max_linear_accel_mps2;
   p.controllers.angular_accel_radps2 = c.control.max_angular_accel_radps2;
-  // The stop zone is the cell ahead of the navigator's local grid (its "wall ahead").
-  p.obstacle.grid = c.navigation.grid;
-  p.obstacle.cells = c.navigation.filter.patch_cells;
-  p.obstacle.ray_width_px = c.navigation.rays.ray_width_px;
-  p.obstacle.occupied_fraction = c.safety.obstacle_fraction;
+  // The stop zone is the robot's footprint corridor (rt/obstacle_stop.hpp), braking at the ramp.
+  p.obstacle.robot_radius_m = c.robot.radius_m;
+  p.obstacle.margin_m = c.safety.footprint_margin_m;
+  p.obstacle.decel_mps2 = c.control.max_linear_accel_mps2;
+  p.obstacle.latency_s = c.safety.stop_latency_s;
   p.obstacle.max_scan_age_s = c.safety.max_scan_age_s;
+  p.obstacle.coverage = scan_coverage(c.safety);
   p.validate();
   return p;
 }
@@ -173,15 +180,23 @@ int run_daemon(const Options& o) {
   const Notifier notifier = Notifier::from_environment();
   Supervisor supervisor(notifier, control.heartbeat(), devices_alive,
                         ping_period(cfg.supervisor.rate_hz, watchdog_interval_from_environment()));
+  const double checks_per_s = 1e6 / static_cast<double>(supervisor.period().count());
+  supervisor.watch_worker(worker.heartbeat(), static_cast<int>(std::ceil(cfg.supervisor.worker_timeout_s * checks_per_s)),
+                          [&channels] {
+                            channels->stop.request_halt();
+                            say("the worker is hung: robot halted, watchdog withheld");
+                          });
 
   control.start(rt_system);
   while (!control.running() || control.heartbeat().load() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   rt_report.merge(control.rt_report());
   say(rt_report.summary());
   std::atomic<bool> stop_worker{false};
+  std::atomic<bool> worker_done{false};
   std::thread worker_thread([&] {
     (void)rt::apply_thread_spec(rt::thread_spec(rt::ThreadRole::kWorker), rt_system, 0);
     worker.run(stop_worker);
+    worker_done.store(true, std::memory_order_release);
   });
   server.start();
   supervisor.start();
@@ -215,8 +230,22 @@ int run_daemon(const Options& o) {
       break;
     }
   }
+  // The robot first: the control loop commands zero within one period, whatever the worker is
+  // waiting for. Then the worker is cancelled and given a deadline.
+  channels->stop.request_halt();
   notifier.stopping();
-  stop_worker.store(true);
+  stop_worker.store(true, std::memory_order_release);
+  const auto worker_deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(kWorkerJoinDeadlineMs);
+  while (!worker_done.load(std::memory_order_acquire) && std::chrono::steady_clock::now() < worker_deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  if (!worker_done.load(std::memory_order_acquire)) {
+    say("the worker did not stop within " + std::to_string(kWorkerJoinDeadlineMs) + " ms; exiting without it");
+    control.stop();  // the base is sent a zero twist
+    base.stop();
+    lidar.stop();
+    std::fflush(nullptr);
+    std::_Exit(1);  // its thread cannot be joined or destroyed
+  }
   worker_thread.join();
   control.stop();  // the base is sent a zero twist
   supervisor.stop();

@@ -36,6 +36,7 @@ void validate(const NavigatorParams& p) {
   if (!(p.blocked_below_fraction >= 0.0 && p.blocked_below_fraction <= 1.0))
     throw std::invalid_argument("blocked_below_fraction must be in [0, 1]");
   if (p.blocked_memory_steps < 0) throw std::invalid_argument("blocked_memory_steps must be >= 0");
+  if (const char* why = p.coverage.invalid_reason()) throw std::invalid_argument(std::string("coverage ") + why);
 }
 
 // Occupied fraction of the robot's left (top third of rows) or right (bottom third) side of the
@@ -164,9 +165,13 @@ bool DiscreteNavigator::forward_clear(const Scan& scan) const {
   const double half_width = params_.robot_radius_m + params_.clearance_margin_m;
   const double reach = params_.step_m + params_.robot_radius_m;
   const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
+  if (!forward_coverage(scan.angles_rad.data(), scan.ranges_m.data(), n, scan.range_min_m, scan.range_max_m,
+                        params_.coverage)
+           .sufficient)
+    return false;  // blind ahead is not clear ahead
   for (std::size_t i = 0; i < n; ++i) {
     const float r = scan.ranges_m[i];
-    if (!std::isfinite(r) || r < scan.range_min_m || r > scan.range_max_m) continue;
+    if (!is_valid_return(r, scan.range_min_m, scan.range_max_m)) continue;
     const double x = r * std::cos(scan.angles_rad[i]), y = r * std::sin(scan.angles_rad[i]);
     if (x > 0.0 && x < reach && std::abs(y) < half_width) return false;
   }

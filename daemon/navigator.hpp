@@ -19,6 +19,7 @@
 #include "estimators/discrete_bayes_filter.hpp"
 #include "estimators/local_occupancy.hpp"
 #include "estimators/scan.hpp"
+#include "estimators/scan_coverage.hpp"
 #include "estimators/scan_occupancy.hpp"
 
 namespace cmn {
@@ -109,6 +110,9 @@ struct NavigatorParams {
   // it would sweep (one step plus the radius ahead, the radius plus this margin to each side) clear.
   double robot_radius_m = 0.18;
   double clearance_margin_m = 0.03;
+  // A scan that is blind ahead (too few valid returns: estimators/scan_coverage.hpp) is a wall
+  // ahead, not a clear way: the same rule the control loop's obstacle stop applies.
+  ScanCoverageParams coverage;
   // A forward move that ends this short of the step (a bump) marks the cell ahead as blocked for
   // the planner for `blocked_memory_steps` iterations: the map said free, the world did not.
   double blocked_below_fraction = 0.5;

@@ -55,21 +55,26 @@ inline constexpr std::uint32_t kBumper = 1u << 0;           // latched
 inline constexpr std::uint32_t kCliff = 1u << 1;            // latched
 inline constexpr std::uint32_t kWheelDrop = 1u << 2;        // latched
 inline constexpr std::uint32_t kOdometryInvalid = 1u << 3;  // none yet, stale or non-finite
-inline constexpr std::uint32_t kObstacle = 1u << 4;         // front region over the threshold
+inline constexpr std::uint32_t kObstacle = 1u << 4;         // a return inside the footprint corridor
 inline constexpr std::uint32_t kScanStale = 1u << 5;        // latest scan older than allowed
 inline constexpr std::uint32_t kNoScan = 1u << 6;           // no scan at all
 inline constexpr std::uint32_t kInvalidCommand = 1u << 7;   // non-finite or out-of-range field
+inline constexpr std::uint32_t kScanInvalid = 1u << 8;      // too few valid returns ahead (blind)
+inline constexpr std::uint32_t kOperatorStop = 1u << 9;     // latched e-stop (rt/stop_signal.hpp)
+inline constexpr std::uint32_t kHalt = 1u << 10;            // the daemon is shutting down
 inline constexpr std::uint32_t kLatchedMask = kBumper | kCliff | kWheelDrop;
 }  // namespace fault
 
 enum class EventKind : std::uint8_t {
   kDone,          // terminal: goal reached / deadline reached / stop, reset or clear accepted
-  kBlocked,       // terminal: a forward ended by the obstacle stop (flags: obstacle, stale, none)
+  kBlocked,       // terminal: a forward ended by the obstacle stop (flags: obstacle, scan stale,
+                  // scan invalid, no scan; only kObstacle means something is in the way)
   kTimeout,       // terminal: ran out of time
   kFault,         // terminal: safety fault, invalid odometry or invalid command (see flags)
-  kCancelled,     // terminal: replaced by a newer command, or stop / reset
-  kObstacleStop,  // notice: a twist's forward speed is now held at zero by the front region
-  kStaleScan,     // notice: a twist's linear speed is now held at zero, scan stale or missing
+  kCancelled,     // terminal: replaced by a newer command, or stop / reset, or the stop signal
+                  // (flags kOperatorStop / kHalt)
+  kObstacleStop,  // notice: a twist's linear speed is now held at zero by the corridor
+  kStaleScan,     // notice: a twist's linear speed is now held at zero: scan stale, missing or blind
   kFaultLatched,  // notice: a bumper, cliff or wheel drop latched while no command was active
 };
 

@@ -30,6 +30,7 @@ std::uint32_t verdict_flags(ForwardVerdict v) {
     case ForwardVerdict::kObstacle: return fault::kObstacle;
     case ForwardVerdict::kScanStale: return fault::kScanStale;
     case ForwardVerdict::kNoScan: return fault::kNoScan;
+    case ForwardVerdict::kScanInvalid: return fault::kScanInvalid;
   }
   return fault::kNoScan;
 }
@@ -37,6 +38,22 @@ std::uint32_t verdict_flags(ForwardVerdict v) {
 hal::Twist finite_or_zero(hal::Twist t) {
   if (!finite(t.linear_mps) || !finite(t.angular_radps)) return {};
   return t;
+}
+
+// One axis of the output limiter: clamped to max_speed; zero is immediate (a stop never waits);
+// slowing down in the same direction is immediate too (the controllers ramp themselves);
+// speeding up is slewed at max_step, but starting from below min_speed may step to it (below it
+// the motors stall, rt/controllers/ramp.hpp); reversing decelerates at max_step through zero.
+double limit_axis(double previous, double target, double max_step, double min_speed, double max_speed) {
+  target = std::clamp(target, -max_speed, max_speed);
+  if (target == 0.0) return 0.0;
+  if (previous != 0.0 && (previous > 0.0) != (target > 0.0)) {
+    const double slowed = std::abs(previous) - max_step;
+    return slowed > 0.0 ? std::copysign(slowed, previous) : 0.0;
+  }
+  if (std::abs(target) <= std::abs(previous)) return target;
+  const double ceiling = std::max(std::abs(previous) + max_step, min_speed);
+  return std::copysign(std::min(std::abs(target), ceiling), target);
 }
 
 }  // namespace
@@ -72,25 +89,48 @@ ControlStep::ControlStep(const ControlStepParams& params)
       obstacle_stop_(params.obstacle) {}
 
 StepOutput ControlStep::rt_step(hal::TimeNs now_ns, const hal::BaseState& base,
-                                const hal::ScanSample* latest_scan,
-                                std::optional<Command> new_command) {
+                                const hal::ScanSample* latest_scan, std::optional<Command> new_command,
+                                std::uint32_t external_stop) {
   StepOutput out;
   const double dt_s = rt_period_s(now_ns);
+  scan_ = latest_scan;
   rt_read_odometry(now_ns, base.odom);
+  rt_apply_external_stop(external_stop, out);
   rt_latch_safety(base.safety, out);
-  check_ = obstacle_stop_.rt_check(now_ns, latest_scan);
+  const double speed_mps = std::max(std::abs(last_twist_.linear_mps),
+                                    finite(base.odom.linear_mps) ? std::abs(base.odom.linear_mps) : 0.0);
+  check_ = obstacle_stop_.rt_check(now_ns, latest_scan, speed_mps);
   if (new_command) rt_take_command(now_ns, *new_command, base.safety, out);
   if (active_ != ActiveController::kNone && !state_.odometry_valid) {
     rt_end_active(EventKind::kFault, fault::kOdometryInvalid, out);
   }
   hal::Twist twist = rt_run_active(now_ns, dt_s, out);
-  twist = rt_apply_obstacle_stop(twist, out);
-  if (latch_.latched() || !state_.odometry_valid) twist = {};
-  twist = finite_or_zero(twist);
+  twist = rt_apply_obstacle_stop(now_ns, twist, out);
+  if (latch_.latched() || !state_.odometry_valid || external_stop_ != fault::kNone) twist = {};
+  twist = rt_limit(finite_or_zero(twist), dt_s);
   if (active_ == ActiveController::kTwist) twist_.rt_note_sent(twist);
   rt_update_state(twist);
   out.twist = twist;
+  scan_ = nullptr;
   return out;
+}
+
+// While the stop signal is set nothing moves: the active command ends cancelled with the
+// signal's flags, and rt_start_motion refuses new motion.
+void ControlStep::rt_apply_external_stop(std::uint32_t flags, StepOutput& out) {
+  external_stop_ = flags & (fault::kOperatorStop | fault::kHalt);
+  if (external_stop_ != fault::kNone) rt_end_active(EventKind::kCancelled, external_stop_, out);
+}
+
+// The last word before the twist leaves: the limits hold whatever a controller computed (the
+// heading hold adds to a forward's turn rate), and no axis reverses faster than its ramp.
+hal::Twist ControlStep::rt_limit(hal::Twist twist, double dt_s) const {
+  const ControllerParams& c = params_.controllers;
+  twist.linear_mps = limit_axis(last_twist_.linear_mps, twist.linear_mps, c.linear_accel_mps2 * dt_s,
+                                c.min_linear_mps, c.max_linear_mps);
+  twist.angular_radps = limit_axis(last_twist_.angular_radps, twist.angular_radps,
+                                   c.angular_accel_radps2 * dt_s, c.min_angular_radps, c.max_angular_radps);
+  return twist;
 }
 
 double ControlStep::rt_period_s(hal::TimeNs now_ns) {
@@ -162,7 +202,7 @@ void ControlStep::rt_take_command(hal::TimeNs now_ns, const Command& cmd,
 
 // A new motion command replaces the active one (which ends cancelled), unless it is refused.
 void ControlStep::rt_start_motion(hal::TimeNs now_ns, const Command& cmd, StepOutput& out) {
-  std::uint32_t refusal = fault::kNone;
+  std::uint32_t refusal = external_stop_;
   if (!command_is_valid(cmd)) refusal |= fault::kInvalidCommand;
   refusal |= latch_.flags();
   if (!state_.odometry_valid) refusal |= fault::kOdometryInvalid;
@@ -219,25 +259,34 @@ hal::Twist ControlStep::rt_run_active(hal::TimeNs now_ns, double dt_s, StepOutpu
   return status == MotionStatus::kRunning ? twist : hal::Twist{};
 }
 
-// A forward ends blocked. A twist's forward speed is held at zero (any linear speed when there is
-// no fresh scan: then nothing is known about the way back either), with one notice per onset.
-hal::Twist ControlStep::rt_apply_obstacle_stop(hal::Twist twist, StepOutput& out) {
-  const std::uint32_t cause = verdict_flags(check_.verdict);
-  if (active_ == ActiveController::kForward && cause != fault::kNone) {
+// A forward ends blocked. A twist's linear speed is held at zero, with one notice per onset; a
+// twist that backs up is checked against the corridor behind it.
+hal::Twist ControlStep::rt_apply_obstacle_stop(hal::TimeNs now_ns, hal::Twist twist, StepOutput& out) {
+  if (active_ == ActiveController::kForward) {
+    const std::uint32_t cause = verdict_flags(check_.verdict);
+    if (cause == fault::kNone) return twist;
     rt_end_active(EventKind::kBlocked, cause, out);
     return {};
   }
   if (active_ != ActiveController::kTwist) return twist;
-  const bool held = check_.verdict == ForwardVerdict::kObstacle ? twist.linear_mps > 0.0
-                                                                : cause != fault::kNone &&
-                                                                      twist.linear_mps != 0.0;
-  if (!held) {
+  // Checked at the speed the twist asks for, not only the one it has reached: a held twist would
+  // otherwise creep up to the obstacle, stop, and creep again.
+  const double goal_mps = twist_.goal().linear_mps;
+  const double moving_mps = twist.linear_mps != 0.0 ? twist.linear_mps : goal_mps;
+  if (moving_mps == 0.0) {
+    linear_hold_flags_ = fault::kNone;
+    return twist;
+  }
+  const double speed_mps =
+      std::max({std::abs(last_twist_.linear_mps), std::abs(goal_mps), std::abs(twist.linear_mps)});
+  const ObstacleCheck check = obstacle_stop_.rt_check(now_ns, scan_, speed_mps, moving_mps < 0.0);
+  const std::uint32_t cause = verdict_flags(check.verdict);
+  if (cause == fault::kNone) {
     linear_hold_flags_ = fault::kNone;
     return twist;
   }
   if (cause != linear_hold_flags_) {
-    const EventKind kind = check_.verdict == ForwardVerdict::kObstacle ? EventKind::kObstacleStop
-                                                                       : EventKind::kStaleScan;
+    const EventKind kind = cause == fault::kObstacle ? EventKind::kObstacleStop : EventKind::kStaleScan;
     rt_emit(out, kind, active_id_, cause);
     linear_hold_flags_ = cause;
   }
@@ -282,8 +331,10 @@ void ControlStep::rt_update_state(const hal::Twist& sent) {
   state_.active = active_;
   state_.command_id = active_ == ActiveController::kNone ? 0 : active_id_;
   state_.latched_faults = latch_.flags();
+  state_.external_stop = external_stop_;
   state_.forward_verdict = check_.verdict;
-  state_.front_occupied_fraction = check_.occupied_fraction;
+  state_.obstacle_reach_m = check_.reach_m;
+  state_.nearest_obstacle_m = check_.nearest_m;
   switch (active_) {
     case ActiveController::kNone:
       state_.target_yaw_rad = 0.0;

@@ -5,15 +5,19 @@
 // clocks, so tests drive it tick by tick on a simulated clock.
 //
 // Safety, in order of precedence:
+//   - the stop signal (rt/stop_signal.hpp, passed in as external_stop): zero twist, the active
+//     command ends cancelled with its flags, motion commands are refused while it is set;
 //   - a bumper, cliff or wheel drop latches a fault: zero twist, the active command ends with
 //     fault, new motion commands are refused, until clear_fault while no sensor reports one;
 //   - odometry that is missing, older than max_odom_age_s or non-finite: zero twist, the active
 //     command ends with fault (kOdometryInvalid), new motion commands are refused;
-//   - the obstacle stop (rt/obstacle_stop.hpp): a forward ends blocked and a twist's forward speed
-//     is held at zero within the same period (a twist may still back away from an obstacle, but
-//     with no fresh scan all linear motion is held); a pivot is not affected;
-//   - any non-finite output becomes zero.
-//
+//   - the obstacle stop (rt/obstacle_stop.hpp), checked in the direction the robot is about to
+//     move at the speed it has: a forward ends blocked, a twist's linear speed is held at zero
+//     (it may still turn, and back away when the corridor behind is clear); a pivot is not
+//     affected;
+//   - the twist sent is clamped to the speed limits, a change of direction decelerates at the
+//     acceleration limit through zero (a stop is immediate), and non-finite output becomes zero.
+
 // Odometry frame: the first valid odometry pose, and the pose at each reset_odometry_frame, is the
 // origin (yaw 0 = east, seed §2.6.1.1); every yaw in commands, events and state is relative to it.
 //
@@ -62,8 +66,10 @@ struct ControllerState {
   PlanarPose pose;                    // odometry frame
   bool odometry_valid = false;
   std::uint32_t latched_faults = fault::kNone;
-  ForwardVerdict forward_verdict = ForwardVerdict::kNoScan;
-  double front_occupied_fraction = 0.0;
+  std::uint32_t external_stop = fault::kNone;  // the stop signal's flags this period
+  ForwardVerdict forward_verdict = ForwardVerdict::kNoScan;  // for moving forward now
+  double obstacle_reach_m = 0.0;       // the corridor's reach (rt/obstacle_stop.hpp)
+  double nearest_obstacle_m = 0.0;     // nearest return ahead within the corridor's width; inf if none
   hal::Twist twist;                   // last output
   std::uint64_t events_dropped = 0;   // events beyond kMaxEventsPerStep (never expected)
 };
@@ -83,9 +89,10 @@ class ControlStep {
   explicit ControlStep(const ControlStepParams& params);
 
   // One control period at now_ns (monotonic, non-decreasing) with the latest base state, the
-  // latest scan (nullptr if none) and at most one new command.
+  // latest scan (nullptr if none), at most one new command and the stop signal's flags.
   StepOutput rt_step(hal::TimeNs now_ns, const hal::BaseState& base,
-                     const hal::ScanSample* latest_scan, std::optional<Command> new_command);
+                     const hal::ScanSample* latest_scan, std::optional<Command> new_command,
+                     std::uint32_t external_stop = fault::kNone);
 
   const ControllerState& state() const { return state_; }
   const ControlStepParams& params() const { return params_; }
@@ -94,11 +101,13 @@ class ControlStep {
   double rt_period_s(hal::TimeNs now_ns);
   void rt_read_odometry(hal::TimeNs now_ns, const hal::OdometrySample& odom);
   void rt_latch_safety(const hal::SafetyFlags& safety, StepOutput& out);
+  void rt_apply_external_stop(std::uint32_t flags, StepOutput& out);
   void rt_take_command(hal::TimeNs now_ns, const Command& cmd, const hal::SafetyFlags& safety,
                        StepOutput& out);
   void rt_start_motion(hal::TimeNs now_ns, const Command& cmd, StepOutput& out);
   hal::Twist rt_run_active(hal::TimeNs now_ns, double dt_s, StepOutput& out);
-  hal::Twist rt_apply_obstacle_stop(hal::Twist twist, StepOutput& out);
+  hal::Twist rt_apply_obstacle_stop(hal::TimeNs now_ns, hal::Twist twist, StepOutput& out);
+  hal::Twist rt_limit(hal::Twist twist, double dt_s) const;
   void rt_end_active(EventKind kind, std::uint32_t flags, StepOutput& out);
   // Appends an event (nullptr and counted in events_dropped when the output is full).
   Event* rt_emit(StepOutput& out, EventKind kind, std::uint32_t command_id, std::uint32_t flags);
@@ -119,7 +128,9 @@ class ControlStep {
   bool have_origin_ = false;
   PlanarPose origin_;                  // raw odometry pose of the frame origin
   hal::OdometrySample raw_odom_;
-  ObstacleCheck check_;
+  const hal::ScanSample* scan_ = nullptr;  // this period's latest scan (valid during rt_step only)
+  std::uint32_t external_stop_ = fault::kNone;
+  ObstacleCheck check_;                    // forward, at the current speed
   hal::Twist last_twist_;
   hal::TimeNs last_now_ns_ = 0;
   bool first_step_ = true;

@@ -4,6 +4,8 @@
 // daemon/config/schema.cpp; the defaults are the ones written here and in the parameter structs
 // of the code (NavigatorParams, SimParams), so the schema never restates a default.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <numbers>
@@ -63,11 +65,30 @@ struct ControlConfig {
 };
 
 struct SafetyConfig {
-  // The reactive stop: forward motion is refused while more than this fraction of the
-  // front-centre block of the local occupancy is occupied (the thesis's wall-ahead rule).
-  double obstacle_fraction = 0.25;
-  double max_scan_age_s = 0.5;  // an older scan counts as no scan: no forward motion
+  // The control loop's obstacle stop (rt/obstacle_stop.hpp): a footprint corridor of
+  // robot.radius_m + footprint_margin_m to each side, reaching the stopping distance at the
+  // current speed (braking at control.max_linear_accel_mps2, plus stop_latency_s and the scan's
+  // age) ahead of the footprint; any valid return inside it stops the robot.
+  double footprint_margin_m = 0.03;
+  double stop_latency_s = 0.05;
+  double max_scan_age_s = 0.3;  // an older scan counts as no scan: no linear motion
+  // A scan that is blind in the direction of travel forbids the move (estimators/scan_coverage.hpp):
+  // within +-sector_half_angle of it, at least min_valid_returns valid returns and returns in at
+  // least min_covered_fraction of its 10-degree bins.
+  double sector_half_angle_rad = ScanCoverageParams{}.half_angle_rad;
+  int min_valid_returns = ScanCoverageParams{}.min_valid_returns;
+  double min_covered_fraction = ScanCoverageParams{}.min_covered_fraction;
 };
+
+// The coverage rule both the obstacle stop and the navigator apply: 10-degree bins over the sector.
+inline ScanCoverageParams scan_coverage(const SafetyConfig& s) {
+  ScanCoverageParams p;
+  p.half_angle_rad = s.sector_half_angle_rad;
+  p.bins = std::max(1, static_cast<int>(std::lround(2.0 * s.sector_half_angle_rad / (std::numbers::pi / 18.0))));
+  p.min_valid_returns = s.min_valid_returns;
+  p.min_covered_fraction = s.min_covered_fraction;
+  return p;
+}
 
 struct StatusConfig {
   std::string socket = "/run/cmnd/cmnd.sock";
@@ -76,6 +97,8 @@ struct StatusConfig {
 
 struct SupervisorConfig {
   double rate_hz = 5.0;
+  // A worker heartbeat that stands still this long halts the robot and withholds the watchdog.
+  double worker_timeout_s = 5.0;
 };
 
 struct DaemonConfig {

@@ -235,6 +235,7 @@ class Loader {
   void finish() {
     DaemonConfig& c = config_;
     c.navigation.robot_radius_m = c.robot.radius_m;
+    c.navigation.coverage = scan_coverage(c.safety);
     c.hal.sim.params.robot_radius_m = c.robot.radius_m;
     NavigatorParams& nav = c.navigation;
     nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;

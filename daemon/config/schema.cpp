@@ -88,10 +88,18 @@ const KeySpec kSchema[] = {
     {"control.max_angular_accel_radps2", [](C& c) -> auto& { return c.control.max_angular_accel_radps2; },
      "rad/s^2", open_closed(0, 20), "turn rate ramp"},
     // safety
-    {"safety.obstacle_fraction", [](C& c) -> auto& { return c.safety.obstacle_fraction; }, "", open(0, 1),
-     "reactive stop: no forward motion while more of the block ahead is occupied"},
-    {"safety.max_scan_age_s", [](C& c) -> auto& { return c.safety.max_scan_age_s; }, "s", open_closed(0, 5),
-     "an older scan counts as none: no forward motion"},
+    {"safety.footprint_margin_m", [](C& c) -> auto& { return c.safety.footprint_margin_m; }, "m", closed(0, 0.3),
+     "obstacle stop: added to robot.radius_m at the sides and ahead of the footprint corridor"},
+    {"safety.stop_latency_s", [](C& c) -> auto& { return c.safety.stop_latency_s; }, "s", closed(0, 1),
+     "obstacle stop: scan-to-standstill delay (loop, driver, firmware) added to the stopping distance"},
+    {"safety.max_scan_age_s", [](C& c) -> auto& { return c.safety.max_scan_age_s; }, "s", open_closed(0, 1),
+     "an older scan counts as none: no linear motion"},
+    {"safety.sector_half_angle_deg", [](C& c) -> auto& { return c.safety.sector_half_angle_rad; }, "deg",
+     closed(30, 180), "the sector in the direction of travel that must be seen", kDegToRad},
+    {"safety.min_valid_returns", [](C& c) -> auto& { return c.safety.min_valid_returns; }, "", closed(1, 2048),
+     "fewer valid returns in the sector: the scan is blind there and forbids the move"},
+    {"safety.min_covered_fraction", [](C& c) -> auto& { return c.safety.min_covered_fraction; }, "",
+     closed(0.1, 1), "share of the sector's 10-degree bins that must hold a valid return"},
     // navigation: the filter
     {"navigation.filter.gamma", [](C& c) -> auto& { return c.navigation.filter.gamma; }, "",
      open_closed(0, 20), "likelihood exponent (sharper above 1)"},
@@ -171,6 +179,8 @@ const KeySpec kSchema[] = {
      "peers outside this group may not send motion commands"},
     {"supervisor.rate_hz", [](C& c) -> auto& { return c.supervisor.rate_hz; }, "Hz", closed(2, 10),
      "watchdog checks per second (faster when WatchdogSec asks for it)"},
+    {"supervisor.worker_timeout_s", [](C& c) -> auto& { return c.supervisor.worker_timeout_s; }, "s",
+     closed(1, 60), "a worker silent this long is hung: the robot halts and the watchdog is withheld"},
 };
 
 using config_detail::Overloaded;

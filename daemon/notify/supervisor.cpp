@@ -9,6 +9,7 @@ const char* supervisor_verdict_name(SupervisorVerdict v) {
     case SupervisorVerdict::kHealthy: return "healthy";
     case SupervisorVerdict::kLoopFrozen: return "loop frozen";
     case SupervisorVerdict::kDevicesDown: return "devices down";
+    case SupervisorVerdict::kWorkerHung: return "worker hung";
   }
   return "?";
 }
@@ -29,8 +30,31 @@ std::string Supervisor::reason_text(SupervisorVerdict v) const {
     case SupervisorVerdict::kLoopFrozen:
       return "watchdog withheld: control loop heartbeat stuck at " + std::to_string(last_heartbeat_);
     case SupervisorVerdict::kDevicesDown: return "watchdog withheld: a device is not alive";
+    case SupervisorVerdict::kWorkerHung:
+      return "watchdog withheld, robot halted: worker heartbeat stuck at " + std::to_string(last_worker_heartbeat_);
   }
   return "?";
+}
+
+void Supervisor::watch_worker(const std::atomic<std::uint64_t>& heartbeat, int max_stalled_checks,
+                              std::function<void()> on_hung) {
+  if (thread_.joinable()) throw std::logic_error("watch_worker after start");
+  worker_heartbeat_ = &heartbeat;
+  worker_max_stalled_checks_ = max_stalled_checks < 1 ? 1 : max_stalled_checks;
+  on_worker_hung_ = std::move(on_hung);
+  last_worker_heartbeat_ = heartbeat.load(std::memory_order_relaxed);
+}
+
+bool Supervisor::check_worker() {
+  if (worker_heartbeat_ == nullptr) return true;
+  const std::uint64_t beat = worker_heartbeat_->load(std::memory_order_relaxed);
+  worker_stalled_checks_ = beat == last_worker_heartbeat_ ? worker_stalled_checks_ + 1 : 0;
+  last_worker_heartbeat_ = beat;
+  if (!worker_hung_ && worker_stalled_checks_ > worker_max_stalled_checks_) {
+    worker_hung_ = true;
+    if (on_worker_hung_) on_worker_hung_();
+  }
+  return !worker_hung_;
 }
 
 SupervisorVerdict Supervisor::check_once() {
@@ -38,8 +62,10 @@ SupervisorVerdict Supervisor::check_once() {
   const std::uint64_t beat = heartbeat_.load(std::memory_order_relaxed);
   const bool advanced = beat != last_heartbeat_;
   last_heartbeat_ = beat;
+  const bool worker_alive = check_worker();
   SupervisorVerdict verdict = SupervisorVerdict::kHealthy;
   if (!advanced) verdict = SupervisorVerdict::kLoopFrozen;
+  else if (!worker_alive) verdict = SupervisorVerdict::kWorkerHung;
   else if (!devices_alive_()) verdict = SupervisorVerdict::kDevicesDown;
 
   if (verdict != last_verdict_) notifier_.status(reason_text(verdict));

@@ -69,14 +69,18 @@ class ControlThread {
   // One period: read inputs, run the controller with the safety rules, write the twist, publish.
   void rt_tick(rt::LoopTick<Clock>& tick) {
     const hal::TimeNs now = clock_.now_ns();
-    if (!base_.rt_read(base_state_)) base_state_ = hal::BaseState{};  // stamp 0: invalid odometry
+    // A failed read keeps the last good sample: its stamp's age decides whether it still counts
+    // (ControlStepParams::max_odom_age_s), so one glitch is not a fault and a dead base is.
+    hal::BaseState fresh;
+    if (base_.rt_read(fresh)) base_state_ = fresh;
     have_scan_ = lidar_.rt_latest_scan(scan_) || have_scan_;
     std::optional<rt::Command> command;
     rt::Command popped;
     if (channels_.commands.try_pop(popped)) command = popped;
     tick.rt_end_phase(rt::LoopPhase::kRead);
 
-    const rt::StepOutput out = step_.rt_step(now, base_state_, have_scan_ ? &scan_ : nullptr, command);
+    const rt::StepOutput out =
+        step_.rt_step(now, base_state_, have_scan_ ? &scan_ : nullptr, command, channels_.stop.flags());
     tick.rt_end_phase(rt::LoopPhase::kCompute);
 
     base_.rt_send_twist(out.twist);

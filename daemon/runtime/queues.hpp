@@ -1,7 +1,8 @@
 #pragma once
 // The hand-offs between cmnd's threads (docs/DESIGN.md §4): commands worker -> control, events
-// control -> worker, and what the control thread publishes for status. One producer and one
-// consumer each; the control side only ever try_push / try_pop / write.
+// control -> worker, what the control thread publishes for status, and the stop signal that
+// bypasses the queues. One producer and one consumer each for the queues; the control side only
+// ever try_push / try_pop / write / reads the signal.
 
 #include <cstdint>
 
@@ -10,6 +11,7 @@
 #include "rt/latest_slot.hpp"
 #include "rt/periodic_loop.hpp"
 #include "rt/spsc_queue.hpp"
+#include "rt/stop_signal.hpp"
 
 namespace cmn::daemon {
 
@@ -25,6 +27,7 @@ struct ControlChannels {
   rt::SpscQueue<rt::Command, 16> commands;  // producer: worker; consumer: control
   rt::SpscQueue<rt::Event, 64> events;      // producer: control; consumer: worker
   rt::LatestSlot<ControlReport> report;     // writer: control; readers: worker, status
+  rt::StopSignal stop;                      // setters: any thread; reader: control, each period
 };
 
 }  // namespace cmn::daemon

@@ -38,6 +38,8 @@ std::string fault_text(std::uint32_t flags) {
   add(rt::fault::kWheelDrop, "wheel drop");
   add(rt::fault::kOdometryInvalid, "odometry missing or stale");
   add(rt::fault::kInvalidCommand, "invalid command");
+  add(rt::fault::kOperatorStop, "e-stop (resume clears it)");
+  add(rt::fault::kHalt, "halted");
   return s.empty() ? "fault" : s;
 }
 
@@ -70,8 +72,10 @@ Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params,
 // ---- the worker thread ----
 
 void Worker::run(const std::atomic<bool>& stop) {
+  shutdown_ = &stop;
   rest_since_ns_ = ctx_.now_ns();
   while (!stop.load(std::memory_order_acquire)) {
+    beat();
     apply_requests();
     if (!should_move()) {
       publish(last_decision_ ? &*last_decision_ : nullptr, nullptr);
@@ -87,7 +91,8 @@ void Worker::run(const std::atomic<bool>& stop) {
 
 bool Worker::should_move() const { return nav_ && !paused_ && !stopped_ && !arrived_; }
 
-void Worker::idle_wait() const {
+void Worker::idle_wait() {
+  beat();
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
 }
 
@@ -108,13 +113,11 @@ void Worker::apply_requests() {
     aligned_ = false;
     arrived_ = false;
   }
-  if (r.stop) {
-    stopped_ = true;
-    stop_now_.store(false, std::memory_order_release);  // nothing runs between iterations
-  }
+  if (r.stop) stopped_ = true;  // the control loop holds the robot already (stop())
   if (r.pause) paused_ = true;
   if (r.resume) {
     paused_ = false;
+    ctx_.channels.stop.clear_operator_stop();
     if (stopped_ || latched_flags_) {
       const MotionResult m = send_and_wait(rt::Command::clear_fault(next_id_++));
       if (m.outcome == Outcome::kDone) {
@@ -131,7 +134,8 @@ std::optional<Scan> Worker::scan_after(hal::TimeNs rest_ns) {
   const auto deadline = std::chrono::steady_clock::now() +
                         std::chrono::duration<double>(params_.scan_timeout_s);
   auto sample = std::make_unique<hal::ScanSample>();
-  while (std::chrono::steady_clock::now() < deadline) {
+  while (std::chrono::steady_clock::now() < deadline && !shutting_down()) {
+    beat();
     if (ctx_.lidar.rt_latest_scan(*sample) && sample->stamp_ns > rest_ns) return hal::to_scan(*sample);
     std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));
   }
@@ -195,9 +199,13 @@ void Worker::act(const Decision& d) {
     }
     last_command_ = {"forward", "pending"};
     const MotionResult m = send_and_wait(rt::Command::forward(next_id_++, nav.step_m, keeper_yaw_rad_));
-    const bool blocked = m.outcome != Outcome::kDone;
-    last_command_.result = m.outcome == Outcome::kDone      ? "completed"
-                           : m.outcome == Outcome::kBlocked ? "blocked"
+    // Only something in the way is a block (the navigator marks the cell ahead for a while): a
+    // stale or blind scan, a timeout, a cancel or a fault says nothing about that cell.
+    const bool blocked = (m.outcome == Outcome::kBlocked && (m.flags & rt::fault::kObstacle)) ||
+                         (m.outcome == Outcome::kFault && (m.flags & rt::fault::kBumper));
+    last_command_.result = m.outcome == Outcome::kDone        ? "completed"
+                           : m.outcome == Outcome::kBlocked   ? "blocked"
+                           : m.outcome == Outcome::kTimeout   ? "timeout"
                            : m.outcome == Outcome::kCancelled ? "aborted"
                                                               : "failed";
     if (blocked) ++blocked_;
@@ -221,9 +229,12 @@ void Worker::act(const Decision& d) {
 }
 
 void Worker::send_now(const rt::Command& c) {
-  // The control thread drains one command per period; a full queue means it is not running.
-  for (int i = 0; i < 100 && !ctx_.channels.commands.try_push(c); ++i)
+  // The control thread drains one command per period; a full queue means it is not running (the
+  // command is then answered by nobody and send_and_wait times out).
+  for (int i = 0; i < 100 && !ctx_.channels.commands.try_push(c); ++i) {
+    beat();
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
 }
 
 Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
@@ -231,19 +242,19 @@ Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
   const hal::TimeNs sent_ns = ctx_.now_ns();
   const auto timeout_ns = static_cast<hal::TimeNs>(params_.command_timeout_s * 1e9);
   MotionResult result;
-  bool cancel_sent = false;
   for (;;) {
-    if (!cancel_sent && c.kind != rt::CommandKind::kClearFault && stop_now_.exchange(false)) {
-      send_now(rt::Command::stop(next_id_++));  // ends this command with "cancelled"
-      cancel_sent = true;
+    beat();
+    if (shutting_down()) {  // the control loop is halted already; nobody waits for the answer
+      result.outcome = Outcome::kCancelled;
+      return result;
     }
     rt::Event e;
     while (ctx_.channels.events.try_pop(e)) {
       if (e.command_id != c.id) continue;  // a notice, or the end of an older command
       switch (e.kind) {
         case rt::EventKind::kDone: result.outcome = Outcome::kDone; break;
-        case rt::EventKind::kBlocked:
-        case rt::EventKind::kTimeout: result.outcome = Outcome::kBlocked; break;
+        case rt::EventKind::kBlocked: result.outcome = Outcome::kBlocked; break;
+        case rt::EventKind::kTimeout: result.outcome = Outcome::kTimeout; break;
         case rt::EventKind::kFault: result.outcome = Outcome::kFault; break;
         case rt::EventKind::kCancelled: result.outcome = Outcome::kCancelled; break;
         default: continue;  // notices tied to the command do not end it
@@ -251,11 +262,12 @@ Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
       result.travelled_m = e.travelled_m;
       result.flags = e.flags;
       rest_since_ns_ = ctx_.now_ns();
+      if (e.flags & rt::fault::kOperatorStop) stopped_ = true;  // held until resume
       // Only a bumper, cliff or wheel drop latches; stale odometry (a stall of the machine) or a
       // refused command ends this command, and the next iteration tries again.
       if (result.outcome == Outcome::kFault && c.kind != rt::CommandKind::kClearFault) {
         if (e.flags & rt::fault::kLatchedMask) on_fault(e.flags & rt::fault::kLatchedMask);
-        else ++transient_faults_;
+        else if (!(e.flags & (rt::fault::kOperatorStop | rt::fault::kHalt))) ++transient_faults_;
       }
       return result;
     }
@@ -331,11 +343,16 @@ status::StatusSnapshot Worker::snapshot() {
     s.controller.remaining_unit = controller_unit(c.active);
     if (c.active == rt::ActiveController::kPivot || c.active == rt::ActiveController::kForward)
       s.controller.target = "yaw " + std::to_string(c.target_yaw_rad * 180.0 / std::numbers::pi) + " deg";
-    s.obstacle.front_occupied_fraction = c.front_occupied_fraction;
     s.obstacle.blocked = c.forward_verdict != rt::ForwardVerdict::kClear;
     if (c.latched_faults) {
       s.faults.latched = true;
       if (s.faults.active.empty()) s.faults.active.push_back(fault_text(c.latched_faults));
+    }
+    // The control loop's own view: true even when the worker has not caught up (or hung).
+    if (c.external_stop != rt::fault::kNone) {
+      s.mode = status::Mode::kStopped;
+      s.faults.latched = true;
+      s.faults.active.push_back(fault_text(c.external_stop));
     }
   }
   if (ctx_.devices) s.devices = ctx_.devices();
@@ -372,15 +389,14 @@ status::CommandResult Worker::resume() {
 }
 
 status::CommandResult Worker::stop() {
+  // First the control loop: it zeroes the twist and cancels the running command within one
+  // period, whatever the worker is doing. Then the worker's own state, between iterations.
+  ctx_.channels.stop.request_operator_stop();
   {
     std::lock_guard lock(requests_mutex_);
     requests_.stop = true;
     requests_.resume = false;
   }
-  // The worker may be waiting for a command to end: the latched stop must not wait for it. The
-  // command queue has one producer, the worker, so the status thread does not push the stop
-  // itself; the worker sends it within one poll period and the running command ends "cancelled".
-  stop_now_.store(true, std::memory_order_release);
   return status::CommandResult::success();
 }
 

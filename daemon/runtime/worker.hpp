@@ -3,8 +3,14 @@
 // iteration takes the latest scan (one taken after the robot came to rest), measures and plans
 // with the DiscreteNavigator, sends one command to the control thread, waits for its terminal
 // event and feeds what the robot really did (distance travelled, blocked) to the prediction.
-// Goal changes, pause / resume, stop and relocalize take effect between iterations (stop also
-// cancels the running command at once).
+// Goal changes, pause / resume and relocalize take effect between iterations. `stop` does not
+// wait for the worker: the status thread sets the control loop's stop signal
+// (rt/stop_signal.hpp) itself, so the robot is still within one control period even when the
+// worker is busy or hung; only `resume`, carried out by the worker, clears it. A shutdown
+// (the `stop` flag of run()) ends any wait at once: the caller halts the control loop first.
+//
+// heartbeat() advances on every pass of every wait and every iteration: the supervisor takes a
+// heartbeat that stands still for seconds as a hung worker.
 //
 // It is also the status server's backend: the status thread calls the StatusBackend methods; they
 // only queue a request or copy the published snapshot, under a mutex the control thread never
@@ -71,13 +77,15 @@ class Worker final : public status::StatusBackend {
 
   // Any thread: the mode of the latest snapshot (for STATUS= lines and --exit-when-arrived).
   status::Mode mode() const { return published_mode_.load(std::memory_order_acquire); }
+  // Any thread: advances while the worker thread is alive and not stuck.
+  const std::atomic<std::uint64_t>& heartbeat() const { return heartbeat_; }
 
  private:
   struct Requests {  // guarded by requests_mutex_
     std::optional<CellIndex> goal;
     bool pause = false, resume = false, stop = false, relocalize = false;
   };
-  enum class Outcome : std::uint8_t { kDone, kBlocked, kFault, kCancelled, kNoAnswer };
+  enum class Outcome : std::uint8_t { kDone, kBlocked, kTimeout, kFault, kCancelled, kNoAnswer };
   struct MotionResult {
     Outcome outcome = Outcome::kDone;
     double travelled_m = 0.0;
@@ -95,7 +103,9 @@ class Worker final : public status::StatusBackend {
   void send_now(const rt::Command& c);
   void on_fault(std::uint32_t flags);
   void publish(const Decision* d, const Scan* scan);
-  void idle_wait() const;
+  void idle_wait();
+  void beat() { heartbeat_.fetch_add(1, std::memory_order_relaxed); }
+  bool shutting_down() const { return shutdown_ != nullptr && shutdown_->load(std::memory_order_acquire); }
 
   std::shared_ptr<const CoarseMap> map_;
   WorkerParams params_;
@@ -119,8 +129,9 @@ class Worker final : public status::StatusBackend {
   mutable std::mutex snapshot_mutex_;
   status::StatusSnapshot published_;  // guarded by snapshot_mutex_
   std::atomic<status::Mode> published_mode_{status::Mode::kIdle};
-  std::atomic<bool> stop_now_{false};
-  std::atomic<std::uint64_t> transient_faults_{0};  // commands ended by stale odometry and the like  // set by stop(): the worker cancels the running command
+  std::atomic<std::uint64_t> transient_faults_{0};  // commands ended by stale odometry and the like
+  std::atomic<std::uint64_t> heartbeat_{0};         // written by the worker thread
+  const std::atomic<bool>* shutdown_ = nullptr;     // run()'s flag, read by the worker thread
 };
 
 }  // namespace cmn::daemon

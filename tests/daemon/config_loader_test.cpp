@@ -140,8 +140,15 @@ TEST_F(ConfigLoader, StartPoseAndScaleHint) {
 TEST_F(ConfigLoader, OutOfRangeNamesFileKeyAndRange) {
   EXPECT_EQ(error_of(minimal("control:\n  rate_hz: 5000\n")),
             file() + ": control.rate_hz: 5000 is out of range [50, 1000] Hz (line 8)");
-  EXPECT_THAT(error_of(minimal("safety:\n  obstacle_fraction: 1\n")),
-              HasSubstr("safety.obstacle_fraction: 1 is out of range (0, 1)"));
+  // Ranges a robot can live with: a scan older than 1 s, or a blind scan, never authorises motion.
+  EXPECT_THAT(error_of(minimal("safety:\n  max_scan_age_s: 5\n")),
+              HasSubstr("safety.max_scan_age_s: 5 is out of range (0, 1] s"));
+  EXPECT_THAT(error_of(minimal("safety:\n  min_covered_fraction: 0\n")),
+              HasSubstr("safety.min_covered_fraction: 0 is out of range [0.1, 1]"));
+  EXPECT_THAT(error_of(minimal("safety:\n  min_valid_returns: 0\n")),
+              HasSubstr("safety.min_valid_returns: 0 is out of range [1, 2048]"));
+  // The area test is the navigator's wall-ahead, no longer a safety key.
+  EXPECT_THAT(error_of(minimal("safety:\n  obstacle_fraction: 0.25\n")), HasSubstr("safety.obstacle_fraction"));
   EXPECT_THAT(error_of(minimal("supervisor:\n  rate_hz: 1\n")),
               HasSubstr("supervisor.rate_hz: 1 is out of range [2, 10] Hz"));
   EXPECT_THAT(error_of(minimal("control:\n  rate_hz: .nan\n")), HasSubstr("control.rate_hz: .nan is not a finite number"));

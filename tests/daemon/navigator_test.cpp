@@ -4,6 +4,7 @@
 
 #include "tests/support/map_text.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -13,11 +14,13 @@ namespace {
 using cmn::testing::from_rows;
 
 // A 360-beam scan of a point obstacle set: beams hitting nothing return +inf.
+// Walls 5 m away all round (outside the local grid, so they draw nothing in it), and the given
+// returns in front of them.
 Scan scan_with_returns(const std::vector<std::pair<double, double>>& angle_range) {
   Scan s;
   for (int i = 0; i < 360; ++i) {
     s.angles_rad.push_back(static_cast<float>(i * std::numbers::pi / 180.0));
-    s.ranges_m.push_back(std::numeric_limits<float>::infinity());
+    s.ranges_m.push_back(5.0f);
   }
   for (const auto& [a, r] : angle_range) {
     const int i = static_cast<int>(std::lround(a * 180.0 / std::numbers::pi + 360.0)) % 360;
@@ -57,6 +60,20 @@ TEST(Navigator, ASmallObstacleInTheSweptCorridorForbidsForward) {
   const Decision d2 = nav2.step(scan_with_returns({{std::atan2(0.4, 0.45), std::hypot(0.4, 0.45)}}));
   EXPECT_FALSE(d2.wall_ahead);
   EXPECT_EQ(d2.action, Action::kForward);
+}
+
+TEST(Navigator, ABlindScanIsAWallAheadNotAClearWay) {
+  // The LiDAR stamps scans but sees nothing (spinning up, a dirty window): no forward.
+  Scan blind = scan_with_returns({});
+  std::fill(blind.ranges_m.begin(), blind.ranges_m.end(), 0.0f);
+  DiscreteNavigator nav(kRoom, NavigatorParams{}, {1, 1});
+  const Decision d = nav.step(blind);
+  EXPECT_TRUE(d.wall_ahead);
+  EXPECT_NE(d.action, Action::kForward);
+  // Likewise with every return out of range.
+  std::fill(blind.ranges_m.begin(), blind.ranges_m.end(), std::numeric_limits<float>::infinity());
+  DiscreteNavigator nav2(kRoom, NavigatorParams{}, {1, 1});
+  EXPECT_TRUE(nav2.step(blind).wall_ahead);
 }
 
 TEST(Navigator, MeasuresOnlyAfterTranslating) {

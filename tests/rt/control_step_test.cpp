@@ -138,7 +138,8 @@ TEST(ControlStep, ForwardSpeedIsZeroOnTheFirstStepTheRegionIsBlocked) {
   EXPECT_NEAR(out.events[0].travelled_m, loop.plant_.x_m(), 0.01);
   EXPECT_GT(out.events[0].travelled_m, 0.1);
   EXPECT_EQ(loop.step_.state().forward_verdict, ForwardVerdict::kObstacle);
-  // A new forward into the wall is blocked at once.
+  // A new forward towards a wall inside the footprint's reach at rest is blocked at once.
+  fill_scan(*loop.scan_, 0.2);
   const StepOutput again = loop.tick(Command::forward(8, 1.0, 0.0));
   EXPECT_EQ(again.twist.linear_mps, 0.0);
   EXPECT_TRUE(has_event(again, EventKind::kBlocked, 8));
@@ -154,11 +155,12 @@ TEST(ControlStep, StaleScanForbidsForward) {
   for (int k = 0; k < 100 && !blocked; ++k) {
     const hal::TimeNs age = loop.now_ - loop.scan_->stamp_ns;
     const StepOutput out = loop.tick();
-    if (age > 500'000'000 && out.twist.linear_mps != 0.0) moved_when_stale = true;
+    const auto max_age = static_cast<hal::TimeNs>(loop.step_.params().obstacle.max_scan_age_s * 1e9);
+    if (age > max_age && out.twist.linear_mps != 0.0) moved_when_stale = true;
     for (const Event& e : out.event_list()) {
       if (e.kind == EventKind::kBlocked) {
         blocked = e;
-        EXPECT_GT(age, 500'000'000);
+        EXPECT_GT(age, static_cast<hal::TimeNs>(loop.step_.params().obstacle.max_scan_age_s * 1e9));
         EXPECT_EQ(out.twist.linear_mps, 0.0);
       }
     }
@@ -197,7 +199,7 @@ TEST(ControlStep, TwistKeepsTurningWhileItsForwardSpeedIsHeld) {
   loop.tick();
   loop.tick(Command::twist(9, 0.2, 0.3, 5.0));
   for (int k = 0; k < 50; ++k) loop.tick();
-  fill_scan(*loop.scan_, 0.3);
+  fill_scan(*loop.scan_, 0.25);
   const StepOutput out = loop.tick();
   EXPECT_EQ(out.twist.linear_mps, 0.0);
   EXPECT_GT(out.twist.angular_radps, 0.0);
@@ -343,6 +345,108 @@ TEST(ControlStep, NewCommandCancelsTheActiveOneAndStopStops) {
   EXPECT_TRUE(has_event(out, EventKind::kDone, 3));
   EXPECT_EQ(out.twist, hal::Twist{});
   EXPECT_EQ(loop.step_.state().active, ActiveController::kNone);
+}
+
+TEST(ControlStep, BlindScanForbidsForwardWithScanInvalid) {
+  ControlStepLoop loop;
+  loop.tick();
+  loop.tick(Command::forward(3, 2.0, 0.0));
+  for (int k = 0; k < 50; ++k) EXPECT_GT(loop.tick().twist.linear_mps, 0.0);
+  // The LiDAR keeps stamping scans but sees nothing (RPLIDAR: range 0 = no return).
+  for (std::uint32_t i = 0; i < loop.scan_->beams; ++i) loop.scan_->ranges_m[i] = 0.0f;
+  const StepOutput out = loop.tick();
+  EXPECT_EQ(out.twist.linear_mps, 0.0);
+  ASSERT_TRUE(has_event(out, EventKind::kBlocked, 3));
+  EXPECT_EQ(out.events[0].flags, fault::kScanInvalid);
+  EXPECT_EQ(loop.step_.state().forward_verdict, ForwardVerdict::kScanInvalid);
+  // No forward starts on it, and a twist's linear speed is held; a pivot still turns.
+  EXPECT_TRUE(has_event(loop.tick(Command::forward(4, 1.0, 0.0)), EventKind::kBlocked, 4));
+  const StepOutput twist = loop.tick(Command::twist(5, 0.2, 0.3, 1.0));
+  EXPECT_EQ(twist.twist.linear_mps, 0.0);
+  EXPECT_TRUE(has_event(twist, EventKind::kStaleScan, 5));
+  loop.tick(Command::pivot_to(6, kPi / 2));
+  EXPECT_GT(loop.tick().twist.angular_radps, 0.0);
+}
+
+TEST(ControlStep, StopSignalZeroesTheTwistWithinThePeriodAndRefusesMotion) {
+  for (const std::uint32_t signal : {fault::kOperatorStop, fault::kHalt}) {
+    for (const bool pivot : {false, true}) {
+      ControlStepLoop loop;
+      loop.tick();
+      loop.tick(pivot ? Command::pivot_to(1, kPi) : Command::forward(1, 2.0, 0.0));
+      for (int k = 0; k < 60; ++k) loop.tick();
+      const hal::BaseState base = loop.plant_.base_state(loop.now_);
+      loop.scan_->stamp_ns = loop.now_;
+      const StepOutput out = loop.step_.rt_step(loop.now_, base, loop.scan_.get(), std::nullopt, signal);
+      EXPECT_EQ(out.twist, hal::Twist{}) << (pivot ? "pivot" : "forward");
+      ASSERT_TRUE(has_event(out, EventKind::kCancelled, 1));
+      EXPECT_EQ(out.events[0].flags, signal);
+      loop.now_ += kPeriodNs;
+      // While it is set, motion commands are refused and nothing moves.
+      const StepOutput refused =
+          loop.step_.rt_step(loop.now_, loop.plant_.base_state(loop.now_), loop.scan_.get(),
+                             Command::forward(2, 1.0, 0.0), signal);
+      EXPECT_TRUE(has_event(refused, EventKind::kFault, 2));
+      EXPECT_EQ(refused.events[0].flags & signal, signal);
+      EXPECT_EQ(refused.twist, hal::Twist{});
+      EXPECT_EQ(loop.step_.state().external_stop, signal);
+      loop.now_ += kPeriodNs;
+      // Cleared: the next command runs.
+      loop.tick(Command::forward(3, 1.0, 0.0));
+      EXPECT_GT(loop.tick().twist.linear_mps, 0.0);
+    }
+  }
+}
+
+TEST(ControlStep, TwistIsClampedToTheLimitsWhateverTheControllerAsks) {
+  ControlStepParams p;
+  p.controllers.max_angular_radps = 0.25;  // below the heading hold's 0.3 rad/s correction
+  p.controllers.max_heading_correction_radps = 0.3;
+  ControlStepLoop loop(p);
+  loop.tick();
+  loop.tick(Command::forward(1, 1.0, 0.5));  // half a radian off: the heading hold saturates
+  double max_w = 0.0, max_v = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const StepOutput out = loop.tick();
+    max_w = std::max(max_w, std::abs(out.twist.angular_radps));
+    max_v = std::max(max_v, std::abs(out.twist.linear_mps));
+  }
+  EXPECT_LE(max_w, 0.25);
+  EXPECT_GT(max_w, 0.2);  // it did turn, at the limit
+  EXPECT_LE(max_v, p.controllers.max_linear_mps);
+  // A twist asking for more than the limits gets the limits.
+  loop.tick(Command::twist(2, 5.0, -10.0, 2.0));
+  for (int k = 0; k < 100; ++k) {
+    const StepOutput out = loop.tick();
+    EXPECT_LE(out.twist.linear_mps, p.controllers.max_linear_mps);
+    EXPECT_GE(out.twist.angular_radps, -0.25);
+  }
+}
+
+TEST(ControlStep, AReversalDeceleratesAtTheRampAStopIsImmediate) {
+  ControlStepLoop loop;
+  const ControllerParams& c = loop.step_.params().controllers;
+  loop.tick();
+  loop.tick(Command::twist(1, 0.3, 0.0, 5.0));
+  double v = 0.0;
+  for (int k = 0; k < 100; ++k) v = loop.tick().twist.linear_mps;
+  ASSERT_NEAR(v, 0.3, 1e-9);
+  // Backwards at once: the output slows at the acceleration limit, through zero, then backs up.
+  loop.tick(Command::twist(2, -0.3, 0.0, 5.0));  // this period already obeys the limit
+  double previous = 0.3 - c.linear_accel_mps2 * kPeriodS;
+  bool crossed = false;
+  for (int k = 0; k < 200; ++k) {
+    const double now = loop.tick().twist.linear_mps;
+    if (previous > 0.0) {
+      EXPECT_GE(now, previous - c.linear_accel_mps2 * kPeriodS - 1e-12);
+    }
+    crossed = crossed || now < 0.0;
+    previous = now;
+  }
+  EXPECT_TRUE(crossed);
+  EXPECT_NEAR(previous, -0.3, 1e-9);
+  // A stop is not ramped.
+  EXPECT_EQ(loop.tick(Command::stop(3)).twist, hal::Twist{});
 }
 
 TEST(ControlStep, NoAllocationAcross10000Steps) {

@@ -1,5 +1,5 @@
-// The obstacle stop: its direct front-region count against the grid estimators build, and its
-// verdicts (obstacle, stale scan, no scan).
+// The obstacle stop: the footprint corridor and its stopping distance, and fail-closed verdicts
+// (no scan, stale scan, a scan blind in the direction of travel).
 
 #include <gtest/gtest.h>
 
@@ -7,184 +7,154 @@
 #include <limits>
 #include <memory>
 #include <numbers>
-#include <random>
 
-#include "estimators/scan_occupancy.hpp"
 #include "hal/types.hpp"
 #include "rt/obstacle_stop.hpp"
+#include "tests/rt/scan_world.hpp"
 
 namespace cmn::rt {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+constexpr hal::TimeNs kStamp = 10'000'000'000;
+using testing::Disc;
+using testing::room_scan;
 
-// Beams equally spaced over 360 degrees from `first_rad`, ranges from `range_of(angle)`.
-template <class RangeOf>
-std::unique_ptr<hal::ScanSample> make_scan(int beams, RangeOf range_of, double first_rad = 0.0) {
-  auto s = std::make_unique<hal::ScanSample>();
-  s->stamp_ns = 1;
-  s->beams = static_cast<std::uint32_t>(beams);
-  for (int i = 0; i < beams; ++i) {
-    const double a = first_rad + 2.0 * kPi * i / beams;
-    s->angles_rad[static_cast<std::size_t>(i)] = static_cast<float>(std::remainder(a, 2.0 * kPi));
-    s->ranges_m[static_cast<std::size_t>(i)] = static_cast<float>(range_of(a));
-  }
-  return s;
+ObstacleCheck check_at(const ObstacleStop& stop, const hal::ScanSample& s, double speed_mps, bool backward = false) {
+  return stop.rt_check(s.stamp_ns, &s, speed_mps, backward);
 }
 
-// Range to the line x cos(n) + y sin(n) = d (a wall with normal n at distance d), inf if behind.
-double wall_range(double angle, double normal_rad, double d) {
-  const double c = std::cos(angle - normal_rad);
-  return c > 1e-9 ? d / c : std::numeric_limits<double>::infinity();
+TEST(ObstacleStopCorridor, ReachIsTheFootprintPlusTheStoppingDistance) {
+  const ObstacleStop stop(ObstacleStopParams{});  // radius 0.18, margin 0.03, 0.5 m/s^2, 50 ms
+  EXPECT_DOUBLE_EQ(stop.reach_m(0.0, 0.0), 0.21);
+  // 0.3 m/s: 0.09 m of braking, 15 mm of latency, 30 mm for a scan 0.1 s old.
+  EXPECT_NEAR(stop.reach_m(0.3, 0.1), 0.21 + 0.09 + 0.015 + 0.03, 1e-12);
+  EXPECT_NEAR(stop.reach_m(-0.3, 0.1), stop.reach_m(0.3, 0.1), 1e-12);  // a speed's sign does not matter
+  EXPECT_DOUBLE_EQ(stop.reach_m(std::numeric_limits<double>::quiet_NaN(), 0.0), 0.21);
 }
 
-double grid_fraction(const hal::ScanSample& s, const ObstacleStopParams& p) {
-  LocalOccupancy grid(p.grid);
-  ScanOccupancyParams sp;
-  sp.ray_width_px = p.ray_width_px;
-  scan_to_local_occupancy(hal::to_scan(s), sp, grid);
-  return front_occupied_fraction(grid, p.cells);
-}
-
-void expect_direct_matches_grid(const hal::ScanSample& s, const ObstacleStopParams& p,
-                                const char* what) {
-  ObstacleStop stop(p);
-  const double direct = stop.rt_front_occupied_fraction(s);
-  const double grid = grid_fraction(s, p);
-  // The direct count steps the same lines with the same arithmetic, so it marks the very same
-  // pixels: equal, not merely close.
-  EXPECT_DOUBLE_EQ(direct, grid)
-      << what << " size " << p.grid.size_px << " width " << p.ray_width_px << " cells " << p.cells;
-}
-
-std::vector<ObstacleStopParams> param_sets() {
-  std::vector<ObstacleStopParams> out;
-  for (const int width : {1, 3}) {
-    for (const int cells : {3, 5}) {
-      ObstacleStopParams p;
-      p.ray_width_px = width;
-      p.cells = cells;
-      out.push_back(p);
-      p.grid = {64, 0.03};
-      out.push_back(p);
-      p.grid = {200, 0.005};
-      out.push_back(p);
-    }
-  }
-  return out;
-}
-
-TEST(ObstacleStopRegion, DirectCountMatchesTheGridOnStructuredScans) {
-  for (const ObstacleStopParams& p : param_sets()) {
-    for (const int beams : {90, 360, 1440}) {
-      for (const double d : {0.2, 0.3, 0.45, 0.6, 0.9}) {
-        expect_direct_matches_grid(*make_scan(beams, [d](double a) { return wall_range(a, 0.0, d); }), p,
-                                   "wall ahead");
-        expect_direct_matches_grid(*make_scan(beams, [d](double a) { return wall_range(a, 0.4, d); }), p,
-                                   "slanted wall");
-        // A corridor: walls left and right at d, open ahead.
-        expect_direct_matches_grid(*make_scan(beams,
-                                              [d](double a) {
-                                                return std::min(wall_range(a, kPi / 2, d),
-                                                                wall_range(a, -kPi / 2, d));
-                                              }),
-                                   p, "corridor");
-        // A box around the robot, half a beam off the axes.
-        expect_direct_matches_grid(*make_scan(beams,
-                                              [d](double a) {
-                                                double r = std::numeric_limits<double>::infinity();
-                                                for (int k = 0; k < 4; ++k) r = std::min(r, wall_range(a, k * kPi / 2, d));
-                                                return r;
-                                              },
-                                              kPi / beams),
-                                   p, "box");
-      }
-    }
-  }
-}
-
-TEST(ObstacleStopRegion, DirectCountMatchesTheGridOnRandomScans) {
-  std::mt19937 rng(42);
-  std::uniform_real_distribution<double> range(0.0, 1.2), angle(-kPi, kPi), u(0.0, 1.0);
-  for (const ObstacleStopParams& p : param_sets()) {
-    for (int trial = 0; trial < 20; ++trial) {
-      auto s = std::make_unique<hal::ScanSample>();
-      s->stamp_ns = 1;
-      s->beams = static_cast<std::uint32_t>(50 + trial * 37);
-      for (std::uint32_t i = 0; i < s->beams; ++i) {
-        s->angles_rad[i] = static_cast<float>(angle(rng));  // unsorted, anywhere
-        const double pick = u(rng);
-        s->ranges_m[i] = pick < 0.05   ? std::numeric_limits<float>::quiet_NaN()
-                         : pick < 0.1  ? 0.0f
-                         : pick < 0.15 ? 0.01f  // below range_min
-                                       : static_cast<float>(range(rng));
-      }
-      expect_direct_matches_grid(*s, p, "random");
-    }
-  }
-}
-
-TEST(ObstacleStopRegion, RegionIsTheFrontCentreNinthByDefault) {
+// Posts of 2, 4 and 6 cm at 0.2 to 0.5 m ahead, on the axis and at the footprint's edge: each
+// trips the stop once the robot is inside its stopping distance, whatever its size.
+TEST(ObstacleStopCorridor, AnyPostInsideTheCorridorTrips) {
   const ObstacleStop stop(ObstacleStopParams{});
-  EXPECT_EQ(stop.region().row_begin, 42);
-  EXPECT_EQ(stop.region().row_end, 86);
-  EXPECT_EQ(stop.region().col_begin, 86);
-  EXPECT_EQ(stop.region().col_end, 128);
+  for (const double diameter : {0.02, 0.04, 0.06}) {
+    for (const double ahead : {0.2, 0.3, 0.4, 0.5}) {
+      for (const double side : {0.0, 0.18, -0.18, 0.2}) {
+        const Disc post{ahead + diameter / 2, side, diameter / 2};
+        auto s = room_scan(720, {post});
+        s->stamp_ns = kStamp;
+        // Fast enough that the reach passes the post's near side.
+        const double near_m = ahead;
+        double speed = 0.0;
+        while (stop.reach_m(speed, 0.0) < near_m + 0.005) speed += 0.01;
+        const ObstacleCheck c = check_at(stop, *s, speed);
+        EXPECT_EQ(c.verdict, ForwardVerdict::kObstacle)
+            << diameter * 100 << " cm post " << ahead << " m ahead, " << side << " m aside, at " << speed << " m/s";
+        EXPECT_NEAR(c.nearest_m, near_m, 0.02);
+        // And well short of the stopping distance it does not (the robot may still approach).
+        if (ahead >= 0.3) {
+          EXPECT_EQ(check_at(stop, *s, 0.0).verdict, ForwardVerdict::kClear)
+              << diameter * 100 << " cm post " << ahead << " m ahead at rest";
+        }
+      }
+    }
+  }
 }
 
-TEST(ObstacleStopVerdict, WallAheadIsAnObstacleOpenSpaceIsClear) {
-  ObstacleStop stop(ObstacleStopParams{});
-  auto wall = make_scan(360, [](double a) { return wall_range(a, 0.0, 0.35); });
-  wall->stamp_ns = 10'000'000'000;
-  const ObstacleCheck blocked = stop.rt_check(wall->stamp_ns + 1'000'000, wall.get());
-  EXPECT_EQ(blocked.verdict, ForwardVerdict::kObstacle);
-  EXPECT_FALSE(blocked.forward_allowed());
-  EXPECT_GT(blocked.occupied_fraction, 0.25);
-
-  auto far = make_scan(360, [](double a) { return wall_range(a, 0.0, 2.0); });
-  far->stamp_ns = wall->stamp_ns;
-  const ObstacleCheck clear = stop.rt_check(far->stamp_ns, far.get());
-  EXPECT_EQ(clear.verdict, ForwardVerdict::kClear);
-  EXPECT_TRUE(clear.forward_allowed());
-  EXPECT_DOUBLE_EQ(clear.occupied_fraction, 0.0);
+TEST(ObstacleStopCorridor, ThingsBesideTheCorridorOrBehindDoNotTripForward) {
+  const ObstacleStop stop(ObstacleStopParams{});
+  // Walls 0.25 m to either side (a corridor 0.5 m wide for a 0.36 m robot) and one just behind.
+  auto s = room_scan(720, {}, [](double a) {
+    double r = testing::wall_range(a, kPi / 2, 0.25);
+    r = std::min(r, testing::wall_range(a, -kPi / 2, 0.25));
+    return std::min(r, testing::wall_range(a, kPi, 0.2));
+  });
+  s->stamp_ns = kStamp;
+  EXPECT_EQ(check_at(stop, *s, 0.3).verdict, ForwardVerdict::kClear);
+  EXPECT_EQ(check_at(stop, *s, 0.3, true).verdict, ForwardVerdict::kObstacle);  // backing into the wall
 }
 
-TEST(ObstacleStopVerdict, ThresholdIsConfigurable) {
-  auto wall = make_scan(360, [](double a) { return wall_range(a, 0.0, 0.5); });  // ~33% occupied
+TEST(ObstacleStopCorridor, StoppingDistanceGrowsWithSpeedAndScanAge) {
+  const ObstacleStop stop(ObstacleStopParams{});
+  auto s = room_scan(720, {Disc{0.29, 0.0, 0.01}});  // its near side 0.28 m ahead
+  s->stamp_ns = kStamp;
+  EXPECT_EQ(stop.rt_check(kStamp, s.get(), 0.1).verdict, ForwardVerdict::kClear);
+  EXPECT_EQ(stop.rt_check(kStamp, s.get(), 0.3).verdict, ForwardVerdict::kObstacle);
+  // At 0.2 m/s the fresh scan is clear; the same scan 0.2 s later reaches 4 cm further.
+  EXPECT_EQ(stop.rt_check(kStamp, s.get(), 0.2).verdict, ForwardVerdict::kClear);
+  EXPECT_EQ(stop.rt_check(kStamp + 200'000'000, s.get(), 0.2).verdict, ForwardVerdict::kObstacle);
+}
+
+TEST(ObstacleStopBlind, NoValidReturnsIsNotClear) {
+  const ObstacleStop stop(ObstacleStopParams{});
+  // An RPLIDAR spinning up: stamped scans of zeros. Then NaN, inf and below range_min.
+  for (const float bad : {0.0f, std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                          0.01f, 50.0f}) {
+    auto s = room_scan(360, {});
+    s->stamp_ns = kStamp;
+    for (std::uint32_t i = 0; i < s->beams; ++i) s->ranges_m[i] = bad;
+    const ObstacleCheck c = check_at(stop, *s, 0.0);
+    EXPECT_EQ(c.verdict, ForwardVerdict::kScanInvalid) << bad;
+    EXPECT_FALSE(c.forward_allowed());
+    EXPECT_EQ(c.valid_returns, 0);
+  }
+  auto empty = room_scan(360, {});
+  empty->stamp_ns = kStamp;
+  empty->beams = 0;
+  EXPECT_EQ(check_at(stop, *empty, 0.0).verdict, ForwardVerdict::kScanInvalid);
+}
+
+TEST(ObstacleStopBlind, CoverageOfTheSectorOfTravelCounts) {
+  const ObstacleStop stop(ObstacleStopParams{});
+  auto s = room_scan(360, {});
+  s->stamp_ns = kStamp;
+  // A dirty window over the front 120 degrees: the rest of the scan sees the room.
+  for (std::uint32_t i = 0; i < s->beams; ++i)
+    if (std::abs(s->angles_rad[i]) < kPi / 3) s->ranges_m[i] = 0.0f;
+  EXPECT_EQ(check_at(stop, *s, 0.0).verdict, ForwardVerdict::kScanInvalid);
+  EXPECT_EQ(check_at(stop, *s, 0.0, true).verdict, ForwardVerdict::kClear);  // the way back is seen
+  // A few dropouts ahead are fine.
+  auto d = room_scan(360, {});
+  d->stamp_ns = kStamp;
+  for (std::uint32_t i = 0; i < d->beams; i += 3) d->ranges_m[i] = 0.0f;
+  EXPECT_EQ(check_at(stop, *d, 0.0).verdict, ForwardVerdict::kClear);
+}
+
+TEST(ObstacleStopVerdict, StaleOrMissingScanForbidsMotion) {
   ObstacleStopParams p;
-  ObstacleStop lenient_stop([&] { ObstacleStopParams q = p; q.occupied_fraction = 0.5; return q; }());
-  ObstacleStop default_stop(p);
-  EXPECT_EQ(default_stop.rt_check(1, wall.get()).verdict, ForwardVerdict::kObstacle);
-  EXPECT_EQ(lenient_stop.rt_check(1, wall.get()).verdict, ForwardVerdict::kClear);
-}
-
-TEST(ObstacleStopVerdict, StaleOrMissingScanForbidsForward) {
-  ObstacleStop stop(ObstacleStopParams{});
-  auto far = make_scan(360, [](double a) { return wall_range(a, 0.0, 2.0); });
-  far->stamp_ns = 1'000'000'000;
-  EXPECT_EQ(stop.rt_check(far->stamp_ns + 500'000'000, far.get()).verdict, ForwardVerdict::kClear);
-  EXPECT_EQ(stop.rt_check(far->stamp_ns + 500'000'001, far.get()).verdict, ForwardVerdict::kScanStale);
-  EXPECT_EQ(stop.rt_check(far->stamp_ns - 600'000'000, far.get()).verdict, ForwardVerdict::kScanStale);
-  EXPECT_EQ(stop.rt_check(far->stamp_ns, nullptr).verdict, ForwardVerdict::kNoScan);
-  far->stamp_ns = 0;
-  EXPECT_EQ(stop.rt_check(5, far.get()).verdict, ForwardVerdict::kNoScan);
+  p.max_scan_age_s = 0.25;
+  const ObstacleStop stop(p);
+  auto s = room_scan(360, {});
+  s->stamp_ns = 1'000'000'000;
+  EXPECT_EQ(stop.rt_check(s->stamp_ns + 250'000'000, s.get(), 0.0).verdict, ForwardVerdict::kClear);
+  EXPECT_EQ(stop.rt_check(s->stamp_ns + 250'000'001, s.get(), 0.0).verdict, ForwardVerdict::kScanStale);
+  EXPECT_EQ(stop.rt_check(s->stamp_ns - 300'000'000, s.get(), 0.0).verdict, ForwardVerdict::kScanStale);
+  EXPECT_EQ(stop.rt_check(s->stamp_ns, nullptr, 0.0).verdict, ForwardVerdict::kNoScan);
+  s->stamp_ns = 0;
+  EXPECT_EQ(stop.rt_check(5, s.get(), 0.0).verdict, ForwardVerdict::kNoScan);
 }
 
 TEST(ObstacleStopVerdict, ParamsValidateNamesTheField) {
+  const auto message = [](ObstacleStopParams p) {
+    try {
+      ObstacleStop stop(p);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
   ObstacleStopParams p;
-  p.cells = 4;
-  try {
-    ObstacleStop stop(p);
-    FAIL() << "accepted an even cell count";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("cells"), std::string::npos) << e.what();
-  }
+  p.max_scan_age_s = 5.0;
+  EXPECT_NE(message(p).find("max_scan_age_s"), std::string::npos) << message(p);
   p = {};
-  p.max_scan_age_s = 0.0;
-  EXPECT_THROW(ObstacleStop{p}, std::invalid_argument);
+  p.robot_radius_m = 0.0;
+  EXPECT_NE(message(p).find("robot_radius_m"), std::string::npos);
   p = {};
-  p.occupied_fraction = 1.0;
-  EXPECT_THROW(ObstacleStop{p}, std::invalid_argument);
+  p.coverage.min_valid_returns = 0;
+  EXPECT_NE(message(p).find("min_valid_returns"), std::string::npos);
+  p = {};
+  p.decel_mps2 = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(message(p).find("decel_mps2"), std::string::npos);
 }
 
 }  // namespace

@@ -99,6 +99,9 @@ CommandOutcome LockstepRobot::run(rt::Command cmd) {
   CommandOutcome res;
   std::optional<rt::Command> pending = cmd;
   const bool lidar_on = cmd.kind == rt::CommandKind::kForward || cmd.kind == rt::CommandKind::kTwist;
+  // The LiDAR streams all the time: a move starts on a scan no older than one LiDAR period, as on
+  // the robot (after a pivot the at-rest scan is stale, and the obstacle stop refuses it).
+  if (lidar_on && now_ns_ - latest_scan_.stamp_ns >= lidar_period_ns_) take_scan();
   for (std::uint64_t t = 0;; ++t) {
     if (t == cap_ticks) {  // stop ends the command with cancelled, at the latest on this tick
       pending = rt::Command::stop(next_id());

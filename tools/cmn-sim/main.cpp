@@ -95,6 +95,9 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   sc.budget = o.budget;
   sc.motion = o.motion;
   sc.lockstep.control_rate_hz = o.control_rate_hz;
+  // The obstacle stop guards the simulated robot's own footprint, as cmnd's does (robot.radius_m).
+  sc.lockstep.control.obstacle.robot_radius_m = sc.sim.robot_radius_m;
+  sc.lockstep.control.obstacle.decel_mps2 = sc.lockstep.control.controllers.linear_accel_mps2;
   sc.lockstep.validate();
   sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
   sc.odom_distance_sigma_fraction = o.odom_distance_noise;
