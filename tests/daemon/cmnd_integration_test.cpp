@@ -3,6 +3,8 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+
+#include <cstdio>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -217,6 +219,33 @@ TEST(CmndIntegration, PauseStopResumeAndRelocalizeTakeEffect) {
   s = poll_until(client, [&](const nlohmann::json& j) { return mode(j) != "stopped"; });
   EXPECT_NE(mode(s), "stopped") << "resume clears the latched stop";
   EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
+}
+
+// SIGTERM while a forward or a pivot runs (real time, so each lasts a second or more): the
+// daemon halts the control loop first and cancels the worker, and exits 0 at once instead of
+// waiting out the motion (a forward's budget is up to ~13 s, past systemd's TimeoutStopSec=5s).
+// The zero twist within one period is ControlThread.StopSignalZeroesTheTwistWithinOnePeriod's;
+// here the bound is a generous guard, not a latency measurement.
+TEST(CmndIntegration, SigtermMidMotionExitsAtOnce) {
+  for (const std::string motion : {"forward", "pivot"}) {
+    testing::TempDir dir("cmnd-term");
+    write(dir / "sim.yaml", sim_config(dir.path(), 1.0, 7));
+    NotifyLog notify((dir / "notify").string());
+    Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
+    ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
+    testing::LineClient client(dir / "cmnd.sock");
+    ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
+    const nlohmann::json s = poll_until(client, [&](const nlohmann::json& j) {
+      return j["controller"]["active"].get<std::string>() == motion && j["controller"]["remaining"].get<double>() > 0.1;
+    });
+    ASSERT_EQ(s["controller"]["active"].get<std::string>(), motion) << s.dump();
+    client.close();
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
+    const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_LT(took_s, 1.0) << motion << ": the daemon waited for the motion to finish";
+    std::printf("SIGTERM mid-%s: exited in %.3f s\n", motion.c_str(), took_s);
+  }
 }
 
 TEST(CmndIntegration, BadConfigIsOneLineAndExitTwo) {

@@ -95,6 +95,107 @@ TEST(ControlThread, RunsACommandFromTheQueueToItsEvent) {
   }
 }
 
+// The twist the base got last.
+hal::Twist last_twist(const hal::mock::MockBase& base) { return base.recorder().records().back().twist; }
+
+// SIGTERM (halt) or the operator's stop mid-forward and mid-pivot: the very next period sends
+// zero and ends the command, whatever the worker is doing (nothing is queued).
+TEST(ControlThread, StopSignalZeroesTheTwistWithinOnePeriod) {
+  for (const bool halt : {true, false}) {
+    for (const bool pivot : {false, true}) {
+      Rig rig;
+      rig.control->rt_run_ticks(5);
+      ASSERT_TRUE(rig.channels->commands.try_push(pivot ? rt::Command::pivot_to(1, 3.0) : rt::Command::forward(1, 2.0, 0.0)));
+      rig.control->rt_run_ticks(80);
+      const hal::Twist moving = last_twist(rig.base);
+      EXPECT_NE(moving, hal::Twist{});
+      if (halt) rig.channels->stop.request_halt();
+      else rig.channels->stop.request_operator_stop();
+      rig.control->rt_run_ticks(1);
+      EXPECT_EQ(last_twist(rig.base), hal::Twist{}) << (pivot ? "pivot" : "forward");
+      rt::Event e;
+      bool cancelled = false;
+      while (rig.channels->events.try_pop(e))
+        cancelled = cancelled || (e.command_id == 1 && e.kind == rt::EventKind::kCancelled &&
+                                  (e.flags & (halt ? rt::fault::kHalt : rt::fault::kOperatorStop)));
+      EXPECT_TRUE(cancelled);
+      // Latched: a new command is refused and nothing moves.
+      ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(2, 1.0, 0.0)));
+      const std::optional<rt::Event> refused = rig.run_until_done(2, 5);
+      ASSERT_TRUE(refused);
+      EXPECT_EQ(refused->kind, rt::EventKind::kFault);
+      rig.control->rt_run_ticks(50);
+      EXPECT_EQ(last_twist(rig.base), hal::Twist{});
+      if (!halt) {  // resume clears the operator's stop (never the halt)
+        rig.channels->stop.clear_operator_stop();
+        ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(3, 0.3, 0.0)));
+        const std::optional<rt::Event> drove = rig.run_until_done(3);
+        ASSERT_TRUE(drove);
+        EXPECT_EQ(drove->kind, rt::EventKind::kDone);
+      }
+    }
+  }
+}
+
+// A base whose reads fail now and then (a lost packet, a contended slot), around the mock.
+class GlitchyBase final : public hal::Base {
+ public:
+  explicit GlitchyBase(hal::Base& inner) : inner_(inner) {}
+  void open() override { inner_.open(); }
+  void start() override { inner_.start(); }
+  void stop() noexcept override { inner_.stop(); }
+  void close() noexcept override { inner_.close(); }
+  hal::DeviceState state() const noexcept override { return inner_.state(); }
+  std::string name() const override { return "glitchy " + inner_.name(); }
+  void rt_send_twist(const hal::Twist& t) noexcept override { inner_.rt_send_twist(t); }
+  bool rt_read(hal::BaseState& out) noexcept override {
+    ++reads_;
+    if (reads_ >= fail_from_ && reads_ < fail_to_) {
+      out = hal::BaseState{};  // whatever a failed read leaves behind must not matter
+      return false;
+    }
+    return inner_.rt_read(out);
+  }
+  std::uint64_t reads_ = 0, fail_from_ = 0, fail_to_ = 0;
+
+ private:
+  hal::Base& inner_;
+};
+
+TEST(ControlThread, OneFailedOdometryReadIsNotAFaultAStalledBaseIs) {
+  Rig rig;
+  GlitchyBase glitchy(rig.base);
+  ControlThread<rt::ManualClock> control(rig.clock, 100.0, rt::ControlStepParams{}, glitchy, rig.lidar, *rig.channels);
+  control.rt_run_ticks(5);
+  ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(1, 0.5, 0.0)));
+  glitchy.fail_from_ = glitchy.reads_ + 30;
+  glitchy.fail_to_ = glitchy.fail_from_ + 2;  // two lost reads, 20 ms: the last good sample is fresh
+  std::optional<rt::Event> end;
+  for (int i = 0; i < 3000 && !end; ++i) {
+    control.rt_run_ticks(1);
+    rt::Event e;
+    while (rig.channels->events.try_pop(e))
+      if (e.command_id == 1 && e.kind != rt::EventKind::kObstacleStop) end = e;
+  }
+  ASSERT_TRUE(end);
+  EXPECT_EQ(end->kind, rt::EventKind::kDone) << rt::event_kind_name(end->kind) << " flags " << end->flags;
+  // Reads failing for longer than max_odom_age_s: the last sample goes stale and motion stops.
+  ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(2, 2.0, 0.0)));
+  glitchy.fail_from_ = glitchy.reads_ + 30;
+  glitchy.fail_to_ = glitchy.fail_from_ + 1000;
+  end.reset();
+  for (int i = 0; i < 3000 && !end; ++i) {
+    control.rt_run_ticks(1);
+    rt::Event e;
+    while (rig.channels->events.try_pop(e))
+      if (e.command_id == 2 && e.kind != rt::EventKind::kObstacleStop) end = e;
+  }
+  ASSERT_TRUE(end);
+  EXPECT_EQ(end->kind, rt::EventKind::kFault);
+  EXPECT_TRUE(end->flags & rt::fault::kOdometryInvalid);
+  EXPECT_EQ(rig.base.recorder().records().back().twist, hal::Twist{});
+}
+
 TEST(ControlThread, APeriodAllocatesNothing) {
   Rig rig;
   rig.control->rt_run_ticks(10);

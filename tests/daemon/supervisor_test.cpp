@@ -36,6 +36,28 @@ TEST_F(SupervisorTest, PingsWhileTheHeartbeatAdvances) {
   EXPECT_EQ(socket_.pending(), std::nullopt);
 }
 
+TEST_F(SupervisorTest, AHungWorkerHaltsTheRobotAndStopsThePings) {
+  std::atomic<std::uint64_t> worker_beat{3};
+  int halted = 0;
+  supervisor_.watch_worker(worker_beat, 2, [&] { ++halted; });
+  for (int i = 0; i < 3; ++i) {  // the worker beats, or stands still within its allowance
+    heartbeat_ += 1;
+    if (i == 0) worker_beat += 1;
+    EXPECT_EQ(supervisor_.check_once(), SupervisorVerdict::kHealthy);
+    EXPECT_EQ(socket_.receive(), "WATCHDOG=1");
+  }
+  heartbeat_ += 1;  // the control loop runs on; the worker has stood still for three checks
+  EXPECT_EQ(supervisor_.check_once(), SupervisorVerdict::kWorkerHung);
+  EXPECT_EQ(halted, 1);
+  EXPECT_EQ(socket_.receive(), "STATUS=watchdog withheld, robot halted: worker heartbeat stuck at 4");
+  // Latched: a worker that hung is not trusted again, and the halt is called once.
+  worker_beat += 5;
+  heartbeat_ += 1;
+  EXPECT_EQ(supervisor_.check_once(), SupervisorVerdict::kWorkerHung);
+  EXPECT_EQ(halted, 1);
+  EXPECT_EQ(socket_.pending(), std::nullopt);
+}
+
 TEST_F(SupervisorTest, TheFirstCheckNeedsABeatSinceConstruction) {
   EXPECT_EQ(supervisor_.check_once(), SupervisorVerdict::kLoopFrozen);
   EXPECT_EQ(socket_.receive(), "STATUS=watchdog withheld: control loop heartbeat stuck at 7");
