@@ -14,8 +14,6 @@ namespace cmn::daemon {
 
 namespace {
 
-constexpr double kQuarterTurn = std::numbers::pi / 2.0;
-
 status::Mode mode_of(NavMode m) {
   switch (m) {
     case NavMode::kExploring: return status::Mode::kExploring;
@@ -56,7 +54,10 @@ const char* controller_unit(rt::ActiveController a) {
 }  // namespace
 
 Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params, WorkerContext context)
-    : map_(std::move(map)), params_(params), ctx_(std::move(context)) {
+    : map_(std::move(map)),
+      params_(params),
+      ctx_(std::move(context)),
+      executor_(params.pivot_tolerance_rad, params.navigation.step_m) {
   if (!map_) throw std::invalid_argument("worker: no coarse map");
   // Validate the navigation parameters now (the navigator itself is built with the first goal).
   for (int r = 0; r < map_->rows(); ++r)
@@ -119,8 +120,8 @@ void Worker::apply_requests() {
     paused_ = false;
     ctx_.channels.stop.clear_operator_stop();
     if (stopped_ || latched_flags_) {
-      const MotionResult m = send_and_wait(rt::Command::clear_fault(next_id_++));
-      if (m.outcome == Outcome::kDone) {
+      const MotionOutcome m = send_and_wait(rt::Command::clear_fault(next_id_++));
+      if (m.kind == rt::EventKind::kDone) {
         stopped_ = false;
         latched_flags_ = 0;
       }
@@ -160,72 +161,35 @@ void Worker::iterate(const Scan& scan) {
 }
 
 // The robot may start at any heading: before the first iteration it turns so its axes line up
-// with the walls the scan shows (the map is drawn along them), leaving the filter only the four
-// cardinal headings to tell apart. Returns true when it turned.
+// with the walls (ActionExecutor). Returns true when it turned.
 bool Worker::align_with_walls(const Scan& scan) {
-  const std::optional<double> wall = dominant_wall_direction_rad(scan);
-  keeper_yaw_rad_ = odometry_yaw_rad();
-  if (!wall || std::abs(*wall) <= params_.pivot_tolerance_rad) return false;
-  keeper_yaw_rad_ += *wall;
-  last_command_ = {"pivot_align", "pending"};
-  const MotionResult m = send_and_wait(rt::Command::pivot_to(next_id_++, keeper_yaw_rad_));
-  last_command_.result = m.outcome == Outcome::kDone ? "completed" : "failed";
+  const ExecutedAction e = executor_.align_with_walls(scan, *this);
+  if (e.commands == 0) return false;
+  last_command_ = {e.command, e.result};
   return true;
 }
 
-// The odometry-frame yaw the control loop last reported (0 before it has one).
-double Worker::odometry_yaw_rad() const {
+// The odometry-frame yaw the control loop last reported (the keeper before it has one).
+double Worker::odometry_yaw_rad() {
   ControlReport report;
   std::uint64_t version = 0;
   if (ctx_.channels.report.read(report, version) == rt::SlotRead::kNew) return report.controller.pose.yaw_rad;
-  return keeper_yaw_rad_;
+  return executor_.keeper_yaw_rad();
 }
 
-// One action as controller commands in the odometry frame: the heading trim moves the held
-// cardinal first, a turn moves it by a quarter turn, a forward drives one step along it.
+// One action through the executor (the same rules cmn-sim measures).
 void Worker::act(const Decision& d) {
-  // The walls say where the cardinal frame is: the yaw the scan was taken at, trimmed, is the
-  // cardinal from now on (odometry's yaw drifts; a pivot ends within its tolerance).
-  if (d.heading_trim_rad != 0.0) keeper_yaw_rad_ = odometry_yaw_rad() + d.heading_trim_rad;
-  const NavigatorParams& nav = params_.navigation;
-  if (d.action == Action::kForward) {
-    if (std::abs(d.heading_trim_rad) > params_.pivot_tolerance_rad) {
-      last_command_ = {"pivot_trim", "pending"};
-      const MotionResult t = send_and_wait(rt::Command::pivot_to(next_id_++, keeper_yaw_rad_));
-      if (t.outcome != Outcome::kDone) {
-        last_command_.result = t.outcome == Outcome::kCancelled ? "aborted" : "failed";
-        return;
-      }
-    }
-    last_command_ = {"forward", "pending"};
-    const MotionResult m = send_and_wait(rt::Command::forward(next_id_++, nav.step_m, keeper_yaw_rad_));
-    // Only something in the way is a block (the navigator marks the cell ahead for a while): a
-    // stale or blind scan, a timeout, a cancel or a fault says nothing about that cell.
-    const bool blocked = (m.outcome == Outcome::kBlocked && (m.flags & rt::fault::kObstacle)) ||
-                         (m.outcome == Outcome::kFault && (m.flags & rt::fault::kBumper));
-    last_command_.result = m.outcome == Outcome::kDone        ? "completed"
-                           : m.outcome == Outcome::kBlocked   ? "blocked"
-                           : m.outcome == Outcome::kTimeout   ? "timeout"
-                           : m.outcome == Outcome::kCancelled ? "aborted"
-                                                              : "failed";
-    if (blocked) ++blocked_;
-    nav_->executed(Action::kForward, m.travelled_m, blocked);
-    return;
-  }
-  const bool left = d.action == Action::kTurnLeft;
-  const double before = keeper_yaw_rad_;
-  keeper_yaw_rad_ += left ? kQuarterTurn : -kQuarterTurn;
-  last_command_ = {left ? "pivot_left" : "pivot_right", "pending"};
-  const MotionResult m = send_and_wait(rt::Command::pivot_to(next_id_++, keeper_yaw_rad_));
-  if (m.outcome == Outcome::kDone) {
-    last_command_.result = "completed";
-    nav_->executed(d.action, 0.0, false);
-  } else {
-    // The turn did not happen (or not all of it): hold the old cardinal, the next command
-    // turns back to it, and the belief keeps its heading.
-    keeper_yaw_rad_ = before;
-    last_command_.result = m.outcome == Outcome::kCancelled ? "aborted" : "failed";
-  }
+  const ExecutedAction e = executor_.execute(d, *this);
+  last_command_ = {e.command, e.result};
+  if (e.blocked) ++blocked_;
+  if (e.tell_navigator) nav_->executed(d.action, e.odometry_m, e.blocked);
+}
+
+MotionOutcome Worker::run(const rt::Command& cmd, const char* name) {
+  last_command_ = {name, "pending"};
+  rt::Command c = cmd;
+  c.id = next_id_++;
+  return send_and_wait(c);
 }
 
 void Worker::send_now(const rt::Command& c) {
@@ -237,26 +201,27 @@ void Worker::send_now(const rt::Command& c) {
   }
 }
 
-Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
+MotionOutcome Worker::send_and_wait(const rt::Command& c) {
   send_now(c);
   const hal::TimeNs sent_ns = ctx_.now_ns();
   const auto timeout_ns = static_cast<hal::TimeNs>(params_.command_timeout_s * 1e9);
-  MotionResult result;
+  MotionOutcome result;
   for (;;) {
     beat();
     if (shutting_down()) {  // the control loop is halted already; nobody waits for the answer
-      result.outcome = Outcome::kCancelled;
+      result.kind = rt::EventKind::kCancelled;
+      result.flags = rt::fault::kHalt;
       return result;
     }
     rt::Event e;
     while (ctx_.channels.events.try_pop(e)) {
       if (e.command_id != c.id) continue;  // a notice, or the end of an older command
       switch (e.kind) {
-        case rt::EventKind::kDone: result.outcome = Outcome::kDone; break;
-        case rt::EventKind::kBlocked: result.outcome = Outcome::kBlocked; break;
-        case rt::EventKind::kTimeout: result.outcome = Outcome::kTimeout; break;
-        case rt::EventKind::kFault: result.outcome = Outcome::kFault; break;
-        case rt::EventKind::kCancelled: result.outcome = Outcome::kCancelled; break;
+        case rt::EventKind::kDone:
+        case rt::EventKind::kBlocked:
+        case rt::EventKind::kTimeout:
+        case rt::EventKind::kFault:
+        case rt::EventKind::kCancelled: result.kind = e.kind; break;
         default: continue;  // notices tied to the command do not end it
       }
       result.travelled_m = e.travelled_m;
@@ -265,7 +230,7 @@ Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
       if (e.flags & rt::fault::kOperatorStop) stopped_ = true;  // held until resume
       // Only a bumper, cliff or wheel drop latches; stale odometry (a stall of the machine) or a
       // refused command ends this command, and the next iteration tries again.
-      if (result.outcome == Outcome::kFault && c.kind != rt::CommandKind::kClearFault) {
+      if (result.kind == rt::EventKind::kFault && c.kind != rt::CommandKind::kClearFault) {
         if (e.flags & rt::fault::kLatchedMask) on_fault(e.flags & rt::fault::kLatchedMask);
         else if (!(e.flags & (rt::fault::kOperatorStop | rt::fault::kHalt))) ++transient_faults_;
       }
@@ -274,7 +239,7 @@ Worker::MotionResult Worker::send_and_wait(const rt::Command& c) {
     if (ctx_.now_ns() - sent_ns > timeout_ns) {
       ++no_answer_;
       stopped_ = true;
-      result.outcome = Outcome::kNoAnswer;
+      result.kind = rt::EventKind::kTimeout;
       return result;
     }
     std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));

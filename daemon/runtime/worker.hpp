@@ -27,6 +27,7 @@
 #include <optional>
 #include <string>
 
+#include "daemon/action_executor.hpp"
 #include "daemon/navigator.hpp"
 #include "daemon/runtime/queues.hpp"
 #include "daemon/status/backend.hpp"
@@ -59,7 +60,7 @@ struct WorkerContext {
   std::function<nlohmann::json()> truth;
 };
 
-class Worker final : public status::StatusBackend {
+class Worker final : public status::StatusBackend, private CommandChannel {
  public:
   // Throws std::invalid_argument for bad navigation parameters.
   Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params, WorkerContext context);
@@ -85,21 +86,17 @@ class Worker final : public status::StatusBackend {
     std::optional<CellIndex> goal;
     bool pause = false, resume = false, stop = false, relocalize = false;
   };
-  enum class Outcome : std::uint8_t { kDone, kBlocked, kTimeout, kFault, kCancelled, kNoAnswer };
-  struct MotionResult {
-    Outcome outcome = Outcome::kDone;
-    double travelled_m = 0.0;
-    std::uint32_t flags = 0;
-  };
 
   void apply_requests();
   bool should_move() const;
   std::optional<Scan> scan_after(hal::TimeNs rest_ns);
   void iterate(const Scan& scan);
   bool align_with_walls(const Scan& scan);
-  double odometry_yaw_rad() const;
   void act(const Decision& d);
-  MotionResult send_and_wait(const rt::Command& c);
+  // CommandChannel (worker thread): the executor's commands go through the queues.
+  MotionOutcome run(const rt::Command& cmd, const char* name) override;
+  double odometry_yaw_rad() override;
+  MotionOutcome send_and_wait(const rt::Command& c);
   void send_now(const rt::Command& c);
   void on_fault(std::uint32_t flags);
   void publish(const Decision* d, const Scan* scan);
@@ -113,7 +110,7 @@ class Worker final : public status::StatusBackend {
 
   // Worker thread only.
   std::optional<DiscreteNavigator> nav_;
-  double keeper_yaw_rad_ = 0.0;  // the cardinal the robot holds, odometry frame (0 = start heading)
+  ActionExecutor executor_;
   bool aligned_ = false;         // the cardinal frame has been lined up with the walls
   std::uint32_t next_id_ = 1;
   bool paused_ = false, stopped_ = false, arrived_ = false;

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "daemon/action_executor.hpp"
 #include "estimators/wall_direction.hpp"
 
 namespace cmn::sim {
@@ -59,6 +60,7 @@ bool localized_at(const Scenario& sc, const Decision& d, const Pose2& truth) {
 // What carrying out one decision did: the true distance, what odometry told the navigator, and
 // whether the way was blocked.
 struct Executed {
+  bool report = true;  // tell the navigator (a turn that did not complete is not told)
   double true_m = 0.0;
   double odometry_m = 0.0;
   bool blocked = false;
@@ -84,7 +86,7 @@ class DiscreteExecutor {
     // The robot knows how far it went from its odometry, which has its own error.
     const double odometry_m =
         m.distance_m * (1.0 + std::normal_distribution<double>(0.0, sc_.odom_distance_sigma_fraction)(rng_));
-    return {m.distance_m, odometry_m, m.collided, m.collided, 0};
+    return {true, m.distance_m, odometry_m, m.collided, m.collided, 0};
   }
 
   void finish(TrialResult&) const {}
@@ -113,44 +115,35 @@ class DiscreteExecutor {
   double odom_error_rad_ = 0.0;
 };
 
-// Physics mode: the decision becomes commands for the real controllers. The heading keeper is
-// the cardinal yaw the controller holds, in the odometry frame (yaw 0 = the robot's heading at
-// the start): a turn adds or subtracts a quarter turn, a heading trim moves it to where the walls
-// say the frame is. The controllers pivot to it and drive along it, so turn errors do not add up.
-class PhysicsExecutor {
+// Physics mode: the decision goes through the daemon's own ActionExecutor (the same heading
+// keeper, trim, turn and block rules as cmnd's worker), whose commands the real control law runs
+// in lockstep (LockstepRobot). One difference is the simulator's, not the executor's: a bumper
+// latch is cleared once the bumper is released (LockstepRobot::run), as nobody is there to send
+// `resume`.
+class PhysicsExecutor final : private CommandChannel {
  public:
-  PhysicsExecutor(const Scenario& sc, WorldSim& sim) : sc_(sc), robot_(sim, sc.lockstep), sim_(sim) {}
+  PhysicsExecutor(const Scenario& sc, WorldSim& sim)
+      : robot_(sim, sc.lockstep), sim_(sim),
+        executor_(sc.lockstep.control.controllers.pivot_tolerance_rad, sc.nav.step_m) {}
 
-  // The wall's direction becomes the keeper: one of the four cardinal yaws from here on.
   void align_with_walls(Scan& scan) {
     sim_.scan(scan);
-    const std::optional<double> wall = dominant_wall_direction_rad(scan, WallDirectionParams{});
-    if (!wall) return;
     robot_.use_scan(scan);
-    keeper_yaw_rad_ = wrap_angle_rad(*wall);
-    timeouts_ += timed_out(robot_.run(rt::Command::pivot_to(0, keeper_yaw_rad_))) ? 1 : 0;
+    timeouts_ += executor_.align_with_walls(scan, *this).timeouts;
   }
 
   // `scan` is the navigator's measurement of this step, taken at rest just now.
   Executed execute(const Decision& d, const Scan& scan) {
     robot_.use_scan(scan);
     const double distance_before = robot_.true_distance_m();
-    if (d.heading_trim_rad != 0.0)
-      keeper_yaw_rad_ = wrap_angle_rad(robot_.odometry_pose().yaw_rad + d.heading_trim_rad);
+    collided_ = false;
+    const ExecutedAction a = executor_.execute(d, *this);
     Executed e;
-    if (d.action == Action::kForward) {
-      // The forward's heading hold is a trim, not a turn: pivot first when the keeper moved.
-      if (std::abs(wrap_angle_rad(keeper_yaw_rad_ - robot_.odometry_pose().yaw_rad)) > robot_.pivot_tolerance_rad())
-        note(robot_.run(rt::Command::pivot_to(0, keeper_yaw_rad_)), e);
-      const CommandOutcome f = robot_.run(rt::Command::forward(0, sc_.nav.step_m, keeper_yaw_rad_));
-      note(f, e);
-      e.odometry_m = f.travelled_m;
-      e.blocked = f.kind == rt::EventKind::kBlocked || f.collided;
-    } else {
-      keeper_yaw_rad_ = wrap_angle_rad(keeper_yaw_rad_ + (d.action == Action::kTurnLeft ? std::numbers::pi / 2
-                                                                                       : -std::numbers::pi / 2));
-      note(robot_.run(rt::Command::pivot_to(0, keeper_yaw_rad_)), e);
-    }
+    e.report = a.tell_navigator;
+    e.odometry_m = a.odometry_m;
+    e.blocked = a.blocked;
+    e.collided = collided_;
+    e.timeouts = a.timeouts;
     e.true_m = robot_.true_distance_m() - distance_before;
     return e;
   }
@@ -162,17 +155,18 @@ class PhysicsExecutor {
   }
 
  private:
-  static bool timed_out(const CommandOutcome& o) { return o.kind == rt::EventKind::kTimeout; }
-  static void note(const CommandOutcome& o, Executed& e) {
-    e.collided = e.collided || o.collided;
-    e.timeouts += timed_out(o) ? 1 : 0;
+  MotionOutcome run(const rt::Command& cmd, const char*) override {
+    const CommandOutcome o = robot_.run(cmd);
+    collided_ = collided_ || o.collided;
+    return {o.kind, o.flags, o.travelled_m};
   }
+  double odometry_yaw_rad() override { return robot_.odometry_pose().yaw_rad; }
 
-  const Scenario& sc_;
   LockstepRobot robot_;
   WorldSim& sim_;
-  double keeper_yaw_rad_ = 0.0;
-  int timeouts_ = 0;  // of the alignment
+  ActionExecutor executor_;
+  bool collided_ = false;  // the bumper pressed during this action
+  int timeouts_ = 0;       // of the alignment
 };
 
 TrialFrame frame_of(int step, const WorldSim& sim, const Scenario& sc, const Decision& d,
@@ -295,7 +289,7 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
     }
     if (step >= res.budget) break;
     const Executed e = exec.execute(d, scan);
-    nav.executed(d.action, e.odometry_m, e.blocked);
+    if (e.report) nav.executed(d.action, e.odometry_m, e.blocked);
     res.distance_m += e.true_m;
     res.collisions += e.collided ? 1 : 0;
     res.timeouts += e.timeouts;

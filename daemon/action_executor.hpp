@@ -1,0 +1,79 @@
+#pragma once
+// One executor turns a navigator's decision into controller commands, and what the controllers
+// did into what the navigator's prediction is told. The daemon's worker and cmn-sim's physics
+// mode both use it, with the command channel as the seam (the worker: SPSC queues to the real
+// control thread; cmn-sim: the same control law stepped in lockstep), so the simulator's success
+// rates measure the daemon's own rules.
+//
+// The rules. The heading keeper is the cardinal yaw the robot holds, in the odometry frame:
+//   - align_with_walls: before the first iteration the keeper is turned onto the walls the scan
+//     shows (the map is drawn along them), so only four headings are left to tell apart;
+//   - a heading trim moves the keeper to where the walls say the frame is (odometry's yaw drifts);
+//   - a forward first pivots onto the keeper when the robot is off it by more than the pivot
+//     tolerance (the forward's heading hold is a trim, not a turn), then drives one step along it;
+//   - a turn moves the keeper by a quarter turn and pivots to it; a turn that does not complete
+//     leaves the keeper where it was (the next command turns back to it) and the navigator is
+//     not told (the belief keeps its heading);
+//   - only something in the way is a block: a forward ended by a return inside the footprint
+//     corridor (fault::kObstacle) or by the bumper. A stale or blind scan, a timeout, a cancel or
+//     another fault says nothing about the cell ahead.
+//
+// Threads: one caller thread (the worker, or a cmn-sim trial), which also runs the channel.
+
+#include <cstdint>
+
+#include "daemon/navigator.hpp"
+#include "estimators/scan.hpp"
+#include "rt/commands.hpp"
+
+namespace cmn {
+
+// How one command ended.
+struct MotionOutcome {
+  rt::EventKind kind = rt::EventKind::kDone;  // its terminal event (kTimeout when nobody answered)
+  std::uint32_t flags = rt::fault::kNone;
+  double travelled_m = 0.0;  // forward: odometry's distance along the target yaw
+};
+
+class CommandChannel {
+ public:
+  virtual ~CommandChannel() = default;
+  // Sends `cmd` (the channel sets its id) and returns once its terminal event came; `name` says
+  // what it is for, for status.
+  virtual MotionOutcome run(const rt::Command& cmd, const char* name) = 0;
+  // The control loop's odometry-frame yaw now.
+  virtual double odometry_yaw_rad() = 0;
+};
+
+struct ExecutedAction {
+  bool tell_navigator = false;  // call DiscreteNavigator::executed with the fields below
+  double odometry_m = 0.0;      // forward: how far odometry says the robot went
+  bool blocked = false;         // something is in the way (see the rules above)
+  int commands = 0;             // sent for this action
+  int timeouts = 0;             // of those, ended by a timeout
+  std::uint32_t flags = rt::fault::kNone;  // of the last command
+  const char* command = "";     // for status: pivot_align, pivot_trim, forward, pivot_left, pivot_right
+  const char* result = "";      // completed, blocked, timeout, aborted, failed
+};
+
+class ActionExecutor {
+ public:
+  ActionExecutor(double pivot_tolerance_rad, double step_m);
+
+  // Returns what the alignment pivot did (command "" when the robot was aligned already).
+  ExecutedAction align_with_walls(const Scan& scan, CommandChannel& channel);
+  ExecutedAction execute(const Decision& d, CommandChannel& channel);
+
+  double keeper_yaw_rad() const { return keeper_yaw_rad_; }
+
+ private:
+  MotionOutcome run(const rt::Command& cmd, const char* name, CommandChannel& channel, ExecutedAction& e);
+
+  double pivot_tolerance_rad_;
+  double step_m_;
+  double keeper_yaw_rad_ = 0.0;
+};
+
+const char* outcome_text(const MotionOutcome& m);
+
+}  // namespace cmn

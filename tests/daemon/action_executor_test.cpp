@@ -1,0 +1,121 @@
+// The one executor the worker and cmn-sim share: the commands it sends for each decision and what
+// it tells the navigator, against a scripted command channel.
+
+#include "daemon/action_executor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <deque>
+#include <numbers>
+#include <vector>
+
+namespace cmn {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kTol = 0.5 * kPi / 180.0;
+
+// Answers each command with the next scripted outcome (done by default) and follows pivots.
+class ScriptedChannel final : public CommandChannel {
+ public:
+  MotionOutcome run(const rt::Command& cmd, const char* name) override {
+    sent.push_back(cmd);
+    names.emplace_back(name);
+    MotionOutcome m;
+    if (!script.empty()) {
+      m = script.front();
+      script.pop_front();
+    }
+    if (cmd.kind == rt::CommandKind::kPivotTo && m.kind == rt::EventKind::kDone) yaw = cmd.yaw_rad;
+    if (cmd.kind == rt::CommandKind::kForward && m.kind == rt::EventKind::kDone) m.travelled_m = cmd.distance_m;
+    return m;
+  }
+  double odometry_yaw_rad() override { return yaw; }
+
+  double yaw = 0.0;
+  std::deque<MotionOutcome> script;
+  std::vector<rt::Command> sent;
+  std::vector<std::string> names;
+};
+
+Decision decide(Action a, double trim = 0.0) {
+  Decision d;
+  d.action = a;
+  d.heading_trim_rad = trim;
+  return d;
+}
+
+TEST(ActionExecutor, AForwardDrivesOneStepAlongTheKeeper) {
+  ScriptedChannel ch;
+  ActionExecutor ex(kTol, 0.4);
+  const ExecutedAction e = ex.execute(decide(Action::kForward), ch);
+  ASSERT_EQ(ch.sent.size(), 1u);
+  EXPECT_EQ(ch.sent[0].kind, rt::CommandKind::kForward);
+  EXPECT_DOUBLE_EQ(ch.sent[0].distance_m, 0.4);
+  EXPECT_TRUE(e.tell_navigator);
+  EXPECT_FALSE(e.blocked);
+  EXPECT_DOUBLE_EQ(e.odometry_m, 0.4);
+  EXPECT_STREQ(e.result, "completed");
+}
+
+TEST(ActionExecutor, ATrimPivotsFirstThenDrivesAlongTheNewKeeper) {
+  ScriptedChannel ch;
+  ActionExecutor ex(kTol, 0.4);
+  const ExecutedAction e = ex.execute(decide(Action::kForward, 0.1), ch);
+  ASSERT_EQ(ch.sent.size(), 2u);
+  EXPECT_EQ(ch.names[0], "pivot_trim");
+  EXPECT_NEAR(ch.sent[0].yaw_rad, 0.1, 1e-12);
+  EXPECT_NEAR(ch.sent[1].yaw_rad, 0.1, 1e-12);
+  EXPECT_TRUE(e.tell_navigator);
+  // The trim pivot fails: no forward, nothing to tell.
+  ScriptedChannel failing;
+  failing.script = {{rt::EventKind::kTimeout, 0, 0.0}};
+  ActionExecutor ex2(kTol, 0.4);
+  const ExecutedAction f = ex2.execute(decide(Action::kForward, 0.1), failing);
+  EXPECT_EQ(failing.sent.size(), 1u);
+  EXPECT_FALSE(f.tell_navigator);
+  EXPECT_EQ(f.timeouts, 1);
+}
+
+TEST(ActionExecutor, OnlyAnObstacleOrTheBumperIsABlock) {
+  struct Case {
+    MotionOutcome outcome;
+    bool blocked;
+  };
+  const Case cases[] = {
+      {{rt::EventKind::kBlocked, rt::fault::kObstacle, 0.1}, true},
+      {{rt::EventKind::kFault, rt::fault::kBumper, 0.2}, true},
+      {{rt::EventKind::kBlocked, rt::fault::kScanStale, 0.1}, false},
+      {{rt::EventKind::kBlocked, rt::fault::kScanInvalid, 0.0}, false},
+      {{rt::EventKind::kBlocked, rt::fault::kNoScan, 0.0}, false},
+      {{rt::EventKind::kTimeout, 0, 0.3}, false},
+      {{rt::EventKind::kCancelled, rt::fault::kOperatorStop, 0.1}, false},
+      {{rt::EventKind::kFault, rt::fault::kOdometryInvalid, 0.1}, false},
+  };
+  for (const Case& c : cases) {
+    ScriptedChannel ch;
+    ch.script = {c.outcome};
+    ActionExecutor ex(kTol, 0.4);
+    const ExecutedAction e = ex.execute(decide(Action::kForward), ch);
+    EXPECT_EQ(e.blocked, c.blocked) << rt::event_kind_name(c.outcome.kind) << " flags " << c.outcome.flags;
+    EXPECT_TRUE(e.tell_navigator);  // the robot may have moved: the prediction hears how far
+    EXPECT_DOUBLE_EQ(e.odometry_m, c.outcome.travelled_m);
+  }
+}
+
+TEST(ActionExecutor, ATurnMovesTheKeeperAQuarterTurnUnlessItFails) {
+  ScriptedChannel ch;
+  ActionExecutor ex(kTol, 0.4);
+  EXPECT_TRUE(ex.execute(decide(Action::kTurnLeft), ch).tell_navigator);
+  EXPECT_NEAR(ex.keeper_yaw_rad(), kPi / 2, 1e-12);
+  ch.script = {{rt::EventKind::kTimeout, 0, 0.0}};
+  const ExecutedAction e = ex.execute(decide(Action::kTurnLeft), ch);
+  EXPECT_FALSE(e.tell_navigator);  // the belief keeps its heading
+  EXPECT_NEAR(ex.keeper_yaw_rad(), kPi / 2, 1e-12);  // and the keeper its cardinal
+  EXPECT_TRUE(ex.execute(decide(Action::kTurnRight), ch).tell_navigator);
+  EXPECT_NEAR(ex.keeper_yaw_rad(), 0.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace cmn
