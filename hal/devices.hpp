@@ -14,6 +14,11 @@
 // clock and treats an old sample as no sample (the control loop forbids forward motion on a stale
 // scan, rt/obstacle_stop.hpp). A device whose reader sees nothing for its timeout reports kStale;
 // a protocol or I/O error reports kFailed.
+//
+// Latest-value reads (Base::rt_read, Lidar::rt_latest_scan) never write a partial value into
+// `out`: they copy a complete sample or leave `out` exactly as it was and return false, so a
+// caller may keep the previous sample and let its stamp say how old it is. Implementations hand
+// samples between threads through hal/latest_slot.hpp, which guarantees this.
 
 #include <stdexcept>
 #include <string>
@@ -44,15 +49,18 @@ class Base : public Device {
   // Control thread: never blocks, allocates or throws. A twist stands until the next one; drivers
   // that need a keep-alive resend it themselves. Legal only while running; ignored otherwise.
   virtual void rt_send_twist(const Twist& t) noexcept = 0;
-  // Control thread: copies the latest odometry and safety flags; false before the first sample.
+  // Control thread: copies the latest odometry and safety flags. False before the first sample,
+  // or when no complete copy could be made right now; `out` is then untouched.
   virtual bool rt_read(BaseState& out) noexcept = 0;
 };
 
 // A 2D LiDAR.
 class Lidar : public Device {
  public:
-  // Any thread (the control loop and the worker both read it): copies the latest complete scan;
-  // false before the first one. Never blocks, allocates or throws.
+  // Any thread (the control loop and the worker both read it): copies the latest complete scan.
+  // False before the first one, or when no complete copy could be made right now (a write kept
+  // overlapping): `out` is then exactly as it was, never a mix of two scans. Never blocks,
+  // allocates or throws.
   virtual bool rt_latest_scan(ScanSample& out) noexcept = 0;
 };
 

@@ -18,6 +18,21 @@ if(CMN_BUILD_TESTS)
   add_dependencies(cmn_tests cmn-map cmn-sim cmnctl cmnd)
   gtest_discover_tests(cmn_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+  # The HAL's tests alone (and the slot re-export), without the daemon and the tools: what the
+  # sanitizer builds need to check hal/ quickly (cmake --build build/tsan --target cmn_hal_tests).
+  # Not part of `all` and not registered with ctest: cmn_tests runs the same tests.
+  file(GLOB CMN_HAL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hal/*.cpp)
+  add_executable(cmn_hal_tests EXCLUDE_FROM_ALL ${CMN_HAL_TEST_SOURCES}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/rt/latest_slot_test.cpp
+                 ${CMAKE_CURRENT_SOURCE_DIR}/hal/support/counting_new.cpp)
+  target_link_libraries(cmn_hal_tests PRIVATE cmn_hal cmn_map_io GTest::gtest GTest::gmock
+                        GTest::gtest_main cmn_warnings)
+  target_compile_definitions(cmn_hal_tests PRIVATE ${CMN_TEST_DEFS})
+
+  # The HAL's interface headers build against cmn_hal_iface alone (what rt/ links).
+  add_library(cmn_hal_iface_check OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/hal/iface/iface_only.cpp)
+  target_link_libraries(cmn_hal_iface_check PRIVATE cmn_hal_iface cmn_warnings)
+
   file(GLOB CMN_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
   if(CMN_BENCH_SOURCES)
     add_executable(cmn_bench ${CMN_BENCH_SOURCES})

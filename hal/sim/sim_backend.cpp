@@ -156,12 +156,16 @@ void SimRobot::step(TimeNs dt_ns) {
   }
 }
 
-Twist SimRobot::current_twist() const noexcept {
+// The latest posted twist of this base session. A read that finds the slot contended keeps the
+// copy from before.
+Twist SimRobot::current_twist() noexcept {
+  (void)twist_slot_.read(posted_, posted_version_);
   if (!base_enabled_.load(std::memory_order_acquire)) return {};
-  PostedTwist posted;
-  if (!twist_slot_.try_read(posted)) return {};
-  if (posted.session != base_session_.load(std::memory_order_acquire)) return {};
-  return posted.twist;
+  if (posted_version_ == decltype(twist_slot_)::kNoVersion ||
+      posted_.session != base_session_.load(std::memory_order_acquire)) {
+    return {};
+  }
+  return posted_.twist;
 }
 
 void SimRobot::publish_base(bool collided) {
@@ -210,10 +214,14 @@ void SimRobot::set_true_pose(const Pose2& pose) {
   publish_true_pose();
 }
 
+// Retries a contended read a bounded number of times (the pose is 32 bytes, so contention is
+// rare); {} if it never got a copy.
 TruePose SimRobot::true_pose() const noexcept {
   TruePose p;
-  if (!pose_slot_.try_read(p)) return {};
-  return p;
+  for (int attempt = 0; attempt < 32; ++attempt) {
+    if (pose_slot_.read_latest(p) != SlotRead::kContended) return p;
+  }
+  return {};
 }
 
 const WorldSim& SimRobot::world() const {
@@ -237,6 +245,14 @@ void SimRobot::test_inject_safety(const SafetyFlags& flags) noexcept {
   injected_bumper_.store(flags.bumper, std::memory_order_relaxed);
   injected_cliff_.store(flags.cliff, std::memory_order_relaxed);
   injected_wheel_drop_.store(flags.wheel_drop, std::memory_order_relaxed);
+}
+
+void SimRobot::test_publish_scan(const ScanSample& scan) {
+  if (params_.mode != SimMode::kLockstep) {
+    throw HalError("sim: test_publish_scan() is for lockstep mode; the physics thread writes scans");
+  }
+  scan_slot_.write(scan);
+  last_scan_ns_.store(scan.stamp_ns, std::memory_order_release);
 }
 
 void SimRobot::acquire_stream() {
@@ -403,7 +419,13 @@ void SimBase::rt_send_twist(const Twist& t) noexcept {
   robot_.rt_post_twist(t);
 }
 
-bool SimBase::rt_read(BaseState& out) noexcept { return robot_.base_slot_.try_read(out); }
+bool SimBase::rt_read(BaseState& out) noexcept {
+  return robot_.base_slot_.read_latest(out) == SlotRead::kNew;
+}
+
+std::uint64_t SimBase::contended_reads() const noexcept {
+  return robot_.base_slot_.contended_reads();
+}
 
 std::uint64_t SimBase::ignored_twists() const noexcept {
   return ignored_twists_.load(std::memory_order_relaxed);
@@ -447,6 +469,12 @@ DeviceState SimLidar::state() const noexcept {
 
 std::string SimLidar::name() const { return "sim lidar"; }
 
-bool SimLidar::rt_latest_scan(ScanSample& out) noexcept { return robot_.scan_slot_.try_read(out); }
+bool SimLidar::rt_latest_scan(ScanSample& out) noexcept {
+  return robot_.scan_slot_.read_latest(out) == SlotRead::kNew;
+}
+
+std::uint64_t SimLidar::contended_reads() const noexcept {
+  return robot_.scan_slot_.contended_reads();
+}
 
 }  // namespace cmn::hal::sim

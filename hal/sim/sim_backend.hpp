@@ -21,8 +21,9 @@
 //
 // Threads: construction, the views' lifecycle, set_true_pose, advance and the test hooks come
 // from one owner thread; rt_send_twist from one control thread; rt_read / rt_latest_scan,
-// state(), now_ns(), true_pose() and the counters from any thread. The rt calls only touch
-// atomics and seqlock slots: they never allocate, lock, block or throw.
+// state(), now_ns(), true_pose() and the counters from any thread. The rt calls
+// only touch atomics and latest-value slots (hal/latest_slot.hpp): they never allocate, lock,
+// block or throw, and a read that cannot get a complete value leaves `out` as it was.
 
 #include <atomic>
 #include <condition_variable>
@@ -36,7 +37,7 @@
 #include "estimators/pose.hpp"
 #include "estimators/scan.hpp"
 #include "hal/devices.hpp"
-#include "hal/sim/seqlock_slot.hpp"
+#include "hal/latest_slot.hpp"
 #include "hal/sim/wheel_odometry.hpp"
 #include "hal/sim/world_sim.hpp"
 #include "hal/types.hpp"
@@ -107,6 +108,10 @@ class SimRobot {
   void test_pause_physics(bool paused) noexcept;
   void test_inject_fault() noexcept;
   void test_inject_safety(const SafetyFlags& flags) noexcept;
+  // Lockstep mode only (throws HalError otherwise), from the one thread that steps the robot
+  // meanwhile (it is then the scan slot's only writer): publishes `scan` as the latest scan, as
+  // the physics would. For tests that need a scan pattern the ray caster cannot make.
+  void test_publish_scan(const ScanSample& scan);
 
  private:
   friend class SimBase;
@@ -133,7 +138,7 @@ class SimRobot {
   // Physics (the physics thread, or the owner in lockstep).
   void step_to(TimeNs target_ns);
   void step(TimeNs dt_ns);
-  Twist current_twist() const noexcept;
+  Twist current_twist() noexcept;
   void publish_base(bool collided);
   void publish_scan();
   void publish_true_pose();
@@ -155,6 +160,8 @@ class SimRobot {
   Scan scan_;
   ScanSample scan_sample_;
   TimeNs next_scan_ns_ = 0;
+  PostedTwist posted_;                  // the latest twist read from twist_slot_ ...
+  std::uint64_t posted_version_ = 0;    // ... and its version (kNoVersion: none yet)
 
   // Shared.
   std::atomic<TimeNs> sim_time_ns_{0};  // the end of the last step taken
@@ -165,10 +172,10 @@ class SimRobot {
   std::atomic<std::uint64_t> base_session_{0};
   std::atomic<bool> injected_bumper_{false}, injected_cliff_{false}, injected_wheel_drop_{false};
   std::atomic<TimeNs> last_base_ns_{0}, last_scan_ns_{0};
-  SeqlockSlot<PostedTwist> twist_slot_;  // writer: the control thread
-  SeqlockSlot<BaseState> base_slot_;     // writer: physics
-  SeqlockSlot<TruePose> pose_slot_;      // writer: physics (or the owner while it is stopped)
-  SeqlockSlot<ScanSample> scan_slot_;    // writer: physics
+  LatestSlot<PostedTwist> twist_slot_;     // writer: the control thread
+  LatestSlot<BaseState> base_slot_;        // writer: physics
+  LatestSlot<TruePose> pose_slot_;         // writer: physics (or the owner while it is stopped)
+  LatestSlot<ScanSample> scan_slot_;       // writer: physics (or test_publish_scan's thread)
 
   // The physics thread and its wake-up (the mutex only guards the sleep; no rt call takes it).
   int stream_users_ = 0;  // owner thread
@@ -194,6 +201,7 @@ class SimBase final : public Base {
   void rt_send_twist(const Twist& t) noexcept override;  // one control thread
   bool rt_read(BaseState& out) noexcept override;
   std::uint64_t ignored_twists() const noexcept;  // sent while not running
+  std::uint64_t contended_reads() const noexcept;  // rt_read calls that found no stable copy
 
  private:
   SimRobot& robot_;
@@ -214,6 +222,7 @@ class SimLidar final : public Lidar {
   DeviceState state() const noexcept override;
   std::string name() const override;
   bool rt_latest_scan(ScanSample& out) noexcept override;
+  std::uint64_t contended_reads() const noexcept;  // rt_latest_scan calls that found no stable copy
 
  private:
   SimRobot& robot_;

@@ -2,8 +2,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -314,6 +316,62 @@ TEST(SimBackendLockstep, BadParamsThrowNamingTheKey) {
       EXPECT_THAT(e.what(), HasSubstr(c.key));
     }
   }
+}
+
+// A contended read must never hand the control loop a torn scan: a writer hammers scans whose
+// every beam equals the scan's number, and each read either fails leaving `out` exactly as it
+// was, or yields one whole scan. (The control loop keeps using `out` after a failed read.)
+TEST(SimBackendLidar, AContendedReadNeverWritesATornScanIntoOut) {
+#if defined(__SANITIZE_THREAD__)
+  constexpr int kReads = 2'000;  // every word access is instrumented
+#else
+  constexpr int kReads = 50'000;
+#endif
+  LockstepRig rig;  // lockstep: no physics thread, the writer below is the only scan writer
+  const auto consistent = [](const ScanSample& s) {
+    const auto n = static_cast<float>(s.stamp_ns);
+    if (s.beams != kMaxScanBeams) return false;
+    for (std::size_t i = 0; i < kMaxScanBeams; ++i) {
+      if (s.ranges_m[i] != n || s.angles_rad[i] != n) return false;
+    }
+    return true;
+  };
+  auto first = std::make_unique<ScanSample>();
+  first->stamp_ns = 1;
+  first->beams = kMaxScanBeams;
+  first->ranges_m.fill(1.0f);
+  first->angles_rad.fill(1.0f);
+  rig.robot.test_publish_scan(*first);
+
+  std::atomic<bool> stop{false};
+  std::thread writer([&] {
+    auto s = std::make_unique<ScanSample>();
+    s->beams = kMaxScanBeams;
+    for (TimeNs n = 2; !stop.load(std::memory_order_relaxed); ++n) {
+      s->stamp_ns = n % (1 << 24);  // floats hold every integer below 2^24 exactly
+      s->ranges_m.fill(static_cast<float>(s->stamp_ns));
+      s->angles_rad.fill(static_cast<float>(s->stamp_ns));
+      rig.robot.test_publish_scan(*s);
+    }
+  });
+  auto out = std::make_unique<ScanSample>();
+  auto before = std::make_unique<ScanSample>();
+  ASSERT_TRUE(rig.lidar.rt_latest_scan(*out));
+  int torn_got = 0, torn_failed = 0, failed = 0;
+  for (int k = 0; k < kReads; ++k) {
+    *before = *out;
+    if (rig.lidar.rt_latest_scan(*out)) {
+      torn_got += consistent(*out) ? 0 : 1;
+    } else {
+      ++failed;
+      torn_failed += std::memcmp(before.get(), out.get(), sizeof(ScanSample)) == 0 ? 0 : 1;
+    }
+  }
+  stop.store(true, std::memory_order_relaxed);
+  writer.join();
+  EXPECT_EQ(torn_got, 0) << "a read that succeeded returned a torn scan";
+  EXPECT_EQ(torn_failed, 0) << "of " << failed << " failed reads, these left a torn scan in out";
+  RecordProperty("failed_reads", failed);
 }
 
 // --- threaded: generous timeouts on the outcome, never on how fast it came.
