@@ -342,6 +342,9 @@ TEST(SimBackendLidar, AContendedReadNeverWritesATornScanIntoOut) {
   first->ranges_m.fill(1.0f);
   first->angles_rad.fill(1.0f);
   rig.robot.test_publish_scan(*first);
+  auto out = std::make_unique<ScanSample>();
+  auto before = std::make_unique<ScanSample>();
+  ASSERT_TRUE(rig.lidar.rt_latest_scan(*out));  // before the writer starts: never contended
 
   std::atomic<bool> stop{false};
   std::thread writer([&] {
@@ -354,9 +357,6 @@ TEST(SimBackendLidar, AContendedReadNeverWritesATornScanIntoOut) {
       rig.robot.test_publish_scan(*s);
     }
   });
-  auto out = std::make_unique<ScanSample>();
-  auto before = std::make_unique<ScanSample>();
-  ASSERT_TRUE(rig.lidar.rt_latest_scan(*out));
   int torn_got = 0, torn_failed = 0, failed = 0;
   for (int k = 0; k < kReads; ++k) {
     *before = *out;
@@ -371,6 +371,7 @@ TEST(SimBackendLidar, AContendedReadNeverWritesATornScanIntoOut) {
   writer.join();
   EXPECT_EQ(torn_got, 0) << "a read that succeeded returned a torn scan";
   EXPECT_EQ(torn_failed, 0) << "of " << failed << " failed reads, these left a torn scan in out";
+  EXPECT_EQ(rig.lidar.contended_reads(), static_cast<std::uint64_t>(failed));
   RecordProperty("failed_reads", failed);
 }
 
