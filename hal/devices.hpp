@@ -20,6 +20,7 @@
 // caller may keep the previous sample and let its stamp say how old it is. Implementations hand
 // samples between threads through hal/latest_slot.hpp, which guarantees this.
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -44,14 +45,30 @@ class Device {
 };
 
 // A differential-drive base.
+//
+// Deadman: a twist stands until the next one, but never longer than twist_timeout_s() after it
+// was sent; then the base stops (applies zero) until the next twist. This holds whatever happens
+// to the sender: a watchdog abort, a crash or a SIGKILL of the control thread or of the process.
+// A base implements it with its firmware's command timeout where it has one (set to this value
+// at start()), else with a driver-side deadman (hal/deadman.hpp) on the thread that writes to the
+// device, so a dead control thread cannot keep the wheels turning. A driver that needs a
+// keep-alive resends the standing twist only while it is younger than the timeout. The timeout is
+// a parameter of the base (twist_timeout_s, default 0.1 s = 10 periods at 100 Hz, within
+// [0.02, 0.5] s: hal/deadman.hpp); the daemon checks it spans at least two control periods. The
+// deadman does not latch: the next twist drives again.
 class Base : public Device {
  public:
-  // Control thread: never blocks, allocates or throws. A twist stands until the next one; drivers
-  // that need a keep-alive resend it themselves. Legal only while running; ignored otherwise.
+  // Control thread: never blocks, allocates or throws. Legal only while running; ignored
+  // otherwise. The twist stands as the deadman above allows.
   virtual void rt_send_twist(const Twist& t) noexcept = 0;
   // Control thread: copies the latest odometry and safety flags. False before the first sample,
   // or when no complete copy could be made right now; `out` is then untouched.
   virtual bool rt_read(BaseState& out) noexcept = 0;
+  // Any thread: the deadman's timeout in seconds (fixed once the base is constructed).
+  virtual double twist_timeout_s() const noexcept = 0;
+  // Any thread: how many times the deadman stopped the base (a non-zero twist outlived the
+  // timeout) since construction; for status and logs.
+  virtual std::uint64_t deadman_trips() const noexcept = 0;
 };
 
 // A 2D LiDAR.

@@ -38,6 +38,7 @@ const SimRobotParams& validated(const SimRobotParams& p) {
           p.base_timeout_s, "must be finite and > 0");
   require(std::isfinite(p.lidar_timeout_s) && p.lidar_timeout_s > 0.0, "lidar_timeout_s",
           p.lidar_timeout_s, "must be finite and > 0");
+  require_twist_timeout_s(p.twist_timeout_s, "SimRobot: twist_timeout_s");
   require(p.world.lidar.beams <= static_cast<int>(kMaxScanBeams), "world.lidar.beams",
           p.world.lidar.beams, "must be <= kMaxScanBeams (2048) to fit a ScanSample");
   return p;
@@ -89,7 +90,8 @@ SimRobot::SimRobot(const WorldMap& world, const SimRobotParams& params, std::uin
       lidar_period_ns_(period_ns(params.lidar_rate_hz)),
       anchor_ns_(monotonic_ns()),
       world_(world, params.world, seed),
-      odometry_(params.odometry, world_.physics_rng()()) {
+      odometry_(params.odometry, world_.physics_rng()()),
+      deadman_(params_.twist_timeout_s, "SimRobot: twist_timeout_s") {
   next_scan_ns_ = lidar_period_ns_;
   publish_true_pose();
 }
@@ -142,30 +144,38 @@ void SimRobot::step(TimeNs dt_ns) {
   }
   if (odometry_reset_requested_.exchange(false, std::memory_order_acq_rel)) odometry_.reset();
   const double dt_s = static_cast<double>(dt_ns) * 1e-9;
-  const Twist twist = current_twist();
-  const MoveResult moved = world_.drive(twist.linear_mps, twist.angular_radps, dt_s);
-  odometry_.integrate(moved, dt_s);
   const TimeNs now = sim_time_ns_.load(std::memory_order_relaxed) + dt_ns;
+  const AppliedTwist applied = current_twist(now);
+  const MoveResult moved =
+      world_.drive(applied.twist.linear_mps, applied.twist.angular_radps, dt_s);
+  odometry_.integrate(moved, dt_s);
   sim_time_ns_.store(now, std::memory_order_release);
   steps_.fetch_add(1, std::memory_order_relaxed);
   publish_base(moved.collided);
   publish_true_pose();
+  applied_slot_.write(applied);
   if (now >= next_scan_ns_) {
     publish_scan();
     while (next_scan_ns_ <= now) next_scan_ns_ += lidar_period_ns_;  // missed deadlines skipped
   }
 }
 
-// The latest posted twist of this base session. A read that finds the slot contended keeps the
-// copy from before.
-Twist SimRobot::current_twist() noexcept {
+// The twist for the step ending at step_end_ns: the latest posted one of this base session,
+// through the deadman. A read that finds the slot contended keeps the copy from before, whose
+// stamp still decides whether it stands.
+AppliedTwist SimRobot::current_twist(TimeNs step_end_ns) noexcept {
   (void)twist_slot_.read(posted_, posted_version_);
-  if (!base_enabled_.load(std::memory_order_acquire)) return {};
+  AppliedTwist a;
+  a.stamp_ns = step_end_ns;
+  if (!base_enabled_.load(std::memory_order_acquire)) return a;
   if (posted_version_ == decltype(twist_slot_)::kNoVersion ||
       posted_.session != base_session_.load(std::memory_order_acquire)) {
-    return {};
+    return a;
   }
-  return posted_.twist;
+  a.sent_ns = posted_.sent_ns;
+  a.twist = deadman_.rt_filter(posted_.twist, posted_.sent_ns, step_end_ns);
+  a.lapsed = deadman_.lapsed(posted_.sent_ns, step_end_ns);
+  return a;
 }
 
 void SimRobot::publish_base(bool collided) {
@@ -224,6 +234,14 @@ TruePose SimRobot::true_pose() const noexcept {
   return {};
 }
 
+AppliedTwist SimRobot::applied_twist() const noexcept {
+  AppliedTwist a;
+  for (int attempt = 0; attempt < 32; ++attempt) {
+    if (applied_slot_.read_latest(a) != SlotRead::kContended) return a;
+  }
+  return {};
+}
+
 const WorldSim& SimRobot::world() const {
   if (thread_running()) throw HalError("sim: world() while the physics thread runs");
   return world_;
@@ -234,6 +252,9 @@ std::uint64_t SimRobot::scans() const noexcept { return scans_.load(std::memory_
 std::uint64_t SimRobot::overruns() const noexcept {
   return overruns_.load(std::memory_order_relaxed);
 }
+std::uint64_t SimRobot::deadman_trips() const noexcept { return deadman_.trips(); }
+TimeNs SimRobot::last_deadman_trip_ns() const noexcept { return deadman_.last_trip_ns(); }
+double SimRobot::twist_timeout_s() const noexcept { return deadman_.timeout_s(); }
 
 void SimRobot::test_pause_physics(bool paused) noexcept {
   paused_.store(paused, std::memory_order_release);
@@ -283,7 +304,7 @@ void SimRobot::request_odometry_reset() {
 }
 
 void SimRobot::rt_post_twist(const Twist& t) noexcept {
-  twist_slot_.write({t, base_session_.load(std::memory_order_acquire)});
+  twist_slot_.write({t, base_session_.load(std::memory_order_acquire), now_ns()});
 }
 TimeNs SimRobot::rt_last_base_ns() const noexcept {
   return last_base_ns_.load(std::memory_order_acquire);
@@ -423,6 +444,8 @@ bool SimBase::rt_read(BaseState& out) noexcept {
   return robot_.base_slot_.read_latest(out) == SlotRead::kNew;
 }
 
+double SimBase::twist_timeout_s() const noexcept { return robot_.twist_timeout_s(); }
+std::uint64_t SimBase::deadman_trips() const noexcept { return robot_.deadman_trips(); }
 std::uint64_t SimBase::contended_reads() const noexcept {
   return robot_.base_slot_.contended_reads();
 }

@@ -19,9 +19,14 @@
 // Each physics step is stamped with the sim time it ends at; a scan is taken at the end of the
 // first step at or past each LiDAR deadline (every 1 / lidar_rate_hz of sim time from the start).
 //
+// The deadman (hal/devices.hpp, hal/deadman.hpp): each twist is stamped on the sim clock when it
+// is sent; a physics step drives with it only if it is at most twist_timeout_s old at the step's
+// end, else with zero (counted in deadman_trips()). So the robot never moves under a twist older
+// than the timeout, in both modes, whatever happened to the control thread.
+//
 // Threads: construction, the views' lifecycle, set_true_pose, advance and the test hooks come
 // from one owner thread; rt_send_twist from one control thread; rt_read / rt_latest_scan,
-// state(), now_ns(), true_pose() and the counters from any thread. The rt calls
+// state(), now_ns(), true_pose(), applied_twist() and the counters from any thread. The rt calls
 // only touch atomics and latest-value slots (hal/latest_slot.hpp): they never allocate, lock,
 // block or throw, and a read that cannot get a complete value leaves `out` as it was.
 
@@ -36,6 +41,7 @@
 #include "estimators/map_io/world_map.hpp"
 #include "estimators/pose.hpp"
 #include "estimators/scan.hpp"
+#include "hal/deadman.hpp"
 #include "hal/devices.hpp"
 #include "hal/latest_slot.hpp"
 #include "hal/sim/wheel_odometry.hpp"
@@ -56,6 +62,8 @@ struct SimRobotParams {
   // > 0, sim seconds: a started view whose newest sample is older than this reports kStale.
   double base_timeout_s = 0.1;
   double lidar_timeout_s = 0.5;
+  // [0.02, 0.5] sim seconds (hal/deadman.hpp): a twist older than this drives with zero.
+  double twist_timeout_s = kDefaultTwistTimeoutS;
 };
 
 // The robot's true pose in the world with the sim time it holds at (for tests and status).
@@ -64,6 +72,14 @@ struct TruePose {
   double x_m = 0.0;
   double y_m = 0.0;
   double yaw_rad = 0.0;
+};
+
+// The twist the physics drove with in its latest step, and why.
+struct AppliedTwist {
+  TimeNs stamp_ns = 0;   // the end of the step (0: no step yet)
+  Twist twist;           // what the wheels were commanded
+  TimeNs sent_ns = 0;    // when the twist it obeyed (or found lapsed) was sent; 0: none this session
+  bool lapsed = false;   // that twist was older than twist_timeout_s: `twist` is the deadman's zero
 };
 
 class SimRobot {
@@ -92,11 +108,19 @@ class SimRobot {
   // Owner thread, while the physics thread is not running: the world, e.g. for fits().
   const WorldSim& world() const;
 
+  // Any thread: the latest step's twist (published after every step).
+  AppliedTwist applied_twist() const noexcept;
+
   // Counters (any thread). steps(): physics steps taken; scans(): scans published;
-  // overruns(): deadlines the physics thread missed and skipped.
+  // overruns(): deadlines the physics thread missed and skipped; deadman_trips(): non-zero
+  // twists that lapsed (hal::Deadman), last_deadman_trip_ns() the end of the step that found the
+  // latest one lapsed (0: never).
   std::uint64_t steps() const noexcept;
   std::uint64_t scans() const noexcept;
   std::uint64_t overruns() const noexcept;
+  std::uint64_t deadman_trips() const noexcept;
+  TimeNs last_deadman_trip_ns() const noexcept;
+  double twist_timeout_s() const noexcept;
   bool failed() const noexcept;
   const char* fault() const noexcept;  // why it failed, "" if it has not
 
@@ -117,11 +141,12 @@ class SimRobot {
   friend class SimBase;
   friend class SimLidar;
 
-  // What the control thread posts: the twist and the base session it belongs to, so a twist
-  // from before a stop() is never obeyed after the next start().
+  // What the control thread posts: the twist, the base session it belongs to (so a twist from
+  // before a stop() is never obeyed after the next start()) and when it was sent (the deadman).
   struct PostedTwist {
     Twist twist;
     std::uint64_t session = 0;
+    TimeNs sent_ns = 0;
   };
 
   // For the views (owner thread): the physics thread runs while any view is started.
@@ -138,7 +163,7 @@ class SimRobot {
   // Physics (the physics thread, or the owner in lockstep).
   void step_to(TimeNs target_ns);
   void step(TimeNs dt_ns);
-  Twist current_twist() noexcept;
+  AppliedTwist current_twist(TimeNs step_end_ns) noexcept;
   void publish_base(bool collided);
   void publish_scan();
   void publish_true_pose();
@@ -162,6 +187,7 @@ class SimRobot {
   TimeNs next_scan_ns_ = 0;
   PostedTwist posted_;                  // the latest twist read from twist_slot_ ...
   std::uint64_t posted_version_ = 0;    // ... and its version (kNoVersion: none yet)
+  Deadman deadman_;                     // rt_filter from physics; its counters from any thread
 
   // Shared.
   std::atomic<TimeNs> sim_time_ns_{0};  // the end of the last step taken
@@ -176,6 +202,7 @@ class SimRobot {
   LatestSlot<BaseState> base_slot_;        // writer: physics
   LatestSlot<TruePose> pose_slot_;         // writer: physics (or the owner while it is stopped)
   LatestSlot<ScanSample> scan_slot_;       // writer: physics (or test_publish_scan's thread)
+  LatestSlot<AppliedTwist> applied_slot_;  // writer: physics
 
   // The physics thread and its wake-up (the mutex only guards the sleep; no rt call takes it).
   int stream_users_ = 0;  // owner thread
@@ -200,6 +227,8 @@ class SimBase final : public Base {
   std::string name() const override;
   void rt_send_twist(const Twist& t) noexcept override;  // one control thread
   bool rt_read(BaseState& out) noexcept override;
+  double twist_timeout_s() const noexcept override;
+  std::uint64_t deadman_trips() const noexcept override;
   std::uint64_t ignored_twists() const noexcept;  // sent while not running
   std::uint64_t contended_reads() const noexcept;  // rt_read calls that found no stable copy
 

@@ -106,8 +106,13 @@ TEST(MockBase, UnicyclePlantIntegratesTheStandingTwist) {
   UnicyclePlant plant(Pose2(0.0, -1.0, 0.0));
   MockBase base("mock base", MockBase::unicycle(plant), clock.fn());
   open_and_start(base);
-  base.rt_send_twist({0.5, 0.5});  // a circle of radius 1 about the origin
-  clock.advance_s(2.0 * kPi);      // half way round
+  // A circle of radius 1 about the origin, half way round; resent at 100 Hz as a control loop
+  // would (a twist stands for the deadman's 0.1 s only).
+  const auto half_turn_ns = static_cast<TimeNs>(std::llround(2.0 * kPi * 1e9));
+  for (TimeNs t = 0; t < half_turn_ns; t += 10 * kMs) {
+    base.rt_send_twist({0.5, 0.5});
+    clock.set_ns(std::min(t + 10 * kMs, half_turn_ns));
+  }
   BaseState out;
   ASSERT_TRUE(base.rt_read(out));
   EXPECT_NEAR(out.odom.x_m, 0.0, 1e-9);
@@ -142,17 +147,65 @@ TEST(MockBase, StopMakesTheStandingTwistZero) {
   MockBase base("mock base", MockBase::unicycle(plant), clock.fn());
   open_and_start(base);
   base.rt_send_twist({1.0, 0.0});
-  clock.advance_s(1.0);
+  clock.advance_s(0.08);  // within the deadman's 0.1 s
   BaseState out;
   ASSERT_TRUE(base.rt_read(out));
   base.stop();
   base.start();
   ASSERT_TRUE(base.rt_read(out));  // the restart integrates nothing under the old twist ...
   const double x = out.odom.x_m;
-  clock.advance_s(1.0);
+  clock.advance_s(0.05);
   ASSERT_TRUE(base.rt_read(out));  // ... and nothing after it
-  EXPECT_NEAR(x, 1.0, 1e-9);
+  EXPECT_NEAR(x, 0.08, 1e-9);
+  EXPECT_EQ(base.deadman_trips(), 0u) << "a stop is not a deadman trip";
   EXPECT_EQ(out.odom.x_m, x);
+}
+
+// The deadman: a twist stands for the base's timeout (0.1 s by default), then the plant stops
+// as if the firmware had; the next twist drives again.
+TEST(MockBase, AStandingTwistLapsesAfterTheTimeout) {
+  ManualClock clock;
+  UnicyclePlant plant;
+  MockBase base("mock base", MockBase::unicycle(plant), clock.fn());
+  EXPECT_EQ(base.twist_timeout_s(), kDefaultTwistTimeoutS);
+  open_and_start(base);
+  BaseState out;
+  ASSERT_TRUE(base.rt_read(out));
+  base.rt_send_twist({1.0, 0.0});
+  clock.advance_s(0.05);
+  ASSERT_TRUE(base.rt_read(out));
+  EXPECT_NEAR(out.odom.x_m, 0.05, 1e-9) << "within the timeout the twist stands";
+  clock.advance_s(1.0);  // the control thread died
+  ASSERT_TRUE(base.rt_read(out));
+  EXPECT_NEAR(out.odom.x_m, 0.1, 1e-9) << "driven for exactly the timeout";
+  EXPECT_EQ(out.odom.linear_mps, 0.0);
+  EXPECT_EQ(base.deadman_trips(), 1u);
+  ASSERT_TRUE(base.rt_read(out));
+  EXPECT_EQ(base.deadman_trips(), 1u) << "one lapse, one trip";
+  base.rt_send_twist({1.0, 0.0});  // it came back
+  clock.advance_s(0.05);
+  ASSERT_TRUE(base.rt_read(out));
+  EXPECT_NEAR(out.odom.x_m, 0.15, 1e-9);
+  EXPECT_EQ(base.deadman_trips(), 1u);
+}
+
+TEST(MockBase, TheTwistTimeoutIsAParameterWithinItsRange) {
+  ManualClock clock;
+  UnicyclePlant plant;
+  MockBase base("mock base", MockBase::unicycle(plant), clock.fn(), 16, 0.3);
+  EXPECT_DOUBLE_EQ(base.twist_timeout_s(), 0.3);
+  open_and_start(base);
+  base.rt_send_twist({1.0, 0.0});
+  clock.advance_s(1.0);
+  BaseState out;
+  ASSERT_TRUE(base.rt_read(out));
+  EXPECT_NEAR(out.odom.x_m, 0.3, 1e-9);
+  try {
+    MockBase bad("mock base", MockBase::unicycle(plant), clock.fn(), 16, 2.0);
+    ADD_FAILURE() << "a 2 s timeout was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("mock base: twist_timeout_s"));
+  }
 }
 
 TEST(MockBase, LifecycleIsEnforcedWithClearMessages) {

@@ -301,6 +301,8 @@ TEST(SimBackendLockstep, BadParamsThrowNamingTheKey) {
       {"time_scale", [](SimRobotParams& p) { p.time_scale = 0.0; }},
       {"base_timeout_s", [](SimRobotParams& p) { p.base_timeout_s = -1.0; }},
       {"lidar_timeout_s", [](SimRobotParams& p) { p.lidar_timeout_s = 0.0; }},
+      {"twist_timeout_s", [](SimRobotParams& p) { p.twist_timeout_s = 1.0; }},
+      {"twist_timeout_s", [](SimRobotParams& p) { p.twist_timeout_s = 0.0; }},
       {"world.lidar.beams", [](SimRobotParams& p) { p.world.lidar.beams = 4096; }},
       {"physics.wheel_lag_s", [](SimRobotParams& p) { p.world.physics.wheel_lag_s = -1.0; }},
       {"odometry.distance_scale_sigma",
@@ -316,6 +318,72 @@ TEST(SimBackendLockstep, BadParamsThrowNamingTheKey) {
       EXPECT_THAT(e.what(), HasSubstr(c.key));
     }
   }
+}
+
+// --- the deadman (hal/devices.hpp: the base stops when no twist arrives within its timeout).
+
+// 100 Hz twists for 1 s of sim time, then the control thread dies: the twist lapses after the
+// timeout on the sim clock and the robot comes to rest. Deterministic in lockstep.
+TEST(SimBackendDeadman, LockstepTheBaseStopsWhenTwistsStopComing) {
+  LockstepRig rig;  // 200 Hz physics, the default 0.1 s twist timeout
+  BaseState state;
+  for (int k = 0; k < 100; ++k) {  // the last twist is sent at 0.99 s
+    rig.base.rt_send_twist({0.5, 0.0});
+    rig.robot.advance(0.01);
+  }
+  ASSERT_TRUE(rig.base.rt_read(state));
+  EXPECT_NEAR(state.odom.linear_mps, 0.5, 0.05) << "twists at 100 Hz never lapse";
+  EXPECT_EQ(rig.base.deadman_trips(), 0u);
+  EXPECT_EQ(rig.base.twist_timeout_s(), kDefaultTwistTimeoutS);
+  const double x_at_last_twist = rig.robot.true_pose().x_m;
+  rig.robot.advance(0.09);  // 1.09 s: the last twist is 0.1 s old and still stands
+  ASSERT_TRUE(rig.base.rt_read(state));
+  EXPECT_NEAR(state.odom.linear_mps, 0.5, 0.05);
+  AppliedTwist applied = rig.robot.applied_twist();
+  EXPECT_EQ(applied.stamp_ns, 1090 * kMs);
+  EXPECT_EQ(applied.twist, (Twist{0.5, 0.0}));
+  EXPECT_EQ(applied.sent_ns, 990 * kMs);
+  EXPECT_FALSE(applied.lapsed);
+  rig.robot.advance(0.005);  // the step ending at 1.095 s finds it 0.105 s old: zero
+  applied = rig.robot.applied_twist();
+  EXPECT_EQ(applied.twist, Twist{});
+  EXPECT_TRUE(applied.lapsed);
+  EXPECT_EQ(rig.base.deadman_trips(), 1u);
+  EXPECT_EQ(rig.robot.last_deadman_trip_ns(), 1095 * kMs);
+  rig.robot.advance(0.5);  // past five wheel time constants
+  EXPECT_EQ(rig.base.deadman_trips(), 1u) << "one lapse, one trip";
+  ASSERT_TRUE(rig.base.rt_read(state));
+  EXPECT_NEAR(state.odom.linear_mps, 0.0, 0.01);
+  const double x_rest = rig.robot.true_pose().x_m;
+  rig.robot.advance(1.0);
+  // At rest: the wheels' first-order lag leaves only a vanishing creep.
+  EXPECT_NEAR(rig.robot.true_pose().x_m, x_rest, 1e-3) << "at rest";
+  // Under the twist for 0.1 s, then coasting down the wheel lag (0.05 s): ~0.075 m at 0.5 m/s.
+  EXPECT_NEAR(x_rest - x_at_last_twist, 0.075, 0.02);
+
+  rig.base.rt_send_twist({0.5, 0.0});  // not latched: the next twist drives again
+  rig.robot.advance(0.05);
+  EXPECT_EQ(rig.robot.applied_twist().twist, (Twist{0.5, 0.0}));
+  EXPECT_GT(rig.robot.true_pose().x_m, x_rest);
+}
+
+// A stop, a zero twist that lapses, or a twist of the last session is no deadman trip.
+TEST(SimBackendDeadman, OnlyALapsedMovingTwistIsATrip) {
+  SimRobotParams p = lockstep();
+  p.twist_timeout_s = 0.05;
+  LockstepRig rig(p);
+  rig.base.rt_send_twist({0.0, 0.0});
+  rig.robot.advance(1.0);
+  rig.base.rt_send_twist({0.3, 0.0});
+  rig.base.stop();
+  rig.robot.advance(1.0);
+  rig.base.start();
+  rig.robot.advance(1.0);
+  EXPECT_EQ(rig.base.deadman_trips(), 0u);
+  rig.base.rt_send_twist({0.0, 0.4});  // a pure turn lapses: a trip
+  rig.robot.advance(0.1);
+  EXPECT_EQ(rig.base.deadman_trips(), 1u);
+  EXPECT_DOUBLE_EQ(rig.base.twist_timeout_s(), 0.05);
 }
 
 // A contended read must never hand the control loop a torn scan: a writer hammers scans whose
@@ -475,6 +543,49 @@ TEST(SimBackendThreaded, RestartsAfterStopAndRefusesLockstepCalls) {
     lidar.stop();
   }
   EXPECT_NO_THROW(robot.set_true_pose(Pose2(2.0, 1.5, 0.0)));
+}
+
+// A thread sends twists at 100 Hz to a running SimRobot, then stops (a dead control thread):
+// the robot comes to rest within the timeout's distance. Asserts sim-clock outcomes only.
+TEST(SimBackendDeadman, ThreadedTheBaseStopsWhenTheControlThreadDies) {
+  SimRobotParams p;
+  p.mode = SimMode::kThreaded;
+  p.base_timeout_s = 1.0;
+  SimRobot robot(room(), p, 7);
+  robot.set_true_pose(Pose2(1.0, 1.5, 0.0));
+  SimBase base(robot);
+  base.open();
+  base.start();
+  double x_at_last_twist = 0.0;
+  std::thread control([&] {  // 0.3 s of sim time at 100 Hz (time_scale 1: sim = CLOCK_MONOTONIC)
+    const TimeNs until = robot.now_ns() + 300 * kMs;
+    while (robot.now_ns() < until) {
+      base.rt_send_twist({0.5, 0.0});
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    base.rt_send_twist({0.5, 0.0});
+    x_at_last_twist = robot.true_pose().x_m;  // as of the latest step, at most one step ago
+  });
+  control.join();
+  const TimeNs died_ns = robot.now_ns();
+  // Generous: 1 s of sim time is ten timeouts and twenty wheel time constants.
+  ASSERT_TRUE(eventually([&] { return robot.now_ns() > died_ns + 1000 * kMs; }));
+  const TruePose rest = robot.true_pose();
+  ASSERT_TRUE(eventually([&] { return robot.true_pose().stamp_ns > rest.stamp_ns + 100 * kMs; }));
+  EXPECT_NEAR(robot.true_pose().x_m, rest.x_m, 1e-3) << "at rest";
+  BaseState state;
+  ASSERT_TRUE(base.rt_read(state));
+  EXPECT_NEAR(state.odom.linear_mps, 0.0, 0.01);
+  const AppliedTwist applied = robot.applied_twist();
+  EXPECT_EQ(applied.twist, Twist{}) << "the commanded speed is zero";
+  EXPECT_TRUE(applied.lapsed);
+  EXPECT_GE(base.deadman_trips(), 1u);
+  // The latest trip is of the last twist, found lapsed after the timeout on the sim clock.
+  EXPECT_GT(robot.last_deadman_trip_ns(), applied.sent_ns + 100 * kMs);
+  // At most the timeout plus two steps under the twist, then the wheel lag's coast (0.025 m);
+  // a late physics thread skips time, it does not drive it.
+  EXPECT_LT(rest.x_m - x_at_last_twist, 0.5 * (0.1 + 0.01) + 0.025 + 0.02);
+  base.close();
 }
 
 TEST(SimBackendThreaded, RtCallsDoNotAllocate) {
