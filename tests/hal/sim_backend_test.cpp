@@ -488,7 +488,8 @@ TEST(SimBackendThreaded, DeliversSamplesAndObeysTwists) {
   EXPECT_GT(state.odom.x_m, 0.5);
   EXPECT_GT(robot->true_pose().x_m, 1.4);
   ASSERT_TRUE(eventually([&] { return robot->scans() >= 3; }));
-  ASSERT_TRUE(lidar.rt_latest_scan(*scan));
+  // A read that overlaps the physics writing a scan fails (and leaves `out` alone): retry.
+  ASSERT_TRUE(eventually([&] { return lidar.rt_latest_scan(*scan); }));
   EXPECT_EQ(scan->beams, 360u);
   EXPECT_GT(scan->stamp_ns, 0);
   EXPECT_LE(scan->stamp_ns, robot->now_ns());
@@ -574,7 +575,7 @@ TEST(SimBackendDeadman, ThreadedTheBaseStopsWhenTheControlThreadDies) {
   ASSERT_TRUE(eventually([&] { return robot.true_pose().stamp_ns > rest.stamp_ns + 100 * kMs; }));
   EXPECT_NEAR(robot.true_pose().x_m, rest.x_m, 1e-3) << "at rest";
   BaseState state;
-  ASSERT_TRUE(base.rt_read(state));
+  ASSERT_TRUE(eventually([&] { return base.rt_read(state); }));  // retried if contended
   EXPECT_NEAR(state.odom.linear_mps, 0.0, 0.01);
   const AppliedTwist applied = robot.applied_twist();
   EXPECT_EQ(applied.twist, Twist{}) << "the commanded speed is zero";
