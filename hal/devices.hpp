@@ -54,8 +54,9 @@ class Device {
 // device, so a dead control thread cannot keep the wheels turning. A driver that needs a
 // keep-alive resends the standing twist only while it is younger than the timeout. The timeout is
 // a parameter of the base (twist_timeout_s, default 0.1 s = 10 periods at 100 Hz, within
-// [0.02, 0.5] s: hal/deadman.hpp); the daemon checks it spans at least two control periods. The
-// deadman does not latch: the next twist drives again.
+// [0.02, 0.5] s: hal/deadman.hpp); whoever configures it must keep it at least two control
+// periods, or a single late period stops the robot. The deadman does not latch: the next twist
+// drives again.
 class Base : public Device {
  public:
   // Control thread: never blocks, allocates or throws. Legal only while running; ignored
