@@ -117,6 +117,7 @@ int run_daemon(const Options& o) {
   hal::sim::SimRobotParams sim_params;
   sim_params.world = cfg.hal.sim.params;
   sim_params.time_scale = cfg.hal.sim.time_scale;
+  sim_params.twist_timeout_s = cfg.hal.twist_timeout_s;
   hal::sim::SimRobot robot(world, sim_params, cfg.hal.sim.seed);
   if (cfg.hal.sim.start) {
     robot.set_true_pose(*cfg.hal.sim.start);
@@ -157,6 +158,12 @@ int run_daemon(const Options& o) {
                            std::uint64_t version = 0;
                            (void)control.read_stats(stats, version);
                            return loop_timing(stats);
+                         },
+                         [&] {
+                           return nlohmann::json{{"deadman_trips", base.deadman_trips()},
+                                                 {"twist_timeout_s", base.twist_timeout_s()},
+                                                 {"base_contended_reads", base.contended_reads()},
+                                                 {"lidar_contended_reads", lidar.contended_reads()}};
                          },
                          [&] { return worker_truth ? worker_truth() : nlohmann::json(); }});
   if (!cfg.hal.sim.registration.empty()) {

@@ -14,6 +14,7 @@
 
 #include "daemon/navigator.hpp"
 #include "estimators/pose.hpp"
+#include "hal/deadman.hpp"
 #include "hal/sim/world_sim.hpp"
 
 namespace cmn {
@@ -34,6 +35,8 @@ struct SimHalConfig {
 
 struct HalConfig {
   HalKind kind = HalKind::kSim;
+  // The base's deadman (hal/devices.hpp): it stops when no twist arrives for this long.
+  double twist_timeout_s = hal::kDefaultTwistTimeoutS;
   SimHalConfig sim;
 };
 

@@ -213,6 +213,9 @@ class Loader {
       fail("control.min_linear_mps", "is above control.max_linear_mps");
     if (c.control.min_angular_radps > c.control.max_angular_radps)
       fail("control.min_angular_radps", "is above control.max_angular_radps");
+    if (c.hal.twist_timeout_s < 2.0 / c.control.rate_hz)
+      fail("hal.twist_timeout_s", "must span at least two control periods (2 / control.rate_hz = " +
+                                      std::to_string(2.0 / c.control.rate_hz) + " s)");
     const LidarParams& lidar = c.hal.sim.params.lidar;
     if (!(lidar.range_min_m < lidar.range_max_m))
       fail("hal.sim.lidar.range_min_m", "must be below hal.sim.lidar.range_max_m");

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "daemon/config/overloaded.hpp"
+#include "hal/deadman.hpp"
 #include "hal/types.hpp"
 
 namespace cmn {
@@ -26,6 +27,9 @@ const KeySpec kSchema[] = {
     // hal
     {"hal.kind", [](C& c) -> auto& { return c.hal.kind; }, "", {},
      "which HAL drives the robot; only sim is available in this build"},
+    {"hal.twist_timeout_s", [](C& c) -> auto& { return c.hal.twist_timeout_s; }, "s",
+     closed(hal::kMinTwistTimeoutS, hal::kMaxTwistTimeoutS),
+     "deadman: the base stops when no twist arrives for this long (at least two control periods)"},
     {"hal.sim.world", [](C& c) -> auto& { return c.hal.sim.world; }, "", {},
      "ground-truth world, ROS map_server YAML, relative to this file; required with hal.kind sim"},
     {"hal.sim.time_scale", [](C& c) -> auto& { return c.hal.sim.time_scale; }, "", open_closed(0, 100),

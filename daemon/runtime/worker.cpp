@@ -389,6 +389,7 @@ nlohmann::json Worker::metrics() {
                     {"wake_latency_p99_us", s.loop.wake_latency_p99_us},
                     {"wake_latency_p999_us", s.loop.wake_latency_p999_us},
                     {"wake_latency_max_us", s.loop.wake_latency_max_us}}}};
+  if (ctx_.device_metrics) j["devices"] = ctx_.device_metrics();
   if (ctx_.truth)
     if (nlohmann::json t = ctx_.truth(); !t.is_null()) j["sim_truth"] = std::move(t);
   return j;

@@ -55,6 +55,8 @@ struct WorkerContext {
   // Filled into each snapshot by the status thread: device health and the control loop's timing.
   std::function<std::map<std::string, std::string>()> devices;
   std::function<status::LoopTiming()> loop_timing;
+  // Optional: device counters for metrics (deadman trips, contended reads), as a JSON object.
+  std::function<nlohmann::json()> device_metrics;
   // Optional, simulator only: the robot's true pose and cell, reported under "sim_truth" in
   // metrics (tests and the demo check arrival against it). Never read by the navigation.
   std::function<nlohmann::json()> truth;

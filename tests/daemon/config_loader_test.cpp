@@ -147,6 +147,14 @@ TEST_F(ConfigLoader, OutOfRangeNamesFileKeyAndRange) {
               HasSubstr("safety.min_covered_fraction: 0 is out of range [0.1, 1]"));
   EXPECT_THAT(error_of(minimal("safety:\n  min_valid_returns: 0\n")),
               HasSubstr("safety.min_valid_returns: 0 is out of range [1, 2048]"));
+  // The deadman must outlast two control periods, and stay within what a robot can live with.
+  const auto with_timeout = [](const std::string& t) {
+    return "hal:\n  kind: sim\n  twist_timeout_s: " + t + "\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n";
+  };
+  EXPECT_THAT(error_of(with_timeout("2")), HasSubstr("hal.twist_timeout_s: 2 is out of range [0.02, 0.5] s"));
+  EXPECT_THAT(error_of(with_timeout("0.03") + "control:\n  rate_hz: 50\n"),
+              HasSubstr("hal.twist_timeout_s: must span at least two control periods"));
+  EXPECT_EQ(error_of(with_timeout("0.03")), "");  // at 100 Hz, 30 ms spans three periods
   // The area test is the navigator's wall-ahead, no longer a safety key.
   EXPECT_THAT(error_of(minimal("safety:\n  obstacle_fraction: 0.25\n")), HasSubstr("safety.obstacle_fraction"));
   EXPECT_THAT(error_of(minimal("supervisor:\n  rate_hz: 1\n")),

@@ -148,6 +148,8 @@ class GlitchyBase final : public hal::Base {
   hal::DeviceState state() const noexcept override { return inner_.state(); }
   std::string name() const override { return "glitchy " + inner_.name(); }
   void rt_send_twist(const hal::Twist& t) noexcept override { inner_.rt_send_twist(t); }
+  double twist_timeout_s() const noexcept override { return inner_.twist_timeout_s(); }
+  std::uint64_t deadman_trips() const noexcept override { return inner_.deadman_trips(); }
   bool rt_read(hal::BaseState& out) noexcept override {
     ++reads_;
     if (reads_ >= fail_from_ && reads_ < fail_to_) {
