@@ -1,6 +1,7 @@
 # The README's demo (tools/run-demo): configs/sim.yaml's robot and maps, ten times faster than real
-# time, from a fixed start with an unknown heading, and a status socket any local user of this
-# account may drive (no group). Every key, its unit, default and range: docs/config.md.
+# time, from a fixed start with an unknown heading, and a status socket only this account (and
+# root) may drive: no group, so it runs as any user. Every key, its unit, default and range:
+# docs/config.md.
 
 hal:
   kind: sim
@@ -16,5 +17,7 @@ map:
   cell_size_hint_m: 0.4
 
 status:
-  socket: /tmp/cmnd-demo.sock   # tools/run-demo passes its own with --socket
-  group: root   # a group every machine has; the daemon's own user may always send motion commands
+  # Relative to this file: build/demo/ of the checkout (tools/run-demo creates it), not the
+  # world-writable /tmp. tools/run-demo passes the same path with --socket.
+  socket: ../build/demo/cmnd.sock
+  group: ""   # owner-only: root and the daemon's own user may send motion commands

@@ -218,16 +218,19 @@ class Loader {
       fail("hal.sim.lidar.range_min_m", "must be below hal.sim.lidar.range_max_m");
     if (c.map.cell_size_hint_m && (given("navigation.step_m") || given("navigation.assumed_cell_m")))
       fail("map.cell_size_hint_m", "sets navigation.step_m and navigation.assumed_cell_m: give one or the others");
-    check_socket_path(c.status.socket);
-    if (c.status.group.empty()) fail("status.group", "is empty (expected a group name)");
   }
 
-  void check_socket_path(const std::string& socket) const {
-    if (socket.empty() || socket.front() != '/') fail("status.socket", "'" + socket + "' is not an absolute path");
+  // A relative socket path is relative to the config file's folder, like every other path; the
+  // result is absolute, since cmnd's working directory means nothing to a client.
+  std::string socket_path(const std::string& given) const {
+    if (given.empty()) fail("status.socket", "is empty (expected a socket path)");
+    const std::string socket =
+        given.front() == '/' ? given : std::filesystem::absolute(folder_ / given).lexically_normal().string();
     constexpr std::size_t kMax = sizeof(sockaddr_un{}.sun_path) - 1;
     if (socket.size() > kMax)
       fail("status.socket", "is " + std::to_string(socket.size()) + " bytes long; a Unix socket path holds at most " +
                                 std::to_string(kMax));
+    return socket;
   }
 
   // The derived values: one robot radius for the navigator and the simulator, and the local grid
@@ -239,6 +242,7 @@ class Loader {
     NavigatorParams& nav = c.navigation;
     nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;
     if (c.map.cell_size_hint_m) nav = scaled_to_cell(nav, *c.map.cell_size_hint_m);
+    c.status.socket = socket_path(c.status.socket);
   }
 
   std::string file_;

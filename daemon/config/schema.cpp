@@ -166,9 +166,11 @@ const KeySpec kSchema[] = {
      "steps", closed(0, 100000), "iterations a blocked cell stays blocked for the planner"},
     // status socket and supervisor
     {"status.socket", [](C& c) -> auto& { return c.status.socket; }, "", {},
-     "Unix socket of the status server (cmnd --socket overrides it)"},
+     "Unix socket of the status server; a relative path is relative to this file's folder (cmnd --socket "
+     "overrides it)"},
     {"status.group", [](C& c) -> auto& { return c.status.group; }, "", {},
-     "peers outside this group may not send motion commands"},
+     "only root, cmnd's own user and this group may send motion commands; empty (or a group this machine "
+     "lacks, with a warning): only root and cmnd's user"},
     {"supervisor.rate_hz", [](C& c) -> auto& { return c.supervisor.rate_hz; }, "Hz", closed(2, 10),
      "watchdog checks per second (faster when WatchdogSec asks for it)"},
 };

@@ -212,9 +212,20 @@ TEST_F(ConfigLoader, CombinationsThatCannotWork) {
   EXPECT_THAT(error_of("hal:\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n  cell_size_hint_m: 0.4\n"
                        "navigation:\n  step_m: 0.3\n"),
               HasSubstr("map.cell_size_hint_m: sets navigation.step_m"));
-  EXPECT_THAT(error_of(minimal("status:\n  socket: cmnd.sock\n")), HasSubstr("status.socket: 'cmnd.sock' is not an absolute path"));
+  EXPECT_THAT(error_of(minimal("status:\n  socket: \"\"\n")), HasSubstr("status.socket: is empty"));
   EXPECT_THAT(error_of(minimal("status:\n  socket: /" + std::string(200, 's') + "\n")),
               HasSubstr("status.socket: is 201 bytes long; a Unix socket path holds at most 107"));
+}
+
+// Owner-only motion (root and cmnd's own user): what a developer's checkout and the demo use.
+TEST_F(ConfigLoader, AnEmptyStatusGroupMeansOwnerOnlyMotion) {
+  EXPECT_EQ(error_of(minimal("status:\n  group: \"\"\n")), "");
+  EXPECT_EQ(load_text(minimal("status:\n  group: \"\"\n")).status.group, "");
+}
+
+TEST_F(ConfigLoader, ARelativeStatusSocketIsRelativeToTheConfigsFolder) {
+  EXPECT_EQ(load_text(minimal("status:\n  socket: run/../cmnd.sock\n")).status.socket,
+            fs::absolute(dir_ / "cmnd.sock").string());
 }
 
 TEST_F(ConfigLoader, UnreadableFileAndBadYaml) {
@@ -270,6 +281,16 @@ TEST(ConfigSim, BundledSimConfigLoads) {
   EXPECT_EQ(c.navigation.step_m, *c.map.cell_size_hint_m);
   EXPECT_EQ(c.status.socket, "/run/cmnd/cmnd.sock");
   EXPECT_EQ(c.status.group, "cmn");
+}
+
+// The demo runs as any user: no group to chown the socket to, and no socket in world-writable /tmp.
+TEST(ConfigSim, BundledDemoConfigNeedsNoGroupAndKeepsItsSocketOutOfTmp) {
+  const fs::path file = fs::path(CMN_SOURCE_DIR) / "configs" / "demo.yaml";
+  const DaemonConfig c = load_config(file);
+  EXPECT_EQ(c.status.group, "");
+  EXPECT_TRUE(fs::path(c.status.socket).is_absolute()) << c.status.socket;
+  EXPECT_FALSE(c.status.socket.starts_with("/tmp/")) << c.status.socket;
+  EXPECT_EQ(fs::path(c.status.socket), (fs::path(CMN_SOURCE_DIR) / "build" / "demo" / "cmnd.sock").lexically_normal());
 }
 
 }  // namespace
