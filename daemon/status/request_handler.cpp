@@ -1,6 +1,5 @@
 #include "daemon/status/request_handler.hpp"
 
-#include <filesystem>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -42,23 +41,8 @@ bool optional_bool(const json& request, const char* name) {
   return it->get<bool>();
 }
 
-const json* optional_string(const json& request, const char* name) {
-  const auto it = request.find(name);
-  if (it == request.end()) return nullptr;
-  if (!it->is_string()) throw BadRequest(std::string("field \"") + name + "\" must be a string");
-  return &*it;
-}
-
 bool is_motion(const std::string& cmd) {
   return cmd == "goal" || cmd == "pause" || cmd == "resume" || cmd == "stop" || cmd == "relocalize";
-}
-
-json snapshot_to_file(const StatusSnapshot& s, const std::string& path) {
-  // cmnd's working directory means nothing to the client; only an absolute path is unambiguous.
-  if (!std::filesystem::path(path).is_absolute())
-    throw BadRequest("snapshot path must be absolute, got \"" + path + "\"");
-  write_snapshot_png(path, s);
-  return {{"ok", true}, {"path", path}};
 }
 
 json snapshot_inline(const StatusSnapshot& s) {
@@ -67,11 +51,43 @@ json snapshot_inline(const StatusSnapshot& s) {
 }
 
 json parse(std::string_view line) {
+  // The depth check runs as the parser opens each object or array, so a deep request is refused
+  // before it is built.
+  const json::parser_callback_t shallow = [](int depth, json::parse_event_t event, json&) {
+    if ((event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) &&
+        depth >= RequestHandler::kMaxDepth)
+      throw BadRequest("request nested deeper than " + std::to_string(RequestHandler::kMaxDepth) + " levels");
+    return true;
+  };
   try {
-    return json::parse(line);
+    return json::parse(line, shallow);
   } catch (const json::parse_error& e) {
     throw BadRequest("malformed JSON at byte " + std::to_string(e.byte));
   }
+}
+
+bool scalar_id(const json& id) {
+  if (id.is_string()) return id.get_ref<const std::string&>().size() <= RequestHandler::kMaxIdBytes;
+  return id.is_number() || id.is_boolean() || id.is_null();
+}
+
+// The id to echo, checked before the request is carried out.
+std::optional<json> echoed_id(const json& request) {
+  const auto it = request.find("id");
+  if (it == request.end()) return std::nullopt;
+  if (!scalar_id(*it))
+    throw BadRequest("field \"id\" must be a string of up to " + std::to_string(RequestHandler::kMaxIdBytes) +
+                     " bytes, a number, true, false or null");
+  return *it;
+}
+
+json snapshot_reply(StatusBackend& backend, const json& request, const RequestContext& context) {
+  if (request.contains("path"))
+    throw BadRequest("snapshot takes no \"path\": cmnd writes no file a client names; the PNG comes inline "
+                     "as base64 (cmnctl snapshot OUT.png writes it where you are)");
+  if (context.admit_snapshot)
+    if (std::optional<std::string> refused = context.admit_snapshot()) throw BadRequest(*refused);
+  return snapshot_inline(backend.snapshot());
 }
 
 }  // namespace
@@ -82,11 +98,11 @@ json RequestHandler::too_long_reply(std::size_t max_bytes) {
   return error_reply("request line over " + std::to_string(max_bytes) + " bytes, discarded");
 }
 
-json RequestHandler::dispatch(const json& request, bool motion_allowed) {
+json RequestHandler::dispatch(const json& request, const RequestContext& context) {
   const auto cmd_it = request.find("cmd");
   if (cmd_it == request.end() || !cmd_it->is_string()) throw BadRequest("missing string field \"cmd\"");
   const std::string& cmd = cmd_it->get_ref<const std::string&>();
-  if (is_motion(cmd) && !motion_allowed)
+  if (is_motion(cmd) && !context.motion_allowed)
     throw BadRequest("permission denied: \"" + cmd + "\" needs root or the daemon's group");
 
   if (cmd == "status") {
@@ -104,30 +120,27 @@ json RequestHandler::dispatch(const json& request, bool motion_allowed) {
   if (cmd == "stop") return command_reply(backend_.stop());
   if (cmd == "relocalize") return command_reply(backend_.relocalize());
   if (cmd == "metrics") return {{"ok", true}, {"metrics", backend_.metrics()}};
-  if (cmd == "snapshot") {
-    const json* path = optional_string(request, "path");
-    const StatusSnapshot s = backend_.snapshot();
-    return path ? snapshot_to_file(s, path->get<std::string>()) : snapshot_inline(s);
-  }
+  if (cmd == "snapshot") return snapshot_reply(backend_, request, context);
   throw BadRequest("unknown command \"" + cmd + "\" (known: " + kKnownCommands + ")");
 }
 
-json RequestHandler::handle(std::string_view line, bool motion_allowed) {
-  json request;
+json RequestHandler::handle(std::string_view line, const RequestContext& context) {
+  std::optional<json> id;
   json reply;
   try {
-    request = parse(line);
+    const json request = parse(line);
     if (!request.is_object()) throw BadRequest("a request must be a JSON object");
-    reply = dispatch(request, motion_allowed);
+    id = echoed_id(request);
+    reply = dispatch(request, context);
   } catch (const BadRequest& e) {
     reply = error_reply(e.what());
   } catch (const std::exception& e) {
-    // The renderer's and the backend's own failures (no map yet, unwritable path, ...).
+    // The renderer's and the backend's own failures (no map yet, ...).
     reply = error_reply(e.what());
   } catch (...) {
     reply = error_reply("internal error");
   }
-  if (request.is_object() && request.contains("id")) reply["id"] = request["id"];
+  if (id) reply["id"] = std::move(*id);
   return reply;
 }
 

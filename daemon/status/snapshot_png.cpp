@@ -9,7 +9,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/render.hpp"
 
 namespace cmn::status {
@@ -207,10 +206,6 @@ std::vector<std::uint8_t> encode_snapshot_png(const StatusSnapshot& s) {
   std::vector<std::uint8_t> bytes;
   if (!cv::imencode(".png", render_snapshot(s), bytes)) throw std::runtime_error("snapshot: PNG encoding failed");
   return bytes;
-}
-
-void write_snapshot_png(const std::filesystem::path& path, const StatusSnapshot& s) {
-  write_png(path, render_snapshot(s));
 }
 
 }  // namespace cmn::status

@@ -4,13 +4,13 @@
 // panels labelled E N W S, or one panel for a known heading), a title line (mode, estimate,
 // confidence, iteration) and a legend line. Small maps are scaled up to at least 8 px per cell.
 //
-// Drawn on the status thread from a copied snapshot; pure apart from write_snapshot_png.
+// Drawn on the status thread from a copied snapshot; pure. The daemon writes no snapshot file:
+// the PNG bytes go to the client, which writes them where it wants (docs/DESIGN.md §6.4).
 //
 // What could be shared later: tools/cmn-sim/render.cpp draws the same heat map and heading arrow
 // for its trial strips; both could move to estimators/map_io/ next to render_preview.
 
 #include <cstdint>
-#include <filesystem>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -32,8 +32,5 @@ int snapshot_cell_px(const CoarseMap& map);
 cv::Mat render_snapshot(const StatusSnapshot& s);
 // The same as PNG bytes.
 std::vector<std::uint8_t> encode_snapshot_png(const StatusSnapshot& s);
-// Writes the PNG atomically. Throws std::invalid_argument as render_snapshot, MapIoError when the
-// file cannot be written (or does not end in .png).
-void write_snapshot_png(const std::filesystem::path& path, const StatusSnapshot& s);
 
 }  // namespace cmn::status
