@@ -7,12 +7,15 @@
 
 #include <array>
 #include <cerrno>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <limits>
 #include <list>
 #include <stdexcept>
 #include <vector>
 
-#include "daemon/status/line_reader.hpp"
+#include "daemon/status/client_connection.hpp"
 #include "daemon/status/peer_credentials.hpp"
 #include "daemon/status/request_handler.hpp"
 
@@ -20,14 +23,37 @@ namespace cmn::status {
 
 namespace {
 
-constexpr std::size_t kReadChunkBytes = 64 * 1024;
-constexpr int kMaxReadsPerWake = 4;  // then the other clients get their turn
+using Clock = ClientConnection::Clock;
 
-std::optional<gid_t> resolve_group(const std::string& name) {
-  if (name.empty()) return std::nullopt;
-  const std::optional<gid_t> gid = lookup_group(name);
-  if (!gid) throw StatusSocketError("status socket: no such group \"" + name + "\"");
-  return gid;
+// Small enough that one client's chunk of tiny pipelined lines stays a small vector.
+constexpr std::size_t kReadChunkBytes = 16 * 1024;
+
+void warn(const StatusServerParams& p, const std::string& line) {
+  if (p.on_warning) p.on_warning(line);
+  else std::fprintf(stderr, "cmnd: warning: %s\n", line.c_str());
+}
+
+std::string missing_group_warning(const std::string& name) {
+  return "status socket: no group \"" + name + "\" on this machine, so only root and this user (uid " +
+         std::to_string(::geteuid()) + ") may send motion commands; to let a group drive the robot: groupadd " +
+         name + " (installing the cmn package does it) and restart, or set status.group: \"\" for owner-only";
+}
+
+// Owner-only (nullopt) for an empty name, and, with a warning, for a name this machine lacks.
+std::optional<gid_t> resolve_group(const StatusServerParams& p) {
+  if (p.group.empty()) return std::nullopt;
+  if (const std::optional<gid_t> gid = lookup_group(p.group)) return gid;
+  warn(p, missing_group_warning(p.group));
+  return std::nullopt;
+}
+
+const StatusServerParams& validated(const StatusServerParams& p) {
+  if (!(std::isfinite(p.idle_timeout_s) && p.idle_timeout_s > 0.0))
+    throw std::invalid_argument("status server: idle_timeout_s must be a number > 0");
+  if (p.max_requests_per_wake == 0) throw std::invalid_argument("status server: max_requests_per_wake must be >= 1");
+  (void)TokenBucket(p.snapshots_per_client, Clock::now());  // throws for a bad cap
+  (void)TokenBucket(p.snapshots_total, Clock::now());
+  return p;
 }
 
 ListenParams with_group(ListenParams p, std::optional<gid_t> group) {
@@ -43,159 +69,188 @@ std::string reply_line(const nlohmann::json& reply) {
 // Best effort on a socket we are about to close.
 void send_now(int fd, const std::string& line) { (void)::send(fd, line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT); }
 
-struct Client {
-  Client(int f, std::size_t max_line, bool motion) : fd(f), reader(max_line), motion_allowed(motion) {}
-  int fd;
-  LineReader reader;
-  bool motion_allowed;
-  std::string out;          // unsent reply bytes from out_offset on
-  std::size_t out_offset = 0;
-  bool read_closed = false;  // the peer sent EOF: flush, then close
-  bool dead = false;         // close at the end of this wake-up
-
-  std::size_t unsent() const { return out.size() - out_offset; }
-};
+std::string rate_text(const RateCap& cap, const char* whose) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "at most %.3g per second %s (%.0f at once); try again shortly", cap.rate_hz, whose,
+                cap.burst);
+  return buf;
+}
 
 }  // namespace
 
 // Everything the status thread owns; built and destroyed on that thread.
 struct StatusServer::Loop {
-  explicit Loop(StatusServer& s) : server(s), handler(s.backend_), policy(s.group_, ::geteuid()) {}
-  ~Loop() {
-    for (Client& c : clients) ::close(c.fd);
-  }
+  explicit Loop(StatusServer& s)
+      : server(s),
+        params(s.params_),
+        handler(s.backend_),
+        policy(s.group_, ::geteuid()),
+        snapshots_total(s.params_.snapshots_total, Clock::now()) {}
 
   StatusServer& server;
+  const StatusServerParams& params;
   RequestHandler handler;
   MotionPolicy policy;
-  std::list<Client> clients;  // stable addresses while pollfds refer to them by position
+  TokenBucket snapshots_total;
+  std::list<ClientConnection> clients;  // stable addresses; pollfds[2 + i] is the i-th
   std::vector<pollfd> pollfds;
-  std::vector<ReadLine> lines;
   std::array<char, kReadChunkBytes> chunk{};
+
+  void count(std::atomic<std::uint64_t>& counter) { counter.fetch_add(1, std::memory_order_relaxed); }
 
   void build_pollfds() {
     pollfds.clear();
     pollfds.push_back({server.wake_fd_, POLLIN, 0});
     pollfds.push_back({server.socket_.fd(), POLLIN, 0});
-    for (const Client& c : clients) {
-      short events = c.read_closed ? 0 : POLLIN;
-      if (c.unsent() > 0) events = static_cast<short>(events | POLLOUT);
-      pollfds.push_back({c.fd, events, 0});
-    }
+    for (const ClientConnection& c : clients) pollfds.push_back({c.fd(), c.poll_events(), 0});
   }
 
-  void accept_all() {
+  // 0 while a client has requests waiting for its next turn; else until the first idle deadline.
+  int poll_timeout_ms(Clock::time_point now) const {
+    if (clients.empty()) return -1;
+    const auto timeout = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(params.idle_timeout_s));
+    Clock::time_point first = Clock::time_point::max();
+    for (const ClientConnection& c : clients) {
+      if (c.has_request()) return 0;
+      first = std::min(first, c.last_progress() + timeout);
+    }
+    if (first <= now) return 0;
+    const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(first - now).count() + 1;
+    return static_cast<int>(std::min<long long>(ms, std::numeric_limits<int>::max()));
+  }
+
+  void accept_all(Clock::time_point now) {
     while (true) {
       const int fd = ::accept4(server.socket_.fd(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
       if (fd < 0) return;  // EAGAIN, or a connection that vanished: nothing to do either way
-      if (clients.size() >= server.params_.max_clients) {
-        server.counters_.refused_full.fetch_add(1, std::memory_order_relaxed);
-        send_now(fd, reply_line(error_reply("too many clients (" + std::to_string(server.params_.max_clients) +
+      if (clients.size() >= params.max_clients) {
+        count(server.counters_.refused_full);
+        send_now(fd, reply_line(error_reply("too many clients (" + std::to_string(params.max_clients) +
                                             " connected); try again later")));
         ::close(fd);
         continue;
       }
       const std::optional<PeerCredentials> peer = peer_credentials(fd);
-      clients.emplace_back(fd, server.params_.max_request_bytes, peer && policy.allows(*peer));
-      server.counters_.accepted.fetch_add(1, std::memory_order_relaxed);
+      clients.emplace_back(fd, params.max_request_bytes, peer && policy.allows(*peer),
+                           TokenBucket(params.snapshots_per_client, now), now);
+      count(server.counters_.accepted);
     }
   }
 
-  void flush(Client& c) {
-    while (c.unsent() > 0) {
-      const ssize_t n = ::send(c.fd, c.out.data() + c.out_offset, c.unsent(), MSG_NOSIGNAL | MSG_DONTWAIT);
-      if (n < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK) return;
-        if (errno == EINTR) continue;
-        c.dead = true;
-        return;
-      }
-      c.out_offset += static_cast<std::size_t>(n);
-    }
-    c.out.clear();
-    c.out_offset = 0;
+  std::size_t total_unsent() const {
+    std::size_t total = 0;
+    for (const ClientConnection& c : clients) total += c.unsent_bytes();
+    return total;
   }
 
-  void queue_reply(Client& c, const nlohmann::json& reply) {
-    server.counters_.requests.fetch_add(1, std::memory_order_relaxed);
-    if (c.dead) return;
-    if (c.unsent() > server.params_.max_output_bytes) {
-      c.dead = true;
-      server.counters_.dropped_slow.fetch_add(1, std::memory_order_relaxed);
+  ClientConnection* biggest_consumer() {
+    ClientConnection* biggest = nullptr;
+    for (ClientConnection& c : clients)
+      if (c.unsent_bytes() > 0 && (biggest == nullptr || c.unsent_bytes() > biggest->unsent_bytes())) biggest = &c;
+    return biggest;
+  }
+
+  // Drops the clients with the most unread replies until `bytes` more fit under the global cap.
+  // With nothing waiting anywhere, one reply alone always goes out.
+  void make_room(ClientConnection& for_client, std::size_t bytes) {
+    while (total_unsent() + bytes > params.max_total_output_bytes) {
+      ClientConnection* biggest = biggest_consumer();
+      if (biggest == nullptr) return;
+      biggest->drop();
+      count(server.counters_.dropped_output_cap);
+      if (biggest == &for_client) return;
+    }
+  }
+
+  void queue_reply(ClientConnection& c, const nlohmann::json& reply, Clock::time_point now) {
+    count(server.counters_.requests);
+    if (c.dropped()) return;
+    if (c.unsent_bytes() > params.max_output_bytes) {
+      c.drop();
+      count(server.counters_.dropped_slow);
       return;
     }
-    if (c.out_offset > 0 && c.out_offset == c.out.size()) c.out.clear(), c.out_offset = 0;
-    c.out += reply_line(reply);
-    flush(c);
+    const std::string line = reply_line(reply);
+    make_room(c, line.size());
+    c.send(line, now);  // nothing when make_room dropped c
   }
 
-  void answer_lines(Client& c) {
-    for (const ReadLine& line : lines) {
-      if (c.dead) break;  // a dropped client's remaining requests are not carried out
-      if (line.too_long) {
-        queue_reply(c, RequestHandler::too_long_reply(server.params_.max_request_bytes));
-      } else if (line.text.find_first_not_of(" \t") != std::string::npos) {
-        queue_reply(c, handler.handle(line.text, c.motion_allowed));
-      }  // blank lines are ignored: no request, no reply
+  // Rate caps, checked before the PNG is drawn: the client's own, then everyone's.
+  std::optional<std::string> admit_snapshot(ClientConnection& c, Clock::time_point now) {
+    std::optional<std::string> refused;
+    if (!c.snapshots().ready(now)) refused = "snapshot rate limit: " + rate_text(c.snapshots().cap(), "per client");
+    else if (!snapshots_total.ready(now))
+      refused = "snapshot rate limit: " + rate_text(snapshots_total.cap(), "for all clients together");
+    if (refused) {
+      count(server.counters_.snapshots_refused);
+      return refused;
     }
-    lines.clear();
+    c.snapshots().take();
+    snapshots_total.take();
+    return std::nullopt;
   }
 
-  void read_from(Client& c) {
-    for (int i = 0; i < kMaxReadsPerWake && !c.dead && !c.read_closed; ++i) {
-      const ssize_t n = ::recv(c.fd, chunk.data(), chunk.size(), MSG_DONTWAIT);
-      if (n == 0) {
-        c.read_closed = true;  // an unfinished last line is dropped with the connection
-      } else if (n < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK) return;
-        if (errno == EINTR) continue;
-        c.dead = true;
-      } else {
-        c.reader.feed(std::string_view(chunk.data(), static_cast<std::size_t>(n)), lines);
-        answer_lines(c);
-      }
+  void answer(ClientConnection& c, const ReadLine& line, Clock::time_point now) {
+    if (line.too_long) {
+      queue_reply(c, RequestHandler::too_long_reply(params.max_request_bytes), now);
+      return;
     }
+    RequestContext context{c.motion_allowed(), [&] { return admit_snapshot(c, now); }};
+    queue_reply(c, handler.handle(line.text, context), now);
   }
 
-  void serve(Client& c, short revents) {
-    if (revents & POLLOUT) flush(c);
-    if (revents & (POLLIN | POLLHUP | POLLERR)) read_from(c);
-    if ((revents & POLLERR) && !(revents & POLLIN)) c.dead = true;
+  // This client's turn: at most max_requests_per_wake of its waiting requests.
+  void answer_some(ClientConnection& c, Clock::time_point now) {
+    for (std::size_t n = 0; n < params.max_requests_per_wake && c.has_request() && !c.dropped(); ++n)
+      answer(c, c.next_request(), now);
+  }
+
+  void transfer(ClientConnection& c, short revents, Clock::time_point now) {
+    if (revents & POLLOUT) c.flush(now);
+    if (revents & (POLLIN | POLLHUP | POLLERR)) c.read_once(chunk, now);
+    if ((revents & POLLERR) && !(revents & POLLIN)) c.drop();
     // Both directions closed: nothing more can be sent, and POLLHUP would wake poll forever.
-    if ((revents & POLLHUP) && c.read_closed) c.dead = true;
-    if (c.read_closed && c.unsent() == 0) c.dead = true;
+    if ((revents & POLLHUP) && c.input_closed()) c.drop();
   }
 
-  void reap() {
-    for (auto it = clients.begin(); it != clients.end();) {
-      if (it->dead) {
-        ::close(it->fd);
-        it = clients.erase(it);
-      } else {
-        ++it;
-      }
+  void close_idle(Clock::time_point now) {
+    const auto timeout = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(params.idle_timeout_s));
+    for (ClientConnection& c : clients) {
+      if (c.finished() || c.has_request() || now - c.last_progress() < timeout) continue;
+      if (c.unsent_bytes() == 0)
+        send_now(c.fd(), reply_line(error_reply("closing: idle for " + std::to_string(std::lround(params.idle_timeout_s)) +
+                                                " s (no request, no reply read)")));
+      c.drop();
+      count(server.counters_.closed_idle);
     }
   }
+
+  void reap() { clients.remove_if([](const ClientConnection& c) { return c.finished(); }); }
 
   // Returns false when stop() asked the thread to end.
   bool wake_once() {
     build_pollfds();
-    const int rc = ::poll(pollfds.data(), pollfds.size(), -1);
+    const int rc = ::poll(pollfds.data(), pollfds.size(), poll_timeout_ms(Clock::now()));
     if (rc < 0) return errno == EINTR;
     if (pollfds[0].revents != 0) return false;
-    if (pollfds[1].revents & POLLIN) accept_all();
+    const Clock::time_point now = Clock::now();
     std::size_t i = 2;
-    for (auto it = clients.begin(); it != clients.end() && i < pollfds.size(); ++it, ++i)
-      if (pollfds[i].revents != 0) serve(*it, pollfds[i].revents);
+    for (ClientConnection& c : clients) {
+      if (pollfds[i].revents != 0) transfer(c, pollfds[i].revents, now);
+      answer_some(c, now);
+      ++i;
+    }
+    if (pollfds[1].revents & POLLIN) accept_all(now);
+    close_idle(now);
     reap();
     return true;
   }
 };
 
 StatusServer::StatusServer(StatusServerParams params, StatusBackend& backend)
-    : params_(std::move(params)),
+    : params_(validated(params)),
       backend_(backend),
-      group_(resolve_group(params_.group)),
+      group_(resolve_group(params_)),
       socket_(ListenSocket::open(with_group(params_.listen, group_))) {
   wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (wake_fd_ < 0) throw StatusSocketError(std::string("status server: eventfd: ") + std::strerror(errno));
@@ -229,8 +284,16 @@ const std::filesystem::path& StatusServer::path() const { return socket_.path();
 bool StatusServer::activated() const { return socket_.activated(); }
 
 StatusServerCounters StatusServer::counters() const {
-  return {counters_.accepted.load(std::memory_order_relaxed), counters_.refused_full.load(std::memory_order_relaxed),
-          counters_.dropped_slow.load(std::memory_order_relaxed), counters_.requests.load(std::memory_order_relaxed)};
+  const auto get = [](const std::atomic<std::uint64_t>& a) { return a.load(std::memory_order_relaxed); };
+  StatusServerCounters c;
+  c.accepted = get(counters_.accepted);
+  c.refused_full = get(counters_.refused_full);
+  c.dropped_slow = get(counters_.dropped_slow);
+  c.requests = get(counters_.requests);
+  c.closed_idle = get(counters_.closed_idle);
+  c.dropped_output_cap = get(counters_.dropped_output_cap);
+  c.snapshots_refused = get(counters_.snapshots_refused);
+  return c;
 }
 
 }  // namespace cmn::status

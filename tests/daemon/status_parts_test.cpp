@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
@@ -11,9 +12,8 @@
 #include "daemon/status/base64.hpp"
 #include "daemon/status/line_reader.hpp"
 #include "daemon/status/snapshot_png.hpp"
-#include "estimators/map_io/map_io_error.hpp"
+#include "daemon/status/token_bucket.hpp"
 #include "tests/support/fake_status_backend.hpp"
-#include "tests/support/temp_dir.hpp"
 
 namespace cmn::status {
 namespace {
@@ -143,15 +143,33 @@ TEST(StatusSnapshotPng, EveryLayerGetsAPanel) {
   }
 }
 
-TEST(StatusSnapshotPng, WrittenFileReadsBack) {
-  cmn::testing::TempDir tmp("cmn_status_png");
-  const auto path = tmp / "snap.png";
-  write_snapshot_png(path, cmn::testing::sample_snapshot());
-  const cv::Mat back = cv::imread(path.string(), cv::IMREAD_COLOR);
+TEST(StatusSnapshotPng, EncodedBytesDecodeToTheRendering) {
+  const std::vector<std::uint8_t> png = encode_snapshot_png(cmn::testing::sample_snapshot());
+  const cv::Mat back = cv::imdecode(png, cv::IMREAD_COLOR);
   const cv::Mat direct = render_snapshot(cmn::testing::sample_snapshot());
   ASSERT_EQ(back.size(), direct.size());
   EXPECT_EQ(cv::norm(back, direct, cv::NORM_INF), 0.0);
-  EXPECT_THROW(write_snapshot_png(tmp / "snap.jpg", cmn::testing::sample_snapshot()), MapIoError);
+}
+
+// The snapshot rate cap: a burst at once, then the rate; time passed in, no clock.
+TEST(StatusTokenBucket, ABurstThenTheRate) {
+  using namespace std::chrono_literals;
+  const TokenBucket::Clock::time_point t0{};
+  TokenBucket b({2.0, 3.0}, t0);
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(b.ready(t0)) << i;
+    b.take();
+  }
+  EXPECT_FALSE(b.ready(t0));
+  EXPECT_FALSE(b.ready(t0 + 499ms));
+  EXPECT_TRUE(b.ready(t0 + 500ms));  // 2 per second: one back after half a second
+  b.take();
+  EXPECT_FALSE(b.ready(t0 + 600ms));
+  EXPECT_TRUE(b.ready(t0 + 1h));  // never more than the burst saved up
+  for (int i = 0; i < 3; ++i) b.take();
+  EXPECT_FALSE(b.ready(t0 + 1h));
+  EXPECT_THROW(TokenBucket({0.0, 1.0}, t0), std::invalid_argument);
+  EXPECT_THROW(TokenBucket({1.0, 0.5}, t0), std::invalid_argument);
 }
 
 TEST(StatusSnapshotPng, RefusesASnapshotItCannotDraw) {

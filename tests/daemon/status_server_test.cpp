@@ -10,9 +10,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
 
@@ -129,8 +131,6 @@ TEST_F(StatusServerTest, BadRequestsGetAnErrorAndTheConnectionStaysUsable) {
       {R"({"cmd": "goal", "row": 3})", "missing field \"col\""},
       {R"({"cmd": "goal", "row": 3, "col": 99999999999})", "\"col\" is out of range"},
       {R"({"cmd": "status", "belief": "yes"})", "\"belief\" must be true or false"},
-      {R"({"cmd": "snapshot", "path": 5})", "\"path\" must be a string"},
-      {R"({"cmd": "snapshot", "path": "relative.png"})", "must be absolute"},
   };
   for (const auto& [line, why] : cases) {
     const json r = c.request(std::string(line));
@@ -159,12 +159,14 @@ TEST_F(StatusServerTest, AnOversizeLineIsDiscardedWithAnErrorAndTheConnectionSta
 TEST_F(StatusServerTest, PipelinedRequestsAreAnsweredInOrderWithTheirIds) {
   start();
   LineClient c(sock_);
-  ASSERT_TRUE(c.send_raw("{\"cmd\": \"pause\", \"id\": 1}\n\n{\"cmd\": \"nope\", \"id\": \"b\"}\r\n{\"cmd\": \"resume\", \"id\": [3]}\n"));
+  ASSERT_TRUE(c.send_raw("{\"cmd\": \"pause\", \"id\": 1}\n\n{\"cmd\": \"nope\", \"id\": \"b\"}\r\n{\"cmd\": \"resume\", \"id\": null}\n{\"cmd\": \"status\", \"id\": 2.5}\n{\"cmd\": \"pause\", \"id\": true}\n"));
   EXPECT_EQ(json::parse(c.read_line().value_or("")), json({{"ok", true}, {"id", 1}}));
   const json second = json::parse(c.read_line().value_or(""));
   EXPECT_EQ(second["id"], "b");
   EXPECT_EQ(second["ok"], false);
-  EXPECT_EQ(json::parse(c.read_line().value_or("")), json({{"ok", true}, {"id", {3}}}));
+  EXPECT_EQ(json::parse(c.read_line().value_or("")), json({{"ok", true}, {"id", nullptr}}));
+  EXPECT_EQ(json::parse(c.read_line().value_or(""))["id"], 2.5);
+  EXPECT_EQ(json::parse(c.read_line().value_or("")), json({{"ok", true}, {"id", true}}));
 }
 
 TEST_F(StatusServerTest, AClientThatLeavesMidLineChangesNothing) {
@@ -241,6 +243,151 @@ TEST_F(StatusServerTest, AClientThatDoesNotReadItsRepliesIsDroppedAndOthersAreSe
   EXPECT_EQ(other.request(R"({"cmd": "status"})")["ok"], true);
 }
 
+// ---- hostile clients: none of them may lock the others out ----
+
+TEST_F(StatusServerTest, AnIdleConnectionIsClosedAfterTheIdleTimeoutWithAReason) {
+  StatusServerParams p = params_at(sock_);
+  p.idle_timeout_s = 0.2;
+  start(p);
+  LineClient idle(sock_);
+  ASSERT_TRUE(idle.connected());
+  const std::optional<std::string> why = idle.read_line();  // blocks until the server acts (20 s guard)
+  ASSERT_TRUE(why.has_value()) << "the connection was not closed with a reason";
+  EXPECT_THAT(*why, HasSubstr("idle"));
+  EXPECT_FALSE(idle.read_line().has_value()) << "closed after the reason";
+  EXPECT_EQ(server_->counters().closed_idle, 1u);
+}
+
+TEST_F(StatusServerTest, IdleConnectionsCannotLockEveryoneOut) {
+  StatusServerParams p = params_at(sock_);
+  p.max_clients = 4;
+  p.idle_timeout_s = 0.3;
+  start(p);
+  std::vector<std::unique_ptr<LineClient>> squatters;
+  for (int i = 0; i < 4; ++i) squatters.push_back(std::make_unique<LineClient>(sock_));
+  EXPECT_TRUE(eventually([&] {
+    LineClient c(sock_);
+    const json r = c.request(R"({"cmd": "status"})");  // discarded when closed without a reply
+    return r.is_object() && r.value("ok", false);
+  }));
+  EXPECT_GE(server_->counters().closed_idle, 4u);
+}
+
+TEST_F(StatusServerTest, AClientThatKeepsAskingOutlivesTheIdleTimeout) {
+  StatusServerParams p = params_at(sock_);
+  p.idle_timeout_s = 2.0;
+  start(p);
+  LineClient c(sock_);
+  for (int i = 0; i < 60; ++i) {  // 3 s of requests, 50 ms apart: longer than the timeout
+    ASSERT_EQ(c.request(R"({"cmd": "status"})")["ok"], true) << "request " << i;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(server_->counters().closed_idle, 0u);
+}
+
+// The status thread is held inside the hog's first request while a polite client's request
+// arrives; after that the hog gets at most max_requests_per_wake per turn, so the polite request
+// is answered long before the hog's 200.
+TEST_F(StatusServerTest, APipeliningClientDoesNotHoldTheStatusThread) {
+  StatusServerParams p = params_at(sock_);
+  p.max_requests_per_wake = 4;
+  start(p);
+  LineClient hog(sock_), polite(sock_);
+  ASSERT_EQ(polite.request(R"({"cmd": "status"})")["ok"], true);
+  constexpr int kPipelined = 200;
+  std::string pipeline;
+  for (int i = 0; i < kPipelined; ++i) pipeline += "{\"cmd\": \"metrics\"}\n";
+  backend_.hold_next("metrics");
+  ASSERT_TRUE(hog.send_raw(pipeline));
+  ASSERT_TRUE(backend_.wait_until_held());
+  ASSERT_TRUE(polite.send_raw("{\"cmd\": \"pause\"}\n"));
+  backend_.release();
+  EXPECT_EQ(json::parse(polite.read_line().value_or("{}")), json({{"ok", true}}));
+  const std::vector<std::string> calls = backend_.calls();
+  const auto pause_at = std::find(calls.begin(), calls.end(), "pause");
+  ASSERT_NE(pause_at, calls.end());
+  const auto hog_before = std::count(calls.begin(), pause_at, "metrics");
+  EXPECT_LE(hog_before, 3 * 4) << "the polite request waited for the hog's pipeline";
+  for (int i = 0; i < kPipelined; ++i) ASSERT_TRUE(hog.read_line().has_value()) << "hog reply " << i;
+}
+
+TEST_F(StatusServerTest, SnapshotsPastAClientsRateCapGetARateLimitError) {
+  StatusServerParams p = params_at(sock_);
+  p.snapshots_per_client = {0.001, 2.0};  // two at once, then one per 1000 s: none back within the test
+  p.snapshots_total = {1000.0, 1000.0};
+  start(p);
+  LineClient c(sock_);
+  EXPECT_EQ(c.request(R"({"cmd": "snapshot"})")["ok"], true);
+  EXPECT_EQ(c.request(R"({"cmd": "snapshot"})")["ok"], true);
+  const json refused = c.request(R"({"cmd": "snapshot", "id": 3})");
+  EXPECT_EQ(refused["ok"], false);
+  EXPECT_THAT(refused.value("error", ""), HasSubstr("snapshot rate limit"));
+  EXPECT_EQ(refused["id"], 3);
+  EXPECT_EQ(c.request(R"({"cmd": "status"})")["ok"], true) << "other requests are not limited";
+  EXPECT_EQ(server_->counters().snapshots_refused, 1u);
+  LineClient other(sock_);
+  EXPECT_EQ(other.request(R"({"cmd": "snapshot"})")["ok"], true) << "the cap is per client";
+}
+
+TEST_F(StatusServerTest, SnapshotsPastTheGlobalRateCapGetARateLimitError) {
+  StatusServerParams p = params_at(sock_);
+  p.snapshots_per_client = {1000.0, 1000.0};
+  p.snapshots_total = {0.001, 3.0};
+  start(p);
+  LineClient a(sock_), b(sock_), c(sock_);
+  EXPECT_EQ(a.request(R"({"cmd": "snapshot"})")["ok"], true);
+  EXPECT_EQ(a.request(R"({"cmd": "snapshot"})")["ok"], true);
+  EXPECT_EQ(b.request(R"({"cmd": "snapshot"})")["ok"], true);
+  for (LineClient* late : {&b, &c}) {
+    const json r = late->request(R"({"cmd": "snapshot"})");
+    EXPECT_EQ(r["ok"], false);
+    EXPECT_THAT(r.value("error", ""), HasSubstr("snapshot rate limit"));
+  }
+  EXPECT_EQ(server_->counters().snapshots_refused, 2u);
+}
+
+// Replies waiting for every client together are bounded: a client that asks and never reads is
+// dropped once the total would pass the cap, long before its own (per-client) bound.
+TEST_F(StatusServerTest, PastTheGlobalOutputCapTheBiggestConsumerIsDropped) {
+  StatusServerParams p = params_at(sock_);
+  p.max_output_bytes = 64u << 20;
+  p.max_total_output_bytes = 1u << 20;
+  p.max_requests_per_wake = 64;
+  start(p);
+  LineClient hog(sock_), other(sock_);
+  ASSERT_EQ(other.request(R"({"cmd": "status"})")["ok"], true);
+  std::string burst;
+  for (int i = 0; i < 3000; ++i) burst += "{\"cmd\": \"status\", \"belief\": true}\n";
+  hog.send_raw(burst);  // may fail part-way once the server drops it
+  EXPECT_TRUE(eventually([&] { return server_->counters().dropped_output_cap == 1; }));
+  EXPECT_EQ(other.request(R"({"cmd": "status"})")["ok"], true);
+  EXPECT_EQ(server_->counters().dropped_slow, 0u);
+}
+
+// Only a scalar id is echoed: a nested one would be copied and dumped recursively (a 100000-deep
+// array overflows the status thread's stack). The request is refused, not carried out.
+TEST_F(StatusServerTest, ANonScalarIdIsAnErrorAndTheConnectionStaysUsable) {
+  StatusServerParams p = params_at(sock_);
+  p.max_request_bytes = 1u << 20;  // room for the deep one
+  start(p);
+  LineClient c(sock_);
+  const std::string deep =
+      R"({"cmd": "pause", "id": )" + std::string(100000, '[') + std::string(100000, ']') + "}";
+  const json r = c.request(deep);
+  ASSERT_TRUE(r.is_object()) << "no reply to the deep id";
+  EXPECT_EQ(r["ok"], false);
+  EXPECT_FALSE(r.contains("id"));
+  EXPECT_EQ(c.request(R"({"cmd": "status"})")["ok"], true);
+  for (const std::string& id : {std::string("[3]"), std::string(R"({"a": 1})"), "\"" + std::string(300, 'x') + "\""}) {
+    const json bad = c.request(R"({"cmd": "pause", "id": )" + id + "}");
+    EXPECT_EQ(bad["ok"], false) << id;
+    EXPECT_THAT(bad.value("error", ""), HasSubstr("\"id\"")) << id;
+    EXPECT_FALSE(bad.contains("id")) << id;
+  }
+  EXPECT_EQ(c.request(R"({"cmd": "status"})")["ok"], true);
+  EXPECT_THAT(backend_.commands(), IsEmpty()) << "a request with a bad id is not carried out";
+}
+
 TEST_F(StatusServerTest, StopReturnsWithClientsConnectedAndClosesThem) {
   start();
   LineClient a(sock_), b(sock_);
@@ -252,15 +399,21 @@ TEST_F(StatusServerTest, StopReturnsWithClientsConnectedAndClosesThem) {
   EXPECT_FALSE(fs::exists(sock_)) << "the socket file goes with the server";
 }
 
-TEST_F(StatusServerTest, SnapshotWritesAPngAtAnAbsolutePath) {
+// The daemon never writes a file a client names (docs/DESIGN.md §6.4): any peer that can connect
+// could otherwise create or replace any *.png the daemon may write.
+TEST_F(StatusServerTest, SnapshotWithAPathIsRefusedAndWritesNothing) {
   start();
   LineClient c(sock_);
   const fs::path png = tmp_ / "belief.png";
-  const json r = c.call(json{{"cmd", "snapshot"}, {"path", png.string()}});
-  EXPECT_EQ(r, json({{"ok", true}, {"path", png.string()}}));
-  const cv::Mat img = cv::imread(png.string(), cv::IMREAD_COLOR);
-  ASSERT_FALSE(img.empty());
-  EXPECT_GE(img.cols, 8 * 8 * 3);  // map and two belief panels side by side, >= 8 px per cell
+  for (const json& path : {json(png.string()), json("relative.png"), json(5)}) {
+    const json r = c.call(json{{"cmd", "snapshot"}, {"path", path}});
+    EXPECT_EQ(r["ok"], false) << r;
+    EXPECT_THAT(r.value("error", ""), HasSubstr("\"path\"")) << r;
+    EXPECT_THAT(r.value("error", ""), HasSubstr("inline")) << r;
+  }
+  EXPECT_FALSE(fs::exists(png));
+  EXPECT_FALSE(fs::exists(tmp_ / "relative.png"));
+  EXPECT_EQ(c.request(R"({"cmd": "status"})")["ok"], true);
 }
 
 TEST_F(StatusServerTest, SnapshotWithoutPathCarriesThePngInTheReply) {
@@ -284,10 +437,6 @@ TEST_F(StatusServerTest, SnapshotErrorsAreReplies) {
   const json r = c.request(R"({"cmd": "snapshot"})");
   EXPECT_EQ(r["ok"], false);
   EXPECT_THAT(r.value("error", ""), HasSubstr("no map"));
-  backend_.set_snapshot(cmn::testing::sample_snapshot());
-  const json w = c.call(json{{"cmd", "snapshot"}, {"path", (tmp_ / "missing_dir" / "x.png").string()}});
-  EXPECT_EQ(w["ok"], false);
-  EXPECT_THAT(w.value("error", ""), HasSubstr("missing_dir"));
 }
 
 // ---- the socket file ----
@@ -353,16 +502,32 @@ TEST_F(StatusServerTest, AMissingDirectoryIsAnErrorNamingIt) {
   EXPECT_FALSE(fs::exists(tmp_ / "no_such_dir"));
 }
 
-TEST_F(StatusServerTest, AnUnknownGroupIsAnError) {
+// A developer's checkout has no group "cmn" (the package creates it): owner-only motion, with one
+// line that says what to do, instead of a daemon that will not start.
+TEST_F(StatusServerTest, AnUnknownGroupFallsBackToOwnerOnlyWithAWarning) {
   StatusServerParams p = params_at(sock_);
   p.group = "no-such-group-cmn";
-  try {
-    start(p);
-    FAIL();
-  } catch (const StatusSocketError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("no-such-group-cmn"));
-  }
-  EXPECT_FALSE(fs::exists(sock_));
+  std::vector<std::string> warnings;
+  p.on_warning = [&](const std::string& w) { warnings.push_back(w); };
+  ASSERT_NO_THROW(start(p));
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_THAT(warnings[0], HasSubstr("\"no-such-group-cmn\""));
+  EXPECT_THAT(warnings[0], HasSubstr("groupadd no-such-group-cmn"));
+  EXPECT_EQ(warnings[0].find('\n'), std::string::npos) << "one line";
+  LineClient c(sock_);
+  EXPECT_EQ(c.request(R"({"cmd": "pause"})"), json({{"ok", true}})) << "the daemon's own user may move the robot";
+  EXPECT_THAT(backend_.commands(), ElementsAre("pause"));
+}
+
+TEST_F(StatusServerTest, AnEmptyGroupWarnsOfNothingAndLeavesTheSocketsGroupAlone) {
+  StatusServerParams p = params_at(sock_);
+  std::vector<std::string> warnings;
+  p.on_warning = [&](const std::string& w) { warnings.push_back(w); };
+  start(p);
+  EXPECT_THAT(warnings, IsEmpty());
+  struct stat st{};
+  ASSERT_EQ(::lstat(sock_.c_str(), &st), 0);
+  EXPECT_EQ(st.st_gid, ::getegid());
 }
 
 // sd_listen_fds: fds from 3, LISTEN_PID must be ours. Restores fd 3 afterwards.

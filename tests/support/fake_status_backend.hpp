@@ -3,6 +3,8 @@
 // map and records every call. Calls arrive on the status thread; the test reads from its own, so
 // everything is behind a mutex.
 
+#include <chrono>
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -68,7 +70,8 @@ class FakeStatusBackend : public status::StatusBackend {
   status::CommandResult relocalize() override { return record("relocalize"), status::CommandResult::success(); }
   nlohmann::json metrics() override {
     record("metrics");
-    return {{"iterations", 42}, {"queue_rejections", 0}};
+    std::lock_guard lock(mutex_);
+    return metrics_;
   }
 
   std::vector<std::string> calls() const {
@@ -86,11 +89,38 @@ class FakeStatusBackend : public status::StatusBackend {
     std::lock_guard lock(mutex_);
     snapshot_ = std::move(s);
   }
+  void set_metrics(nlohmann::json m) {
+    std::lock_guard lock(mutex_);
+    metrics_ = std::move(m);
+  }
+
+  // Holds the status thread: the next call named `name` waits inside the backend until
+  // release(), so a test can line up other clients' requests behind it.
+  void hold_next(std::string name) {
+    std::lock_guard lock(mutex_);
+    hold_name_ = std::move(name);
+  }
+  // True once the held call has arrived (false after a generous guard).
+  bool wait_until_held() {
+    std::unique_lock lock(mutex_);
+    return changed_.wait_for(lock, std::chrono::seconds(20), [&] { return held_; });
+  }
+  void release() {
+    std::lock_guard lock(mutex_);
+    hold_name_.clear();
+    released_ = true;
+    changed_.notify_all();
+  }
 
  private:
   void record(std::string call) {
-    std::lock_guard lock(mutex_);
+    std::unique_lock lock(mutex_);
+    const bool hold = !hold_name_.empty() && call == hold_name_ && !held_;
     calls_.push_back(std::move(call));
+    if (!hold) return;
+    held_ = true;
+    changed_.notify_all();
+    changed_.wait_for(lock, std::chrono::seconds(20), [&] { return released_; });
   }
   status::StatusSnapshot locked_snapshot() const {
     std::lock_guard lock(mutex_);
@@ -100,6 +130,10 @@ class FakeStatusBackend : public status::StatusBackend {
   mutable std::mutex mutex_;
   status::StatusSnapshot snapshot_;
   std::vector<std::string> calls_;
+  nlohmann::json metrics_ = {{"iterations", 42}, {"queue_rejections", 0}};
+  std::condition_variable changed_;
+  std::string hold_name_;
+  bool held_ = false, released_ = false;
 };
 
 }  // namespace cmn::testing
