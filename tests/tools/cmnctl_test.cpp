@@ -126,6 +126,35 @@ TEST_F(CmnctlCli, MetricsPrintsTheDaemonsJson) {
   EXPECT_EQ(nlohmann::json::parse(r.out), nlohmann::json({{"iterations", 42}, {"queue_rejections", 0}}));
 }
 
+// What tools/run-demo prints per iteration: the demo needs nothing but cmnctl to show progress.
+TEST_F(CmnctlCli, StatusLineIsOneLineOfProgress) {
+  const auto r = run("status --line");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "exploring  iteration   42  estimate (2, 3) E  confidence 0.81  last forward\n");
+  status::StatusSnapshot s = cmn::testing::sample_snapshot();
+  s.mode = status::Mode::kArrived;
+  s.iteration = 12345;
+  s.last_command = {};
+  backend_.set_snapshot(s);
+  EXPECT_EQ(run("status --line").out, "arrived    iteration 12345  estimate (2, 3) E  confidence 0.81  last -\n");
+}
+
+TEST_F(CmnctlCli, MetricsTruthCellPrintsWhereTheSimulatedRobotReallyIs) {
+  backend_.set_metrics({{"iterations", 42},
+                        {"sim_truth", {{"x_m", 1.5}, {"y_m", 2.0}, {"yaw_rad", 0.25}, {"cell", {7, 12}}}}});
+  const auto r = run("metrics --truth-cell");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "(7, 12)\n");
+}
+
+TEST_F(CmnctlCli, MetricsTruthCellWithoutASimulatorSaysUnknown) {
+  const auto r = run("metrics --truth-cell");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "unknown\n");
+  backend_.set_metrics({{"sim_truth", {{"cell", "somewhere"}}}});
+  EXPECT_EQ(run("metrics --truth-cell").out, "unknown\n");
+}
+
 TEST_F(CmnctlCli, SnapshotWritesAPngWhereTheUserAsks) {
   const fs::path out = tmp_ / "belief.png";
   const auto r = run("snapshot " + out.string());
@@ -176,6 +205,8 @@ TEST_F(CmnctlCli, BadUsageExitsTwoWithOneLine) {
   expect_usage_error(run("status --interval-s 2"), "--watch");
   expect_usage_error(run("status --watch --interval-s 0"), "interval");
   expect_usage_error(run("snapshot"), "OUT");
+  expect_usage_error(run("status --line --json"), "--line");
+  expect_usage_error(run("status --line --watch"), "--line");
 }
 
 TEST_F(CmnctlCli, HelpEverywhere) {

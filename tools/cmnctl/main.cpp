@@ -31,7 +31,9 @@ volatile std::sig_atomic_t g_interrupted = 0;  // set by SIGINT / SIGTERM during
 struct Options {
   std::string socket;
   bool json_out = false;
+  bool line = false;
   bool watch = false;
+  bool truth_cell = false;
   double interval_s = 1.0;
   int row = 0, col = 0;
   std::string out_png;
@@ -51,7 +53,9 @@ void print_status(const json& status, bool json_out) {
 }
 
 int run_status(const Options& o) {
-  print_status(call(o, {{"cmd", "status"}}).at("status"), o.json_out);
+  const json status = call(o, {{"cmd", "status"}}).at("status");
+  if (o.line) std::cout << format_status_line(status) << "\n";
+  else print_status(status, o.json_out);
   return 0;
 }
 
@@ -100,7 +104,8 @@ int run_goal(const Options& o) {
 }
 
 int run_metrics(const Options& o) {
-  std::cout << call(o, {{"cmd", "metrics"}}).at("metrics").dump(2) << "\n";
+  const json metrics = call(o, {{"cmd", "metrics"}}).at("metrics");
+  std::cout << (o.truth_cell ? format_truth_cell(metrics) : metrics.dump(2)) << "\n";
   return 0;
 }
 
@@ -148,6 +153,7 @@ int dispatch(int argc, char** argv) {
 
   auto* status = app.add_subcommand("status", "mode, estimate, goal, controller, devices, faults, loop timing");
   status->add_flag("--json", o.json_out, "print the status object as one JSON line");
+  status->add_flag("--line", o.line, "print one line of progress: mode, iteration, estimate, confidence, last command");
   status->add_flag("--watch", o.watch, "redraw every interval until Ctrl-C");
   status->add_option("--interval-s", o.interval_s, "seconds between redraws with --watch (default 1)")
       ->check(CLI::Range(0.01, 3600.0));
@@ -159,6 +165,8 @@ int dispatch(int argc, char** argv) {
   auto* stop = app.add_subcommand("stop", "latched e-stop: no motion until resume");
   auto* relocalize = app.add_subcommand("relocalize", "forget the estimate: start again from a uniform belief");
   auto* metrics = app.add_subcommand("metrics", "daemon counters and timings as JSON");
+  metrics->add_flag("--truth-cell", o.truth_cell,
+                    "print only (row, col) of the simulated robot's true cell, or unknown (not simulated)");
   auto* snapshot = app.add_subcommand("snapshot", "write a PNG of the map, belief, estimate, path and goal");
   snapshot->add_option("OUT", o.out_png, "the PNG to write")->required();
 
@@ -177,6 +185,7 @@ int dispatch(int argc, char** argv) {
   }
   if (o.socket.empty()) throw UsageError("--socket: empty path");
   if (!o.watch && status->count("--interval-s") > 0) throw UsageError("--interval-s needs --watch");
+  if (o.line && (o.json_out || o.watch)) throw UsageError("--line prints one line once: not with --json or --watch");
 
   if (*status) return o.watch ? run_watch(o) : run_status(o);
   if (*goal) return run_goal(o);

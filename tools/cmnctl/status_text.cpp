@@ -1,5 +1,6 @@
 #include "tools/cmnctl/status_text.hpp"
 
+#include <cstdint>
 #include <cstdio>
 #include <sstream>
 
@@ -35,6 +36,18 @@ std::string cell(const json& j) {
 }
 
 std::string pose(const json& j) { return j.is_object() ? cell(j) + " " + text(field(j, "heading")) : "-"; }
+
+// An integer field as printf's %<width>d would show it, "-" when it is not an integer.
+std::string integer(const json& j, int width) {
+  char buf[32];
+  if (!j.is_number_integer()) std::snprintf(buf, sizeof buf, "%*s", width, "-");
+  else std::snprintf(buf, sizeof buf, "%*lld", width, static_cast<long long>(j.get<std::int64_t>()));
+  return buf;
+}
+
+std::string padded(const std::string& s, std::size_t width) {
+  return s.size() >= width ? s : s + std::string(width - s.size(), ' ');
+}
 
 void line(std::ostringstream& out, const char* label, const std::string& value) {
   char head[16];
@@ -121,6 +134,19 @@ std::string loop_line(const json& s) {
 }
 
 }  // namespace
+
+std::string format_status_line(const json& s) {
+  const std::string last = text(field(field(s, "last_command"), "name"), "");
+  return padded(text(field(s, "mode")), 10) + " iteration " + integer(field(s, "iteration"), 4) + "  estimate " +
+         pose(field(s, "estimate")) + "  confidence " + fixed(field(s, "confidence"), 2) + "  last " +
+         (last.empty() ? "-" : last);
+}
+
+std::string format_truth_cell(const json& metrics) {
+  const json& c = field(field(metrics, "sim_truth"), "cell");
+  if (!c.is_array() || c.size() != 2 || !c[0].is_number_integer() || !c[1].is_number_integer()) return "unknown";
+  return "(" + c[0].dump() + ", " + c[1].dump() + ")";
+}
 
 std::string format_status(const json& s) {
   std::ostringstream out;
