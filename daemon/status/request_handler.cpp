@@ -103,7 +103,7 @@ json RequestHandler::dispatch(const json& request, const RequestContext& context
   if (cmd_it == request.end() || !cmd_it->is_string()) throw BadRequest("missing string field \"cmd\"");
   const std::string& cmd = cmd_it->get_ref<const std::string&>();
   if (is_motion(cmd) && !context.motion_allowed)
-    throw BadRequest("permission denied: \"" + cmd + "\" needs root or the daemon's group");
+    throw BadRequest("permission denied: \"" + cmd + "\" needs root, the daemon's user or its status.group");
 
   if (cmd == "status") {
     const bool belief = optional_bool(request, "belief");

@@ -376,6 +376,7 @@ TEST_F(StatusServerTest, ANonScalarIdIsAnErrorAndTheConnectionStaysUsable) {
   const json r = c.request(deep);
   ASSERT_TRUE(r.is_object()) << "no reply to the deep id";
   EXPECT_EQ(r["ok"], false);
+  EXPECT_THAT(r.value("error", ""), HasSubstr("nested deeper than 32 levels"));
   EXPECT_FALSE(r.contains("id"));
   EXPECT_EQ(c.request(R"({"cmd": "status"})")["ok"], true);
   for (const std::string& id : {std::string("[3]"), std::string(R"({"a": 1})"), "\"" + std::string(300, 'x') + "\""}) {
