@@ -309,6 +309,9 @@ status::StatusSnapshot Worker::snapshot() {
     if (c.active == rt::ActiveController::kPivot || c.active == rt::ActiveController::kForward)
       s.controller.target = "yaw " + std::to_string(c.target_yaw_rad * 180.0 / std::numbers::pi) + " deg";
     s.obstacle.blocked = c.forward_verdict != rt::ForwardVerdict::kClear;
+    s.obstacle.verdict = rt::forward_verdict_name(c.forward_verdict);
+    s.obstacle.nearest_m = c.nearest_obstacle_m;
+    s.obstacle.reach_m = c.obstacle_reach_m;
     if (c.latched_faults) {
       s.faults.latched = true;
       if (s.faults.active.empty()) s.faults.active.push_back(fault_text(c.latched_faults));

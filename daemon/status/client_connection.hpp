@@ -43,6 +43,8 @@ class ClientConnection {
   bool has_request() const { return next_ < requests_.size(); }
   // The oldest waiting request. Precondition: has_request().
   ReadLine next_request();
+  // Every request read and not yet answered, oldest first.
+  std::span<ReadLine> waiting() { return std::span<ReadLine>(requests_).subspan(next_); }
 
   // Appends one reply line and sends what the socket takes now.
   void send(std::string_view line, Clock::time_point now);

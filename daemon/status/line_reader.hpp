@@ -15,6 +15,7 @@ namespace cmn::status {
 struct ReadLine {
   std::string text;       // without the newline (and without a trailing '\r')
   bool too_long = false;  // text is empty: the line exceeded the bound and was discarded
+  bool carried_out = false;  // never set by the reader: the server ran it ahead of its turn (a stop)
 };
 
 class LineReader {

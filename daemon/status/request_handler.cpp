@@ -117,7 +117,7 @@ json RequestHandler::dispatch(const json& request, const RequestContext& context
   }
   if (cmd == "pause") return command_reply(backend_.pause());
   if (cmd == "resume") return command_reply(backend_.resume());
-  if (cmd == "stop") return command_reply(backend_.stop());
+  if (cmd == "stop") return command_reply(context.stop_carried_out ? CommandResult::success() : backend_.stop());
   if (cmd == "relocalize") return command_reply(backend_.relocalize());
   if (cmd == "metrics") return {{"ok", true}, {"metrics", backend_.metrics()}};
   if (cmd == "snapshot") return snapshot_reply(backend_, request, context);

@@ -32,6 +32,9 @@ namespace cmn::status {
 // What the server knows of the connection a request came on.
 struct RequestContext {
   bool motion_allowed = false;
+  // The server already carried this request's stop out ahead of its turn: answer it without
+  // calling the backend again.
+  bool stop_carried_out = false;
   // Asked once per snapshot request, before the PNG is drawn: an error text refuses it (the rate
   // cap), nullopt admits it. Empty: every snapshot is admitted.
   std::function<std::optional<std::string>()> admit_snapshot;

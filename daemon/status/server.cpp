@@ -61,6 +61,17 @@ ListenParams with_group(ListenParams p, std::optional<gid_t> group) {
   return p;
 }
 
+// A short line that parses as {"cmd": "stop", ...}. Long lines are never a stop worth looking
+// ahead for (and are not parsed twice).
+bool is_stop_request(const ReadLine& line) {
+  constexpr std::size_t kMaxStopLineBytes = 256;
+  if (line.too_long || line.text.size() > kMaxStopLineBytes || line.text.find("stop") == std::string::npos) return false;
+  const nlohmann::json j = nlohmann::json::parse(line.text, nullptr, false);
+  if (!j.is_object()) return false;
+  const auto cmd = j.find("cmd");
+  return cmd != j.end() && cmd->is_string() && cmd->get<std::string>() == "stop";
+}
+
 std::string reply_line(const nlohmann::json& reply) {
   // Replace, not throw, on invalid UTF-8: a reply must always go out.
   return reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
@@ -195,8 +206,24 @@ struct StatusServer::Loop {
       queue_reply(c, RequestHandler::too_long_reply(params.max_request_bytes), now);
       return;
     }
-    RequestContext context{c.motion_allowed(), [&] { return admit_snapshot(c, now); }};
+    RequestContext context{c.motion_allowed(), line.carried_out, [&] { return admit_snapshot(c, now); }};
     queue_reply(c, handler.handle(line.text, context), now);
+  }
+
+  // An operator's stop goes ahead of all other work of this wake-up (snapshots to render, other
+  // clients' turns, its own client's earlier requests): the robot is told at once, and the stop
+  // is answered in its place in the order (a stop carried out twice is still one stop).
+  void stop_first() {
+    for (ClientConnection& c : clients) {
+      if (!c.motion_allowed()) continue;
+      for (ReadLine& line : c.waiting()) {
+        if (line.carried_out || !is_stop_request(line)) continue;
+        try {
+          line.carried_out = server.backend_.stop().ok;
+        } catch (...) {  // its turn in the order tries again and reports the error
+        }
+      }
+    }
   }
 
   // This client's turn: at most max_requests_per_wake of its waiting requests.
@@ -235,11 +262,10 @@ struct StatusServer::Loop {
     if (pollfds[0].revents != 0) return false;
     const Clock::time_point now = Clock::now();
     std::size_t i = 2;
-    for (ClientConnection& c : clients) {
-      if (pollfds[i].revents != 0) transfer(c, pollfds[i].revents, now);
-      answer_some(c, now);
-      ++i;
-    }
+    for (ClientConnection& c : clients)
+      if (pollfds[i++].revents != 0) transfer(c, pollfds[i - 1].revents, now);
+    stop_first();
+    for (ClientConnection& c : clients) answer_some(c, now);
     if (pollfds[1].revents & POLLIN) accept_all(now);
     close_idle(now);
     reap();

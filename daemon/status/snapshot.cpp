@@ -102,7 +102,9 @@ json to_json(const StatusSnapshot& s, bool include_belief) {
                      {"target", s.controller.target},
                      {"remaining", number(s.controller.remaining)},
                      {"remaining_unit", s.controller.remaining_unit}};
-  j["obstacle"] = {{"front_occupied_fraction", number(s.obstacle.front_occupied_fraction)},
+  j["obstacle"] = {{"verdict", s.obstacle.verdict},
+                   {"nearest_m", number(s.obstacle.nearest_m)},
+                   {"reach_m", number(s.obstacle.reach_m)},
                    {"blocked", s.obstacle.blocked},
                    {"scan_age_s", number(s.obstacle.scan_age_s)}};
   j["devices"] = s.devices;

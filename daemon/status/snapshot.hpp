@@ -6,6 +6,7 @@
 // Conventions (docs/DESIGN.md §5): cells are (row, col), row 0 at the top; headings E N W S.
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -49,9 +50,13 @@ struct ControllerState {
 };
 
 struct ObstacleState {
-  double front_occupied_fraction = 0.0;  // of the stop zone ahead, in [0, 1]
-  bool blocked = false;                  // the reactive stop holds forward motion now
-  double scan_age_s = 0.0;               // age of the scan the decision used
+  // The control loop's obstacle stop for moving forward now (rt/obstacle_stop.hpp): clear,
+  // obstacle, scan_stale, no_scan or scan_invalid.
+  std::string verdict = "no_scan";
+  double nearest_m = std::numeric_limits<double>::infinity();  // nearest return in the corridor's width
+  double reach_m = 0.0;       // how far ahead the footprint corridor reaches at the current speed
+  bool blocked = false;       // the reactive stop holds forward motion now
+  double scan_age_s = 0.0;    // age of the scan the decision used
 };
 
 struct FaultState {

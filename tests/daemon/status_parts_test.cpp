@@ -83,7 +83,11 @@ TEST(StatusSnapshotJson, EveryFieldIsThere) {
   EXPECT_EQ(j["last_command"], json({{"name", "forward"}, {"result", "completed"}}));
   EXPECT_EQ(j["controller"],
             json({{"active", "pivot"}, {"target", "yaw N"}, {"remaining", 0.5}, {"remaining_unit", "rad"}}));
-  EXPECT_EQ(j["obstacle"], json({{"front_occupied_fraction", 0.25}, {"blocked", false}, {"scan_age_s", 0.125}}));
+  EXPECT_EQ(j["obstacle"], json({{"verdict", "clear"},
+                                 {"nearest_m", 0.75},
+                                 {"reach_m", 0.25},
+                                 {"blocked", false},
+                                 {"scan_age_s", 0.125}}));
   EXPECT_EQ(j["devices"], json({{"base", "ok"}, {"lidar", "stale"}}));
   EXPECT_EQ(j["faults"], json({{"latched", false}, {"active", json::array()}}));
   EXPECT_EQ(j["loop"]["iterations"], 1234);

@@ -311,6 +311,25 @@ TEST_F(StatusServerTest, APipeliningClientDoesNotHoldTheStatusThread) {
   for (int i = 0; i < kPipelined; ++i) ASSERT_TRUE(hog.read_line().has_value()) << "hog reply " << i;
 }
 
+// An operator's stop behind a pipeline of other work (its own client's, here) reaches the
+// backend before that work: the robot is told at once; the reply still comes in its place.
+TEST_F(StatusServerTest, AStopGoesAheadOfQueuedWork) {
+  StatusServerParams p = params_at(sock_);
+  p.max_requests_per_wake = 4;
+  start(p);
+  LineClient c(sock_);
+  std::string pipeline;
+  for (int i = 0; i < 50; ++i) pipeline += "{\"cmd\": \"metrics\"}\n";
+  pipeline += "{\"cmd\": \"stop\", \"id\": 51}\n";
+  ASSERT_TRUE(c.send_raw(pipeline));
+  for (int i = 0; i < 50; ++i) ASSERT_TRUE(c.read_line().has_value()) << "reply " << i;
+  EXPECT_EQ(json::parse(c.read_line().value_or("{}")), json({{"ok", true}, {"id", 51}}));
+  const std::vector<std::string> calls = backend_.calls();
+  const auto first_stop = std::find(calls.begin(), calls.end(), "stop");
+  ASSERT_NE(first_stop, calls.end());
+  EXPECT_LE(std::count(calls.begin(), first_stop, "metrics"), 4) << "the stop waited for the pipeline";
+}
+
 TEST_F(StatusServerTest, SnapshotsPastAClientsRateCapGetARateLimitError) {
   StatusServerParams p = params_at(sock_);
   p.snapshots_per_client = {0.001, 2.0};  // two at once, then one per 1000 s: none back within the test

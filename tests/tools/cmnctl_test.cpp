@@ -68,7 +68,7 @@ TEST_F(CmnctlCli, StatusPrintsAlignedLinesForPeople) {
   EXPECT_THAT(r.out, HasSubstr("hypotheses  (2, 3) E 0.81 | (3, 5) N 0.12\n"));
   EXPECT_THAT(r.out, HasSubstr("command     forward: completed\n"));
   EXPECT_THAT(r.out, HasSubstr("controller  pivot -> yaw N, 0.50 rad left\n"));
-  EXPECT_THAT(r.out, HasSubstr("obstacle    clear, front 0.25 occupied, scan 0.12 s old\n"));
+  EXPECT_THAT(r.out, HasSubstr("obstacle    clear, nearest 0.75 m ahead (stops within 0.25 m), scan 0.12 s old\n"));
   EXPECT_THAT(r.out, HasSubstr("devices     base ok, lidar stale\n"));
   EXPECT_THAT(r.out, HasSubstr("faults      none\n"));
   EXPECT_THAT(r.out, HasSubstr("loop        100 Hz, 1234 iterations, 2 overruns, 1 skipped, wake-up p50 12 p99 40 max 85 us\n"));

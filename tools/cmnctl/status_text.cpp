@@ -97,8 +97,13 @@ std::string controller_line(const json& s) {
 std::string obstacle_line(const json& s) {
   const json& o = field(s, "obstacle");
   const bool blocked = field(o, "blocked").is_boolean() && field(o, "blocked").get<bool>();
-  return std::string(blocked ? "BLOCKED" : "clear") + ", front " + fixed(field(o, "front_occupied_fraction"), 2) +
-         " occupied, scan " + fixed(field(o, "scan_age_s"), 2) + " s old";
+  const std::string verdict = text(field(o, "verdict"), "");
+  std::string line = blocked ? "BLOCKED" : "clear";
+  if (!verdict.empty() && verdict != "clear") line += " (" + verdict + ")";
+  const json& nearest = field(o, "nearest_m");
+  line += nearest.is_number() ? ", nearest " + fixed(nearest, 2) + " m ahead" : ", nothing ahead";
+  return line + " (stops within " + fixed(field(o, "reach_m"), 2) + " m), scan " + fixed(field(o, "scan_age_s"), 2) +
+         " s old";
 }
 
 std::string devices_line(const json& s) {
