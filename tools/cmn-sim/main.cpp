@@ -95,10 +95,6 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   sc.budget = o.budget;
   sc.motion = o.motion;
   sc.lockstep.control_rate_hz = o.control_rate_hz;
-  // The obstacle stop guards the simulated robot's own footprint, as cmnd's does (robot.radius_m).
-  sc.lockstep.control.obstacle.robot_radius_m = sc.sim.robot_radius_m;
-  sc.lockstep.control.obstacle.decel_mps2 = sc.lockstep.control.controllers.linear_accel_mps2;
-  sc.lockstep.validate();
   sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
   sc.odom_distance_sigma_fraction = o.odom_distance_noise;
   if (o.goal.size() == 2) {
@@ -117,6 +113,13 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   if (sc.fixed_goal && !sc.cell_has_room[sc.coarse.index(*sc.fixed_goal)]) {
     throw UsageError("--goal: no point of that cell has room for the robot in the world");
   }
+  // The obstacle stop guards the simulated robot's own footprint, as cmnd's does (robot.radius_m).
+  if (sc.sim.robot_radius_m > 1.0)
+    throw UsageError("--robot-radius-m: " + std::to_string(sc.sim.robot_radius_m) +
+                     " m is more than the obstacle stop's 1 m footprint limit");
+  sc.lockstep.control.obstacle.robot_radius_m = sc.sim.robot_radius_m;
+  sc.lockstep.control.obstacle.decel_mps2 = sc.lockstep.control.controllers.linear_accel_mps2;
+  sc.lockstep.validate();
   return sc;
 }
 
