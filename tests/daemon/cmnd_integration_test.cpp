@@ -29,6 +29,15 @@ const std::filesystem::path kCmnd = std::filesystem::path(CMN_BIN_DIR) / "cmnd";
 const std::filesystem::path kMaps = std::filesystem::path(CMN_SOURCE_DIR) / "configs" / "maps";
 
 // The demo's robot and maps, faster than real time, with the socket in `dir`.
+// Simulated seconds per wall-clock second. The sanitizers slow every thread several times over; at
+// x10 a loaded machine then starves the simulated robot's control loop (its periods are 1 ms of
+// wall clock), which tests the machine, not the daemon.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr double kTimeScale = 5.0;
+#else
+constexpr double kTimeScale = 10.0;
+#endif
+
 std::string sim_config(const std::filesystem::path& dir, double time_scale, int seed) {
   std::ostringstream y;
   y << "hal:\n  kind: sim\n  sim:\n"
@@ -125,7 +134,7 @@ class NotifyLog {
 
 TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   testing::TempDir dir("cmnd-it");
-  write(dir / "sim.yaml", sim_config(dir.path(), 10.0, 7));
+  write(dir / "sim.yaml", sim_config(dir.path(), kTimeScale, 7));
   NotifyLog notify((dir / "notify").string());
   Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
   ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
@@ -184,7 +193,7 @@ nlohmann::json poll_until(testing::LineClient& client, Pred pred) {
 
 TEST(CmndIntegration, PauseStopResumeAndRelocalizeTakeEffect) {
   testing::TempDir dir("cmnd-ctl");
-  write(dir / "sim.yaml", sim_config(dir.path(), 10.0, 11));
+  write(dir / "sim.yaml", sim_config(dir.path(), kTimeScale, 11));
   NotifyLog notify((dir / "notify").string());
   Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
   ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
