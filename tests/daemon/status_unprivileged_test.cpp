@@ -60,18 +60,7 @@ class DaemonAs {
   }
   bool alive() const { return pid_ > 0 && ::waitpid(pid_, nullptr, WNOHANG) == 0; }
   // SIGTERM, then the exit status (-1 if it did not exit within the guard).
-  int terminate() {
-    ::kill(pid_, SIGTERM);
-    for (int i = 0; i < 300; ++i) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    return -1;
-  }
+  int terminate() { return testing::terminate_child(pid_); }
 
  private:
   pid_t pid_ = -1;

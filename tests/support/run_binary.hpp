@@ -1,13 +1,17 @@
 #pragma once
-// Running one of our binaries as a user would, for CLI tests: exit code, stdout, stderr.
+// Running one of our binaries as a user would, for CLI tests: exit code, stdout, stderr; and
+// stopping a daemon started in the background as systemd would.
 
 #include <sys/wait.h>
 
+#include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 
 namespace cmn::testing {
 
@@ -33,6 +37,21 @@ inline RunResult run_command(const std::string& command, const std::filesystem::
   r.out = slurp(out);
   r.err = slurp(err);
   return r;
+}
+
+// SIGTERM to a child process, then its exit status (128 + the signal when a signal ended it; -1
+// when it has not exited within 30 s, the guard). `pid` becomes -1 once the child is reaped.
+inline int terminate_child(pid_t& pid) {
+  ::kill(pid, SIGTERM);
+  for (int i = 0; i < 3000; ++i) {
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      pid = -1;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return -1;
 }
 
 }  // namespace cmn::testing
