@@ -304,7 +304,8 @@ TEST(ConfigSim, BundledDemoConfigNeedsNoGroupAndKeepsItsSocketOutOfTmp) {
   const DaemonConfig c = load_config(file);
   EXPECT_EQ(c.status.group, "");
   EXPECT_TRUE(fs::path(c.status.socket).is_absolute()) << c.status.socket;
-  EXPECT_FALSE(c.status.socket.starts_with("/tmp/")) << c.status.socket;
+  // Not a fixed name in world-writable /tmp (the checkout itself may live under /tmp: CI's does).
+  EXPECT_NE(fs::path(c.status.socket).parent_path(), fs::path("/tmp")) << c.status.socket;
   EXPECT_EQ(fs::path(c.status.socket), (fs::path(CMN_SOURCE_DIR) / "build" / "demo" / "cmnd.sock").lexically_normal());
 }
 
