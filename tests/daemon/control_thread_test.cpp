@@ -29,6 +29,18 @@ hal::ScanSample open_scan(hal::TimeNs t) {
   return s;
 }
 
+// Ticks `control` until the terminal event of command `id` (or the guard runs out).
+std::optional<rt::Event> run_until_terminal(ControlThread<rt::ManualClock>& control, ControlChannels& channels,
+                                            std::uint32_t id, int max_ticks = 3000) {
+  for (int i = 0; i < max_ticks; ++i) {
+    control.rt_run_ticks(1);
+    rt::Event e;
+    while (channels.events.try_pop(e))
+      if (e.command_id == id && e.kind != rt::EventKind::kObstacleStop && e.kind != rt::EventKind::kStaleScan) return e;
+  }
+  return std::nullopt;
+}
+
 struct Rig {
   rt::ManualClock clock{1'000'000'000};
   hal::mock::UnicyclePlant plant;
@@ -50,15 +62,8 @@ struct Rig {
     control = std::make_unique<ControlThread<rt::ManualClock>>(clock, 100.0, rt::ControlStepParams{}, base, lidar, *channels);
   }
 
-  // Ticks until the terminal event of command `id` (or the guard runs out).
   std::optional<rt::Event> run_until_done(std::uint32_t id, int max_ticks = 3000) {
-    for (int i = 0; i < max_ticks; ++i) {
-      control->rt_run_ticks(1);
-      rt::Event e;
-      while (channels->events.try_pop(e))
-        if (e.command_id == id && e.kind != rt::EventKind::kObstacleStop && e.kind != rt::EventKind::kStaleScan) return e;
-    }
-    return std::nullopt;
+    return run_until_terminal(*control, *channels, id, max_ticks);
   }
 };
 
@@ -172,26 +177,14 @@ TEST(ControlThread, OneFailedOdometryReadIsNotAFaultAStalledBaseIs) {
   ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(1, 0.5, 0.0)));
   glitchy.fail_from_ = glitchy.reads_ + 30;
   glitchy.fail_to_ = glitchy.fail_from_ + 2;  // two lost reads, 20 ms: the last good sample is fresh
-  std::optional<rt::Event> end;
-  for (int i = 0; i < 3000 && !end; ++i) {
-    control.rt_run_ticks(1);
-    rt::Event e;
-    while (rig.channels->events.try_pop(e))
-      if (e.command_id == 1 && e.kind != rt::EventKind::kObstacleStop) end = e;
-  }
+  std::optional<rt::Event> end = run_until_terminal(control, *rig.channels, 1);
   ASSERT_TRUE(end);
   EXPECT_EQ(end->kind, rt::EventKind::kDone) << rt::event_kind_name(end->kind) << " flags " << end->flags;
   // Reads failing for longer than max_odom_age_s: the last sample goes stale and motion stops.
   ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(2, 2.0, 0.0)));
   glitchy.fail_from_ = glitchy.reads_ + 30;
   glitchy.fail_to_ = glitchy.fail_from_ + 1000;
-  end.reset();
-  for (int i = 0; i < 3000 && !end; ++i) {
-    control.rt_run_ticks(1);
-    rt::Event e;
-    while (rig.channels->events.try_pop(e))
-      if (e.command_id == 2 && e.kind != rt::EventKind::kObstacleStop) end = e;
-  }
+  end = run_until_terminal(control, *rig.channels, 2);
   ASSERT_TRUE(end);
   EXPECT_EQ(end->kind, rt::EventKind::kFault);
   EXPECT_TRUE(end->flags & rt::fault::kOdometryInvalid);
