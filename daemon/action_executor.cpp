@@ -66,7 +66,10 @@ ExecutedAction ActionExecutor::execute(const Decision& d, CommandChannel& channe
       const MotionOutcome t = run(rt::Command::pivot_to(0, keeper_yaw_rad_), "pivot_trim", channel, e);
       if (t.kind != rt::EventKind::kDone) return e;  // nothing moved along the keeper
     }
-    const MotionOutcome f = run(rt::Command::forward(0, step_m_, keeper_yaw_rad_), "forward", channel, e);
+    // The navigator's step follows its scale estimate; step_m_ is the fallback for a decision
+    // that does not say.
+    const double step_m = d.forward_m > 0.0 && std::isfinite(d.forward_m) ? d.forward_m : step_m_;
+    const MotionOutcome f = run(rt::Command::forward(0, step_m, keeper_yaw_rad_), "forward", channel, e);
     e.tell_navigator = true;
     e.odometry_m = f.travelled_m;
     e.blocked = really_blocked(f);

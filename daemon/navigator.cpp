@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "estimators/wall_direction.hpp"
@@ -65,6 +67,31 @@ NavigatorParams scaled_to_cell(NavigatorParams params, double cell_m) {
   return params;
 }
 
+NavigatorParams with_unknown_scale(NavigatorParams params, double min_m, double max_m, double hint_m, bool per_axis) {
+  if (!(min_m > 0.0 && max_m >= min_m) || !std::isfinite(max_m))
+    throw std::invalid_argument("scale range: need 0 < min <= max metres per cell");
+  if (!(hint_m >= 0.0) || !std::isfinite(hint_m)) throw std::invalid_argument("scale hint: cell size must be >= 0");
+  const double start = hint_m > 0.0 ? std::clamp(hint_m, min_m, max_m) : std::sqrt(min_m * max_m);
+  params = scaled_to_cell(params, start);
+  params.scale.min_m_per_cell = min_m;
+  params.scale.max_m_per_cell = max_m;
+  params.scale.prior_m_per_cell = hint_m > 0.0 ? hint_m : ScaleBankParams::kUnsetScale;
+  params.scale.per_axis = per_axis;
+  return params;
+}
+
+namespace {
+
+ScaleBankParams bank_params(const NavigatorParams& p) {
+  ScaleBankParams b = p.scale;
+  if (b.min_m_per_cell == ScaleBankParams::kUnsetScale && b.max_m_per_cell == ScaleBankParams::kUnsetScale) {
+    b.min_m_per_cell = b.max_m_per_cell = p.assumed_cell_m;  // the scale is known
+  }
+  return b;
+}
+
+}  // namespace
+
 const char* nav_mode_name(NavMode m) {
   switch (m) {
     case NavMode::kExploring: return "exploring";
@@ -79,7 +106,8 @@ DiscreteNavigator::DiscreteNavigator(const CoarseMap& map, const NavigatorParams
                                      CellIndex goal)
     : map_(map.with_unknown_as(UnknownPolicy::kAsOccupied)),
       params_((validate(params), params)),
-      filter_(map_, params.filter),
+      bank_(map_, params.filter, bank_params(params), params.grid, params.assumed_cell_m, params.rays),
+      forward_m_(params.step_m),
       plan_map_(map_),
       astar_(plan_map_),
       grid_(params.grid),
@@ -97,8 +125,16 @@ void DiscreteNavigator::set_goal(CellIndex goal) {
   belief_planner_stale_ = true;
 }
 
+ScaleEstimate DiscreteNavigator::scale_estimate() const { return bank_.estimate(); }
+
+// The grid the policy looks at (wall ahead, open side) spans the patch at the current scale.
+void DiscreteNavigator::rescale_grid(double cell_m) {
+  const double m_per_px = params_.grid.m_per_px * cell_m / params_.assumed_cell_m;
+  if (grid_.m_per_px() != m_per_px) grid_ = LocalOccupancy({params_.grid.size_px, m_per_px});
+}
+
 void DiscreteNavigator::relocalize() {
-  filter_.reset_uniform();
+  bank_.reset();
   arrival_votes_ = 0;
   seeking_evidence_ = false;
   have_estimate_ = false;
@@ -113,7 +149,7 @@ double DiscreteNavigator::goal_area_mass() const {
   for (int dr = -1; dr <= 1; ++dr)
     for (int dc = -1; dc <= 1; ++dc) {
       const CellIndex c{goal_.row + dr, goal_.col + dc};
-      if (map_.in_bounds(c)) m += filter_.mass_of(c);
+      if (map_.in_bounds(c)) m += filter().mass_of(c);
     }
   return m;
 }
@@ -123,15 +159,15 @@ bool DiscreteNavigator::blocked_facing_goal(const Hypothesis& est, bool wall) co
 }
 
 int DiscreteNavigator::layer_of(Heading h) const {
-  for (int l = 0; l < filter_.layers(); ++l)
-    if (filter_.layer_heading(l) == h) return l;
+  for (int l = 0; l < filter().layers(); ++l)
+    if (filter().layer_heading(l) == h) return l;
   return 0;  // a known-heading filter has one layer
 }
 
 double DiscreteNavigator::estimate_mass(const Hypothesis& est) const {
   const int radius = params_.policy.confidence_radius_cells;
-  if (radius == 0) return filter_.mass_of(est.cell);
-  const auto b = filter_.belief(layer_of(est.heading));
+  if (radius == 0) return filter().mass_of(est.cell);
+  const auto b = filter().belief(layer_of(est.heading));
   double m = 0.0;
   for (int dr = -radius; dr <= radius; ++dr)
     for (int dc = -radius; dc <= radius; ++dc) {
@@ -142,9 +178,9 @@ double DiscreteNavigator::estimate_mass(const Hypothesis& est) const {
 }
 
 Hypothesis DiscreteNavigator::update_estimate() {
-  const Hypothesis best = filter_.best();
+  const Hypothesis best = filter().best();
   if (have_estimate_) {
-    estimate_.p = filter_.belief(layer_of(estimate_.heading))[map_.index(estimate_.cell)];
+    estimate_.p = filter().belief(layer_of(estimate_.heading))[map_.index(estimate_.cell)];
     if (estimate_.p * params_.policy.estimate_switch_ratio >= best.p) return estimate_;
   }
   estimate_ = best;
@@ -163,7 +199,7 @@ Action DiscreteNavigator::turn_toward_open_side() {
 
 bool DiscreteNavigator::forward_clear(const Scan& scan) const {
   const double half_width = params_.robot_radius_m + params_.clearance_margin_m;
-  const double reach = params_.step_m + params_.robot_radius_m;
+  const double reach = forward_m_ + params_.robot_radius_m;
   const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
   if (!forward_coverage(scan.angles_rad.data(), scan.ranges_m.data(), n, scan.range_min_m, scan.range_max_m,
                         params_.coverage)
@@ -207,7 +243,7 @@ BeliefActionValues DiscreteNavigator::belief_action_values() {
     belief_planner_.set_goal(plan_map_, goal_);
     belief_planner_stale_ = false;
   }
-  return belief_planner_.evaluate(filter_);
+  return belief_planner_.evaluate(filter());
 }
 
 Action DiscreteNavigator::belief_plan_action(const Hypothesis& est, bool wall) {
@@ -249,6 +285,12 @@ Action DiscreteNavigator::break_turn_loop(Action a, bool wall) const {
 
 Decision DiscreteNavigator::step(const Scan& scan) {
   Decision d;
+  // The scale the policy works at: the estimate's along its heading (the last estimate's before
+  // this measurement; the first time, the bank's prior).
+  d.scale = bank_.estimate();
+  const double cell_m = d.scale.along(have_estimate_ ? estimate_.heading : Heading::kEast);
+  rescale_grid(cell_m);
+  forward_m_ = cell_m * params_.step_m / params_.assumed_cell_m;
   scan_to_local_occupancy(scan, params_.rays, grid_);
   d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction, params_.filter.patch_cells) ||
                  !forward_clear(scan);
@@ -258,11 +300,18 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     if (wall && std::abs(*wall) <= params_.policy.heading_trim_max_rad) d.heading_trim_rad = *wall;
   }
   if (since_measure_m_ >= params_.measure_after_m) {
-    filter_.measure(grid_);
+    bank_.measure(scan);
     since_measure_m_ = 0.0;
     d.measured = true;
-    if (params_.uniform_mix > 0.0) filter_.mix_uniform(params_.uniform_mix);
+    if (params_.uniform_mix > 0.0) bank_.mix_uniform(params_.uniform_mix);
+    d.scale = bank_.estimate();
+    if (std::getenv("CMN_DEBUG_SCALE")) {
+      std::fprintf(stderr, "active %d est %.3f spread %.3f |", bank_.active_layers(), d.scale.x_m_per_cell, d.scale.x_log_spread);
+      for (int k = 0; k < bank_.layers(); ++k) std::fprintf(stderr, " %.2f:%.3f", bank_.layer_x_m_per_cell(k), bank_.weight(k));
+      std::fprintf(stderr, "\n");
+    }
   }
+  d.forward_m = forward_m_;
   d.estimate = update_estimate();
   d.confidence = estimate_mass(d.estimate);
   path_.clear();
@@ -303,13 +352,14 @@ Decision DiscreteNavigator::step(const Scan& scan) {
 
 void DiscreteNavigator::executed(Action action, double travelled_m, bool blocked) {
   if (action == Action::kForward) {
-    const double cells = std::clamp(travelled_m / params_.assumed_cell_m, 0.0, DiscreteBayesFilter::kMaxTravelCells);
-    filter_.predict_travel(cells, params_.odometry_sigma_fraction);
-    const double p_move = std::min(cells, 1.0);
+    const double travelled = std::max(0.0, travelled_m);
+    const double cell_m = have_estimate_ ? bank_.estimate().along(estimate_.heading) : params_.assumed_cell_m;
+    bank_.predict_travel(travelled, params_.odometry_sigma_fraction);
+    const double p_move = std::min(travelled / cell_m, 1.0);
     since_measure_m_ += std::max(0.0, travelled_m);
     consecutive_turns_ = 0;
     last_forward_blocked_ = blocked;
-    if (blocked && travelled_m < params_.blocked_below_fraction * params_.step_m && have_estimate_)
+    if (blocked && travelled_m < params_.blocked_below_fraction * forward_m_ && have_estimate_)
       remember_blocked(cmn::step(estimate_.cell, estimate_.heading));
     if (have_estimate_ && p_move >= 0.5) {
       const CellIndex ahead = cmn::step(estimate_.cell, estimate_.heading);
@@ -318,7 +368,7 @@ void DiscreteNavigator::executed(Action action, double travelled_m, bool blocked
     return;
   }
   const Turn t = action == Action::kTurnLeft ? Turn::kLeft : Turn::kRight;
-  filter_.predict_turn(t);
+  bank_.predict_turn(t);
   last_turn_ = t;
   ++consecutive_turns_;
   last_forward_blocked_ = false;

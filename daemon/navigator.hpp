@@ -18,6 +18,7 @@
 #include "daemon/planning/belief_action.hpp"
 #include "estimators/discrete_bayes_filter.hpp"
 #include "estimators/local_occupancy.hpp"
+#include "estimators/scale_bank.hpp"
 #include "estimators/scan.hpp"
 #include "estimators/scan_coverage.hpp"
 #include "estimators/scan_occupancy.hpp"
@@ -100,6 +101,11 @@ struct NavigatorParams {
   double step_m = kDefaultCellM;
   // A forward action moves the belief by travelled / assumed cell size cells.
   double assumed_cell_m = kDefaultCellM;
+  // The map's scale as part of the state (estimators/scale_bank.hpp). Unset (the default): the
+  // scale is assumed_cell_m, one filter. A range: a bank of filters over it, the grid's span and
+  // each forward step following the current estimate (one step = one estimated cell), and
+  // step_m / assumed_cell_m only the starting point.
+  ScaleBankParams scale;
   // The odometry's distance error, sigma as a fraction of the distance, for the prediction.
   double odometry_sigma_fraction = 0.03;
   // A scan from the same spot after a pivot is the same evidence counted again: measure only
@@ -125,6 +131,11 @@ struct NavigatorParams {
 // assumes exactly that; with the default 1.28 m grid it breaks once the map's cells are more
 // than about 25% off 0.43 m (docs/accuracy.md, cell-size sweep).
 NavigatorParams scaled_to_cell(NavigatorParams params, double cell_m);
+// The map's scale is unknown: estimate it over [min_m, max_m] metres per cell, with a prior
+// centred on `hint_m` when it is > 0 (a rough hint; it may be off by 2x). The grid and the step
+// start at the hint, or at the range's geometric mean.
+NavigatorParams with_unknown_scale(NavigatorParams params, double min_m, double max_m, double hint_m = 0.0,
+                                   bool per_axis = false);
 
 enum class NavMode : std::uint8_t { kExploring, kPlanning, kArrived, kUnreachable };
 const char* nav_mode_name(NavMode m);
@@ -139,6 +150,10 @@ struct Decision {
   // Turn by this much (counter-clockwise) before the action to line up with the walls; 0 when
   // the walls do not say (PolicyParams::heading_trim_max_rad).
   double heading_trim_rad = 0.0;
+  // How far a forward action should drive: one cell along the estimate's heading at the current
+  // scale estimate (NavigatorParams::step_m when the scale is known).
+  double forward_m = 0.0;
+  ScaleEstimate scale;  // metres per cell, the bank's estimate (the known scale when there is one)
 };
 
 class DiscreteNavigator {
@@ -153,13 +168,17 @@ class DiscreteNavigator {
   void set_goal(CellIndex goal);
   void relocalize();  // back to a uniform belief
 
-  const DiscreteBayesFilter& filter() const { return filter_; }
+  // The belief over states with the scale summed out.
+  const DiscreteBayesFilter& filter() const { return bank_.marginal(); }
+  const ScaleBank& scale_bank() const { return bank_; }
+  ScaleEstimate scale_estimate() const;
   const LocalOccupancy& local_occupancy() const { return grid_; }
   const std::vector<CellIndex>& path() const { return path_; }
   CellIndex goal() const { return goal_; }
 
  private:
   Hypothesis update_estimate();
+  void rescale_grid(double cell_m);
   double goal_area_mass() const;
   bool blocked_facing_goal(const Hypothesis& est, bool wall) const;
   double estimate_mass(const Hypothesis& est) const;
@@ -176,7 +195,8 @@ class DiscreteNavigator {
 
   CoarseMap map_;
   NavigatorParams params_;
-  DiscreteBayesFilter filter_;
+  ScaleBank bank_;
+  double forward_m_ = 0.0;  // the last decision's forward distance
   CoarseMap plan_map_;  // map_ with the cells found blocked; the planner's view
   struct Blocked {
     CellIndex cell;

@@ -365,22 +365,45 @@ double DiscreteBayesFilter::wide_patch_likelihood(const BlockErrors& err, std::u
   return likelihood_of_error(sse, pixels);
 }
 
-void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
+namespace {
+
+void check_square(const LocalOccupancy& obs) {
   const int n = obs.size_px();
   if (n < 3 || obs.data().size() != static_cast<std::size_t>(n) * static_cast<std::size_t>(n)) {
     throw std::invalid_argument("discrete Bayes filter: the local occupancy must be square with "
                                 "a side of at least 3 px, got size_px " + std::to_string(n));
   }
+}
+
+}  // namespace
+
+void DiscreteBayesFilter::measure(const LocalOccupancy& obs) { measure(obs, obs); }
+
+bool DiscreteBayesFilter::along_cols(std::size_t layer) const {
+  const Heading h = layer_heading(static_cast<int>(layer));
+  return h == Heading::kEast || h == Heading::kWest;
+}
+
+void DiscreteBayesFilter::measure(const LocalOccupancy& obs_cols, const LocalOccupancy& obs_rows) {
+  check_square(obs_cols);
+  check_square(obs_rows);
+  if (obs_cols.size_px() != obs_rows.size_px()) {
+    throw std::invalid_argument("discrete Bayes filter: the two local occupancies differ in size (" +
+                                std::to_string(obs_cols.size_px()) + " and " +
+                                std::to_string(obs_rows.size_px()) + " px)");
+  }
   if (params_.subcells > 1) {
-    measure_subcells(obs);
+    measure_subcells(obs_cols, obs_rows);
     return;
   }
-  std::array<BlockSums, kMaxLayers> sums{};
-  block_sums(obs, sums);  // throws before the belief is touched
+  const int n = obs_cols.size_px();
+  std::array<BlockSums, kMaxLayers> sums_cols{}, sums_rows{};
+  block_sums(obs_cols, sums_cols);  // both throw before the belief is touched
+  if (&obs_rows != &obs_cols) block_sums(obs_rows, sums_rows);
   const double pixels = static_cast<double>(n) * n;
   for (std::size_t l = 0; l < layer_count(); ++l) {
     BlockErrors err;
-    block_errors(sums[l], blocks(), err);
+    block_errors(along_cols(l) || &obs_rows == &obs_cols ? sums_cols[l] : sums_rows[l], blocks(), err);
     double* lik = likelihood_[l].data();
     double* b = belief_[l].data();
     if (params_.patch_cells == 3) {
@@ -392,7 +415,7 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs) {
     }
     for (std::size_t i = 0; i < cell_count(); ++i) b[i] = flushed(b[i] * lik[i]);
   }
-  normalise(total_mass());
+  normalise_measured(total_mass());
 }
 
 // Prefix sums of o and o² over O (as compared: clamped or thresholded), (n + 1)² each, so that any
@@ -463,11 +486,19 @@ void DiscreteBayesFilter::subcell_block_sums(int n, Heading h, int shift_r, int 
   }
 }
 
-void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs) {
-  integral_images(obs);  // throws before the belief is touched
-  const int n = obs.size_px(), k = params_.patch_cells, s = params_.subcells, w = window();
+void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const LocalOccupancy& obs_rows) {
+  // Both are checked (integral_images throws on a non-finite pixel) before the belief is touched.
+  if (&obs_rows != &obs_cols) integral_images(obs_rows);
+  integral_images(obs_cols);
+  const LocalOccupancy* in_integrals = &obs_cols;
+  const int n = obs_cols.size_px(), k = params_.patch_cells, s = params_.subcells, w = window();
   const double inv_pixels = 1.0 / (static_cast<double>(n) * n);
   for (std::size_t l = 0; l < layer_count(); ++l) {
+    const LocalOccupancy* obs = along_cols(l) ? &obs_cols : &obs_rows;
+    if (obs != in_integrals) {
+      integral_images(*obs);
+      in_integrals = obs;
+    }
     double* lik = likelihood_[l].data();
     for (int qr = 0; qr < s; ++qr) {
       for (int qc = 0; qc < s; ++qc) {
@@ -514,7 +545,12 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs) {
         for (int i = 0; i < s; ++i) out[c] = std::max(out[c], row[static_cast<std::size_t>(c) * s + i]);
     }
   }
-  normalise(total_mass());
+  normalise_measured(total_mass());
+}
+
+void DiscreteBayesFilter::normalise_measured(double total) {
+  log_evidence_ = total > 0.0 && std::isfinite(total) ? std::log(total) : -std::numeric_limits<double>::infinity();
+  normalise(total);
 }
 
 // Branch-free, since on a real map which cells can move is unpredictable: moved = p_move *
@@ -526,7 +562,8 @@ void DiscreteBayesFilter::predict_forward(double p_move) {
     std::fill(move_p_.begin(), move_p_.end(), 0.0);
     move_p_[0] = 1.0 - p_move;
     move_p_[static_cast<std::size_t>(params_.subcells)] = p_move;
-    scatter_moves(params_.subcells);
+    scatter_moves(params_.subcells, [](std::size_t) { return true; });
+    normalise(total_mass());
     return;
   }
   const auto n = static_cast<Eigen::Index>(fine_count());
@@ -547,14 +584,34 @@ void DiscreteBayesFilter::predict_forward(double p_move) {
 }
 
 void DiscreteBayesFilter::predict_travel(double cells, double sigma_fraction) {
-  if (!(cells >= 0.0 && cells <= kMaxTravelCells)) {
-    throw std::invalid_argument("discrete Bayes filter: a forward travel must be in [0, " +
-                                std::to_string(kMaxTravelCells) + "] cells, got " + std::to_string(cells));
+  predict_travel(cells, cells, sigma_fraction);
+}
+
+void DiscreteBayesFilter::predict_travel(double cells_along_cols, double cells_along_rows, double sigma_fraction) {
+  for (const double cells : {cells_along_cols, cells_along_rows}) {
+    if (!(cells >= 0.0 && cells <= kMaxTravelCells)) {
+      throw std::invalid_argument("discrete Bayes filter: a forward travel must be in [0, " +
+                                  std::to_string(kMaxTravelCells) + "] cells, got " + std::to_string(cells));
+    }
   }
   if (!(sigma_fraction >= 0.0) || !std::isfinite(sigma_fraction)) {
     throw std::invalid_argument("discrete Bayes filter: the travel noise must be finite and >= 0, got " +
                                 std::to_string(sigma_fraction));
   }
+  if (cells_along_cols == cells_along_rows) {
+    const int longest = travel_moves(cells_along_cols, sigma_fraction);
+    scatter_moves(longest, [](std::size_t) { return true; });
+  } else {
+    int longest = travel_moves(cells_along_cols, sigma_fraction);
+    scatter_moves(longest, [this](std::size_t l) { return along_cols(l); });
+    longest = travel_moves(cells_along_rows, sigma_fraction);
+    scatter_moves(longest, [this](std::size_t l) { return !along_cols(l); });
+  }
+  normalise(total_mass());
+}
+
+// Fills move_p_ with P(move m states) for a travel of `cells` cells; returns the longest move.
+int DiscreteBayesFilter::travel_moves(double cells, double sigma_fraction) {
   const double x = cells * params_.subcells;  // in states
   const double sigma = sigma_fraction * x;
   const int longest = std::min(kMaxMoveStates, static_cast<int>(std::ceil(x + 4.0 * sigma)) + 1);
@@ -581,12 +638,15 @@ void DiscreteBayesFilter::predict_travel(double cells, double sigma_fraction) {
       add(x + sigma * t, std::exp(-0.5 * t * t) / total);
     }
   }
-  scatter_moves(longest);
+  return longest;
 }
 
-// Each state sends move_p_[m] of its mass m states ahead, or as far as the free states go.
-void DiscreteBayesFilter::scatter_moves(int longest) {
+// Each state of the chosen layers sends move_p_[m] of its mass m states ahead, or as far as the
+// free states go. The caller normalises.
+template <typename LayerFilter>
+void DiscreteBayesFilter::scatter_moves(int longest, LayerFilter&& chosen) {
   for (std::size_t l = 0; l < layer_count(); ++l) {
+    if (!chosen(l)) continue;
     const std::vector<double>& b = belief_[l];
     const std::uint8_t* run = run_[l].data();
     const std::ptrdiff_t offset = step_offset_[l];
@@ -603,7 +663,6 @@ void DiscreteBayesFilter::scatter_moves(int longest) {
     }
     belief_[l].swap(scratch_);
   }
-  normalise(total_mass());
 }
 
 void DiscreteBayesFilter::predict_turn(Turn turn) {
@@ -627,6 +686,42 @@ void DiscreteBayesFilter::mix_uniform(double w) {
     for (std::size_t i = 0; i < fine_count(); ++i) b[i] = (1.0 - w) * b[i] + u * free_[i];
   }
   normalise(total_mass());
+}
+
+void DiscreteBayesFilter::set_mixture(std::span<const DiscreteBayesFilter* const> parts,
+                                      std::span<const double> weights) {
+  if (parts.size() != weights.size() || parts.empty()) {
+    throw std::invalid_argument("discrete Bayes filter: a mixture needs one weight per part, and a part");
+  }
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const DiscreteBayesFilter& p = *parts[i];
+    if (p.layers_ != layers_ || p.frows_ != frows_ || p.fcols_ != fcols_ || p.free_ != free_) {
+      throw std::invalid_argument("discrete Bayes filter: a mixture's parts must share the map and layers");
+    }
+    if (!(weights[i] >= 0.0) || !std::isfinite(weights[i])) {
+      throw std::invalid_argument("discrete Bayes filter: mixture weights must be finite and >= 0");
+    }
+  }
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    ArrayMap sum = as_array(scratch_);  // then swapped in: this filter may be one of the parts
+    sum.setZero();
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      if (weights[i] > 0.0) sum += weights[i] * as_array(parts[i]->belief_[l]);
+    }
+    for (double& v : scratch_) v = flushed(v);
+    belief_[l].swap(scratch_);
+  }
+  normalise(total_mass());
+}
+
+void DiscreteBayesFilter::copy_belief_from(const DiscreteBayesFilter& other) {
+  if (other.layers_ != layers_ || other.frows_ != frows_ || other.fcols_ != fcols_) {
+    throw std::invalid_argument("discrete Bayes filter: copy_belief_from needs the same map and layers");
+  }
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    std::copy(other.belief_[l].begin(), other.belief_[l].end(), belief_[l].begin());
+    if (params_.subcells > 1) std::copy(other.coarse_belief_[l].begin(), other.coarse_belief_[l].end(), coarse_belief_[l].begin());
+  }
 }
 
 double DiscreteBayesFilter::total_mass() const {

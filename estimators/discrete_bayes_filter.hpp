@@ -103,6 +103,13 @@ class DiscreteBayesFilter {
   // std::invalid_argument otherwise, leaving the belief unchanged. Pixels are clamped to [0, 1]
   // first; with `binarize`, a pixel >= 0.5 counts as free (1), anything else as occupied (0).
   void measure(const LocalOccupancy& obs);
+  // The same with a different O for the layers facing along the map's columns (E, W) and along
+  // its rows (N, S): a map whose cells are not square in metres needs the scan drawn at a
+  // different scale per axis. Both must have the same size; both are checked first.
+  void measure(const LocalOccupancy& obs_cols, const LocalOccupancy& obs_rows);
+  // log of the sum over states of prior x likelihood of the last measure(): the evidence a scale
+  // bank weighs hypotheses by (-inf if the belief underflowed; 0 before the first measurement).
+  double last_log_evidence() const { return log_evidence_; }
   // One forward action with probability p_move of having crossed into the next cell, in [0, 1];
   // throws std::invalid_argument otherwise.
   void predict_forward(double p_move);
@@ -111,6 +118,9 @@ class DiscreteBayesFilter {
   // otherwise. With subcells 1 and sigma 0 it equals predict_forward(min(cells, 1)) up to
   // cells = 1 and moves some mass two cells beyond.
   void predict_travel(double cells, double sigma_fraction);
+  // The same with a different number of cells for the layers facing along the columns (E, W) and
+  // the rows (N, S).
+  void predict_travel(double cells_along_cols, double cells_along_rows, double sigma_fraction);
   static constexpr double kMaxTravelCells = 8.0;
   // A 90° pivot: turning left, the mass of layer h moves to layer turned_left(h). No effect with a
   // known heading (the caller owns the heading then).
@@ -118,6 +128,14 @@ class DiscreteBayesFilter {
   // belief = (1 - w) belief + w uniform: a robot carried elsewhere can recover. w in [0, 1];
   // throws std::invalid_argument otherwise.
   void mix_uniform(double w);
+  // belief = normalised sum of weights[i] x parts[i]'s belief, over the fine states: a scale
+  // bank's marginal, or the drift of mass between its layers. The parts must have been built on
+  // the same map with the same params (throws std::invalid_argument otherwise, or for a negative
+  // or non-finite weight). This filter may be one of the parts.
+  void set_mixture(std::span<const DiscreteBayesFilter* const> parts, std::span<const double> weights);
+  // The belief (not the likelihood) of a filter built on the same map with the same layers and
+  // sub-cells; throws std::invalid_argument otherwise. Allocation-free.
+  void copy_belief_from(const DiscreteBayesFilter& other);
 
   // The most probable (heading, cell); ties go to the lowest (layer, row, col).
   Hypothesis best() const;
@@ -166,13 +184,17 @@ class DiscreteBayesFilter {
   std::size_t layer_count() const { return static_cast<std::size_t>(layers_); }
   void check_layer(int layer) const;
   void build_codes_and_moves(const CoarseMap& map);
+  bool along_cols(std::size_t layer) const;  // layer faces E or W
   void block_sums(const LocalOccupancy& obs, std::array<BlockSums, kMaxLayers>& sums) const;
   void block_errors(const BlockSums& sums, int count, BlockErrors& out) const;
-  void measure_subcells(const LocalOccupancy& obs);
+  void measure_subcells(const LocalOccupancy& obs_cols, const LocalOccupancy& obs_rows);
+  void normalise_measured(double total);  // records the evidence, then normalises
+  int travel_moves(double cells, double sigma_fraction);
   void integral_images(const LocalOccupancy& obs);
   void subcell_block_sums(int n, Heading h, int shift_r, int shift_c, BlockSums& out) const;
   void update_marginals();
-  void scatter_moves(int longest);
+  template <typename LayerFilter>
+  void scatter_moves(int longest, LayerFilter&& chosen);
   const std::vector<double>& coarse_layer(std::size_t l) const;
   double likelihood_of_error(double sse, double pixels) const;
   // The same with 1 / pixels given, inlined for the sub-cell measurement's per-state loop.
@@ -198,6 +220,7 @@ class DiscreteBayesFilter {
   int layers_ = 0;
   int rows_ = 0;
   int cols_ = 0;
+  double log_evidence_ = 0.0;
   int integer_gamma_ = 0;  // gamma when it is a whole number up to 64 (computed by squaring), else 0
   int frows_ = 0;  // fine states: rows_ * subcells
   int fcols_ = 0;

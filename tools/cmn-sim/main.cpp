@@ -48,6 +48,9 @@ struct Options {
   double control_rate_hz = 100.0;
   bool quiet = false;
   bool scale_hint = false;
+  std::vector<double> scale_range;  // MIN MAX metres per cell: the robot estimates the scale
+  double scale_prior_m = 0.0;       // a rough hint inside the range (0: none)
+  bool per_axis_scale = false;
   std::string markdown;  // print a markdown table row labelled with this name
 };
 
@@ -90,8 +93,17 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
     if (!hint) throw UsageError("--scale-hint: the coarse map has no nominal cell size (set one with cmn-map --cell-size-m)");
     sc.nav = scaled_to_cell(sc.nav, *hint);
   }
+  if (!o.scale_range.empty()) {
+    if (o.scale_hint) throw UsageError("--scale-range: give it or --scale-hint, not both");
+    if (!(o.scale_range[0] <= o.scale_range[1]))
+      throw UsageError("--scale-range: MIN must not exceed MAX");
+    sc.nav = with_unknown_scale(sc.nav, o.scale_range[0], o.scale_range[1], o.scale_prior_m, o.per_axis_scale);
+    sc.scale_estimated = o.scale_range[0] < o.scale_range[1];
+  }
   const double det = std::abs(sc.reg.affine.block<2, 2>(0, 0).determinant());
   sc.cell_size_m = 1.0 / std::sqrt(det);
+  const Eigen::Matrix2d per_cell = sc.reg.affine.block<2, 2>(0, 0).inverse();  // world metres per (col, row)
+  sc.scale_truth_m_per_cell = {per_cell.col(0).norm(), per_cell.col(1).norm()};
   sc.budget = o.budget;
   sc.motion = o.motion;
   sc.lockstep.control_rate_hz = o.control_rate_hz;
@@ -214,6 +226,14 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["grid_side_m"] = sc.nav.grid.m_per_px * sc.nav.grid.size_px;
   j["patch_cells"] = sc.nav.filter.patch_cells;
   j["scale_hint"] = o.scale_hint;
+  if (sc.scale_estimated) {
+    j["scale_range_m_per_cell"] = o.scale_range;
+    j["scale_prior_m_per_cell"] = o.scale_prior_m > 0.0 ? nlohmann::json(o.scale_prior_m) : nlohmann::json();
+    j["per_axis_scale"] = o.per_axis_scale;
+    j["scale_ratio"] = sc.nav.scale.ratio;
+    j["scale_evidence_exponent"] = sc.nav.scale.evidence_exponent;
+    j["scale_drift_per_m"] = sc.nav.scale.drift_per_m;
+  }
   return j;
 }
 
@@ -253,6 +273,22 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(10.0, 10000.0))->capture_default_str();
   app.add_flag("--scale-hint", o.scale_hint,
                "the robot uses the coarse map's nominal cell size: local grid = 3 cells, one step = one cell");
+  auto* range = app.add_option("--scale-range", o.scale_range,
+                                "MIN MAX: the map's scale is unknown; the robot estimates its metres per cell in this "
+                                "range (a bank of filters, estimators/scale_bank.hpp)")
+                    ->expected(2)->check(CLI::PositiveNumber);
+  app.add_option("--scale-prior", o.scale_prior_m, "with --scale-range: a rough hint of the cell size, m (may be off by 2x)")
+      ->check(CLI::PositiveNumber)->needs(range);
+  app.add_flag("--per-axis-scale", o.per_axis_scale, "with --scale-range: estimate the scale along columns and rows apart")
+      ->needs(range);
+  app.add_option("--scale-ratio", nav.scale.ratio, "with --scale-range: ratio between neighbouring scale layers")
+      ->check(CLI::Range(1.01, 2.0))->capture_default_str()->needs(range);
+  app.add_option("--scale-evidence-exponent", nav.scale.evidence_exponent,
+                 "with --scale-range: scale weights grow with the evidence to this power")
+      ->check(CLI::Range(0.01, 1.0))->capture_default_str()->needs(range);
+  app.add_option("--scale-drift-per-m", nav.scale.drift_per_m,
+                 "with --scale-range: share of mass moving to each neighbouring scale per metre driven")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str()->needs(range);
   app.add_option("--markdown", o.markdown, "also print the summary as a markdown table row labelled NAME");
   // World and sensor noise.
   app.add_option("--robot-radius-m", sim.robot_radius_m, "robot disc radius")->check(CLI::PositiveNumber)->capture_default_str();

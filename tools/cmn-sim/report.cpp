@@ -32,6 +32,21 @@ Summary summarize(const std::vector<TrialResult>& results) {
     if (r.steps_to_converge) converge.push_back(*r.steps_to_converge);
   }
   const double n = s.trials;
+  s.scale_estimated = results.front().scale_estimated;
+  if (s.scale_estimated) {
+    int within = 0;
+    std::array<std::vector<double>, 2> err;
+    for (const TrialResult& r : results) {
+      within += r.success() && r.scale_within_10pct() ? 1 : 0;
+      for (std::size_t a = 0; a < 2; ++a)
+        err[a].push_back(std::abs(r.scale_estimate_m_per_cell[a] / r.scale_truth_m_per_cell[a] - 1.0));
+    }
+    if (succ > 0) s.scale_within_10pct_rate = static_cast<double>(within) / succ;
+    for (std::size_t a = 0; a < 2; ++a) {
+      std::sort(err[a].begin(), err[a].end());
+      s.median_scale_error[a] = err[a][err[a].size() / 2];
+    }
+  }
   s.success_rate = succ / n;
   s.success_ci95 = wilson_ci95(succ, s.trials);
   s.localization_rate = loc / n;
@@ -71,6 +86,11 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["final_cell"] = {r.final_cell.row, r.final_cell.col};
   j["final_estimate"] = {r.final_estimate.row, r.final_estimate.col};
   j["spl"] = r.spl;
+  if (r.scale_estimated) {
+    j["scale_estimate_m_per_cell"] = {r.scale_estimate_m_per_cell[0], r.scale_estimate_m_per_cell[1]};
+    j["scale_within_10pct"] = r.scale_within_10pct();
+  }
+  j["scale_truth_m_per_cell"] = {r.scale_truth_m_per_cell[0], r.scale_truth_m_per_cell[1]};
   return j;
 }
 
@@ -85,6 +105,10 @@ nlohmann::json summary_json(const Summary& s) {
       s.median_steps_to_converge ? nlohmann::json(*s.median_steps_to_converge) : nlohmann::json();
   j["mean_spl"] = s.mean_spl;
   j["mean_steps"] = s.mean_steps;
+  if (s.scale_estimated) {
+    j["scale_within_10pct_rate"] = s.scale_within_10pct_rate ? nlohmann::json(*s.scale_within_10pct_rate) : nlohmann::json();
+    j["median_scale_error"] = {s.median_scale_error[0], s.median_scale_error[1]};
+  }
   return j;
 }
 
@@ -98,7 +122,14 @@ std::string summary_line(const Summary& s) {
                 s.median_steps_to_converge ? std::to_string(static_cast<int>(*s.median_steps_to_converge)).c_str()
                                            : "-",
                 s.mean_spl, s.trials);
-  return buf;
+  std::string out = buf;
+  if (s.scale_estimated) {
+    std::snprintf(buf, sizeof buf, "  scale within 10%%: %s of successes (median error x %.1f%%, y %.1f%%)",
+                  s.scale_within_10pct_rate ? (std::to_string(static_cast<int>(std::lround(100 * *s.scale_within_10pct_rate))) + "%").c_str() : "-",
+                  100 * s.median_scale_error[0], 100 * s.median_scale_error[1]);
+    out += buf;
+  }
+  return out;
 }
 
 std::string markdown_row(const std::string& name, int rows, int cols, const Summary& s) {
@@ -108,7 +139,13 @@ std::string markdown_row(const std::string& name, int rows, int cols, const Summ
                 100 * s.success_ci95.second, 100 * s.localization_rate, 100 * s.false_arrival_rate,
                 s.median_steps_to_converge ? std::to_string(static_cast<int>(*s.median_steps_to_converge)).c_str() : "-",
                 s.mean_spl, s.mean_steps);
-  return buf;
+  std::string out = buf;
+  if (s.scale_estimated) {
+    std::snprintf(buf, sizeof buf, " %s |",
+                  s.scale_within_10pct_rate ? (std::to_string(static_cast<int>(std::lround(100 * *s.scale_within_10pct_rate))) + "%").c_str() : "-");
+    out += buf;
+  }
+  return out;
 }
 
 }  // namespace cmn::sim

@@ -1,4 +1,5 @@
 #pragma once
+#include <array>
 // cmn-sim's results: per-trial records and the summary of docs/DESIGN.md §6.3, as JSON and as a
 // one-line table row.
 
@@ -20,6 +21,10 @@ struct Summary {
   std::optional<double> median_steps_to_converge;
   double mean_spl = 0.0;
   double mean_steps = 0.0;
+  bool scale_estimated = false;
+  // Of the successful trials, the share whose final scale estimate is within 10% on both axes.
+  std::optional<double> scale_within_10pct_rate;
+  std::array<double, 2> median_scale_error{0.0, 0.0};  // |estimate / truth - 1| per axis, all trials
 };
 
 // Wilson score interval for k successes in n trials at z = 1.96.

@@ -100,7 +100,7 @@ class DiscreteExecutor {
       target_yaw_rad_ = sim_.pose().yaw_rad + odom_error_rad_ + d.heading_trim_rad;
       sim_.pivot(d.heading_trim_rad);
     }
-    if (a == Action::kForward) return sim_.forward(sc_.nav.step_m);
+    if (a == Action::kForward) return sim_.forward(d.forward_m > 0.0 ? d.forward_m : sc_.nav.step_m);
     target_yaw_rad_ += a == Action::kTurnLeft ? std::numbers::pi / 2 : -std::numbers::pi / 2;
     odom_error_rad_ += std::normal_distribution<double>(0.0, sc_.odom_yaw_drift_sigma_rad)(rng_);
     const double believed_yaw = sim_.pose().yaw_rad + odom_error_rad_;
@@ -299,6 +299,10 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
   res.localized = localized_at(sc, d, sim.pose());
   if (res.localized) res.steps_to_converge = converged_since;
   res.final_estimate = d.estimate.cell;
+  const ScaleEstimate scale = nav.scale_estimate();
+  res.scale_estimate_m_per_cell = {scale.x_m_per_cell, scale.y_m_per_cell};
+  res.scale_truth_m_per_cell = sc.scale_truth_m_per_cell;
+  res.scale_estimated = sc.scale_estimated;
 }
 
 }  // namespace

@@ -11,6 +11,8 @@
 //  - discrete: WorldSim's noisy forward() and pivot() actions, with odometry's error drawn per
 //    action (the original, fast model).
 
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -34,6 +36,9 @@ struct Scenario {
   SimParams sim;
   NavigatorParams nav;
   double cell_size_m = 0.0;  // world metres per coarse cell (from the affine), for SPL
+  // World metres per step along the coarse map's columns (x) and rows (y), from the affine.
+  std::array<double, 2> scale_truth_m_per_cell{0.0, 0.0};
+  bool scale_estimated = false;  // the robot estimates the scale (a range, not one known value)
   // Per coarse cell: some world point inside it has room for the robot (a goal must be reachable
   // in the world, not only on the map).
   std::vector<std::uint8_t> cell_has_room;
@@ -89,6 +94,18 @@ struct TrialResult {
   CellIndex final_cell;      // where the robot really ended
   CellIndex final_estimate;  // where it believed it was
   double spl = 0.0;
+  // The robot's final scale estimate (metres per cell along columns, rows) and the truth.
+  std::array<double, 2> scale_estimate_m_per_cell{0.0, 0.0};
+  std::array<double, 2> scale_truth_m_per_cell{0.0, 0.0};
+  bool scale_estimated = false;
+  // Both axes of the estimate within 10% of the truth.
+  bool scale_within_10pct() const {
+    for (int a = 0; a < 2; ++a) {
+      const auto i = static_cast<std::size_t>(a);
+      if (!(std::abs(scale_estimate_m_per_cell[i] / scale_truth_m_per_cell[i] - 1.0) <= 0.1)) return false;
+    }
+    return true;
+  }
   bool success() const { return reached_goal && declared_arrival; }
 };
 
