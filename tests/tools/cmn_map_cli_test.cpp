@@ -14,6 +14,7 @@
 #include "estimators/map_io/cmap.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/registration.hpp"
+#include "estimators/map_io/sketch.hpp"
 #include "tests/support/run_binary.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -60,7 +61,7 @@ class CmnMapCli : public ::testing::Test {
 };
 
 TEST_F(CmnMapCli, HelpEverywhere) {
-  for (const std::string sub : {"", "convert ", "derive ", "info ", "preview ", "tune "}) {
+  for (const std::string sub : {"", "convert ", "derive ", "info ", "preview ", "sketch ", "tune "}) {
     const Result r = run(sub + "--help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_THAT(r.out, HasSubstr("Usage: cmn-map")) << sub;
@@ -215,6 +216,88 @@ TEST_F(CmnMapCli, FailedDeriveLeavesNeitherFile) {
   EXPECT_EQ(work_files(), with_dir);
   EXPECT_FALSE(fs::exists(work("house.cmap")));
   (void)before;
+}
+
+TEST_F(CmnMapCli, SketchHelpListsEveryDistortion) {
+  const Result r = run("sketch --help");
+  ASSERT_EQ(r.code, 0);
+  for (const char* flag : {"--cell-size-m", "--seed", "--stretch-x", "--stretch-y", "--random-stretch",
+                           "--rotation-deg", "--random-rotation-deg", "--warp-cells", "--warp-length-m",
+                           "--drop-furniture", "--furniture-max-m2", "--thick-walls", "--thin-walls",
+                           "--wrong-cells", "--moderate", "--preview", "--reg"}) {
+    EXPECT_THAT(r.out, HasSubstr(flag));
+  }
+  EXPECT_THAT(r.out, HasSubstr("0.4"));  // defaults are shown
+}
+
+TEST_F(CmnMapCli, SketchWritesTheMapItsRegistrationAndAPreview) {
+  const std::string world = (kMaps / "aws_small_house.yaml").string();
+  const Result r = run("sketch " + world + " " + work("s.cmap").string() + " --moderate --seed 3 --preview " +
+                       work("s.png").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("m per cell"));
+  EXPECT_THAT(r.err, HasSubstr("3 cells flipped"));
+  const CoarseMap m = read_cmap(work("s.cmap"));
+  EXPECT_FALSE(m.metadata().nominal_cell_size_m.has_value());
+  EXPECT_THAT(m.metadata().processing, HasSubstr("sketch seed=3"));
+  EXPECT_THAT(m.metadata().processing, HasSubstr("random_stretch=0.2"));
+  EXPECT_THAT(m.metadata().processing, HasSubstr("warp_cells=1 warp_length_m=3"));
+  const Registration reg = read_registration(work("s.reg.yaml"));
+  EXPECT_EQ(fs::canonical(reg.world), fs::canonical(kMaps / "aws_small_house.yaml"));
+  EXPECT_EQ(fs::canonical(reg.coarse), fs::canonical(work("s.cmap")));
+  EXPECT_FALSE(reg.warp.empty());
+  const std::array<double, 2> mpc = metres_per_cell(reg);
+  for (const double v : mpc) {
+    EXPECT_GE(v, 0.4 / 1.2 - 1e-9);
+    EXPECT_LE(v, 0.4 / 0.8 + 1e-9);
+  }
+  EXPECT_TRUE(fs::exists(work("s.png")));
+  // Same seed, same bytes; another seed, another sketch. --reg puts the registration elsewhere.
+  ASSERT_EQ(run("sketch " + world + " " + work("t.cmap").string() + " --moderate --seed 3 --reg " +
+                work("t-reg.yaml").string()).code, 0);
+  EXPECT_EQ(slurp(work("s.cmap")), slurp(work("t.cmap")));
+  EXPECT_FALSE(fs::exists(work("t.reg.yaml")));
+  const Registration again = read_registration(work("t-reg.yaml"));
+  EXPECT_EQ(again.affine, reg.affine);
+  EXPECT_EQ(again.warp.dcol, reg.warp.dcol);
+  ASSERT_EQ(run("sketch " + world + " " + work("u.png").string() + " --moderate --seed 4").code, 0);
+  const Registration other = read_registration(work("u.reg.yaml"));
+  EXPECT_NE(other.affine, reg.affine);
+}
+
+TEST_F(CmnMapCli, SketchWithoutDistortionIsTheDerivedMap) {
+  const std::string world = (kMaps / "aws_small_house.yaml").string();
+  ASSERT_EQ(run("sketch " + world + " " + work("s.cmap").string() + " --cell-size-m 0.4").code, 0);
+  ASSERT_EQ(run("derive " + world + " " + work("d.cmap").string() + " --cell-size-m 0.4").code, 0);
+  EXPECT_EQ(read_cmap(work("s.cmap")).cells(), read_cmap(work("d.cmap")).cells());
+  EXPECT_EQ(read_registration(work("s.reg.yaml")).affine, read_registration(work("d.reg.yaml")).affine);
+}
+
+TEST_F(CmnMapCli, SketchBadInputIsOneLineAndExitTwo) {
+  const auto before = work_files();
+  const std::string world = (kMaps / "aws_small_house.yaml").string();
+  const std::string out = work("s.cmap").string();
+  expect_bad_input(run("sketch " + (dir_ / "missing.yaml").string() + " " + out), "missing.yaml",
+                   "no such file", before);
+  expect_bad_input(run("sketch " + world), "OUT", "required", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --stretch-x 0.6"), "--stretch-x", "range", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --stretch-y -0.51"), "--stretch-y", "range", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --random-stretch 0.3"), "--random-stretch", "range", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --warp-cells -1"), "--warp-cells", "range", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --warp-length-m 0"), "--warp-length-m", "", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --rotation-deg 5"), "--rotation-deg", "range", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --wrong-cells -2"), "--wrong-cells", "", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --stretch-x 0.1 --random-stretch 0.1"), "--random-stretch",
+                   "excludes", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --thick-walls 0.7 --thin-walls 0.7"), "thin_walls",
+                   "at most 1", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --warp-cells 2 --warp-length-m 0.5"), "warp_cells",
+                   "too strong", before);
+  expect_bad_input(run("sketch " + world + " " + work("s.txt").string()), "s.txt", "extension", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --reg " + work("no/dir/s.reg.yaml").string()),
+                   "s.reg.yaml", "does not exist", before);
+  expect_bad_input(run("sketch " + world + " " + out + " --preview " + work("p.jpg").string()), "p.jpg", ".png",
+                   before);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "estimators/map_io/derive.hpp"
 #include "estimators/map_io/drawing_import.hpp"
+#include "estimators/map_io/sketch.hpp"
 #include "tools/cli_main.hpp"
 
 namespace cmn::tools {
@@ -30,6 +31,23 @@ struct DeriveOptions {
   DeriveParams params;
 };
 
+struct SketchOptions {
+  std::filesystem::path world, out;
+  std::filesystem::path reg;      // empty: OUT with .reg.yaml
+  std::filesystem::path preview;  // empty: no picture
+  SketchParams params;
+};
+
+// Which of the options that --moderate sets were given on the command line (those win).
+struct SketchGiven {
+  bool stretch = false, rotation = false, warp_cells = false, warp_length = false;
+  bool drop_furniture = false, wrong_cells = false;
+};
+
+// --moderate: random stretch +-20% per axis, random rotation +-2 deg, a warp of at most 1 cell
+// over 3 m, each small furniture blob dropped with probability 0.5, 3 wrong cells.
+void apply_moderate_preset(SketchParams& p, const SketchGiven& given);
+
 struct PreviewOptions {
   std::filesystem::path in, out;
   int cell_px = 0;
@@ -46,6 +64,7 @@ int run_convert(const ConvertOptions& o);
 int run_derive(const DeriveOptions& o);
 int run_info(const std::filesystem::path& file, bool json);
 int run_preview(const PreviewOptions& o);
+int run_sketch(const SketchOptions& o);
 int run_tune(const TuneOptions& o);
 
 // Shared by the subcommands.

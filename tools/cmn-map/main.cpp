@@ -72,6 +72,89 @@ void add_drawing_options(CLI::App& cmd, DrawingImportParams& p, bool* granularit
       ->check(CLI::PositiveNumber);
 }
 
+void add_sketch_options(CLI::App& cmd, SketchOptions& o, bool& moderate, SketchGiven& given) {
+  SketchParams& p = o.params;
+  const auto mark = [](CLI::Option* opt, bool& flag) {
+    opt->each([&flag](const std::string&) { flag = true; });
+    return opt;
+  };
+  cmd.add_option("WORLD", o.world, "ROS map_server YAML of the ground-truth world")->required();
+  cmd.add_option("OUT", o.out, "output coarse map (.cmap, .png, .pgm, .bmp, .yaml)")->required();
+  cmd.add_option("--reg", o.reg, "output registration (default: OUT with .reg.yaml)");
+  cmd.add_option("--preview", o.preview, "also write a .png of the sketch beside the derived map");
+  cmd.add_option("--cell-size-m", p.cell_size_m, "undistorted true metres per cell")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd.add_option("--seed", p.seed, "seed of every random draw")->capture_default_str();
+  cmd.add_option("--occupied-fraction", p.occupied_fraction,
+                 "a cell is occupied from this fraction of occupied / unknown area")
+      ->check(CLI::Range(0.001, 1.0))
+      ->capture_default_str();
+  cmd.add_flag_callback("--no-crop", [&p] { p.crop_to_known = false; },
+                        "keep the whole world image, even where it is all unknown");
+  cmd.add_flag("--nominal-cell-size", p.record_nominal_cell_size,
+               "record --cell-size-m as the map's nominal cell size (default: none, a sketch has no known scale)");
+  auto* sx = mark(cmd.add_option("--stretch-x", p.stretch_x,
+                                 "stretch along columns, fraction: 0.2 = distances 20% too long "
+                                 "(cell_size_m / (1 + s) true m per cell)"),
+                  given.stretch)
+                 ->check(CLI::Range(-0.5, 0.5))
+                 ->capture_default_str();
+  auto* sy = mark(cmd.add_option("--stretch-y", p.stretch_y, "stretch along rows, fraction, as --stretch-x"),
+                  given.stretch)
+                 ->check(CLI::Range(-0.5, 0.5))
+                 ->capture_default_str();
+  auto* rs = mark(cmd.add_option("--random-stretch", p.random_stretch,
+                                 "draw each axis' stretch uniformly in +-MAX (fraction, <= 0.25)"),
+                  given.stretch)
+                 ->check(CLI::Range(0.0, 0.25))
+                 ->capture_default_str();
+  rs->excludes(sx);
+  rs->excludes(sy);
+  auto* rot = mark(cmd.add_option("--rotation-deg", p.rotation_deg,
+                                  "turn the sketch counter-clockwise (as displayed) by D degrees, |D| <= 3"),
+                   given.rotation)
+                  ->check(CLI::Range(-3.0, 3.0))
+                  ->capture_default_str();
+  mark(cmd.add_option("--random-rotation-deg", p.random_rotation_deg,
+                      "draw the rotation uniformly in +-MAX degrees (<= 3)"),
+       given.rotation)
+      ->check(CLI::Range(0.0, 3.0))
+      ->capture_default_str()
+      ->excludes(rot);
+  mark(cmd.add_option("--warp-cells", p.warp_cells, "smooth warp: largest displacement per axis, cells (<= 2)"),
+       given.warp_cells)
+      ->check(CLI::Range(0.0, 2.0))
+      ->capture_default_str();
+  mark(cmd.add_option("--warp-length-m", p.warp_length_m,
+                      "smooth warp: correlation length, m (wavelengths 2..4 times this)"),
+       given.warp_length)
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  mark(cmd.add_option("--drop-furniture", p.drop_furniture,
+                      "probability of leaving out each small occupied blob (not the outer walls)"),
+       given.drop_furniture)
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd.add_option("--furniture-max-m2", p.furniture_max_m2, "blobs up to this area (m^2) are furniture")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd.add_option("--thick-walls", p.thick_walls,
+                 "probability per pen stroke (connected occupied cells) of one more cell on one side")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd.add_option("--thin-walls", p.thin_walls,
+                 "probability per pen stroke of one cell less on one side where it is 2+ thick")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  mark(cmd.add_option("--wrong-cells", p.wrong_cells, "flip this many cells off the border"), given.wrong_cells)
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd.add_flag("--moderate", moderate,
+               "preset: --random-stretch 0.2 --random-rotation-deg 2 --warp-cells 1 --warp-length-m 3 "
+               "--drop-furniture 0.5 --wrong-cells 3 (options given explicitly win)");
+}
+
 int dispatch(int argc, char** argv) {
   CLI::App app{"cmn-map: make and inspect coarse maps for cmn", "cmn-map"};
   app.footer(kFooter);
@@ -106,6 +189,13 @@ int dispatch(int argc, char** argv) {
   derive->add_flag_callback("--no-crop", [&der] { der.params.crop_to_known = false; },
                             "keep the whole world image, even where it is all unknown");
 
+  SketchOptions sk;
+  auto* sketch = app.add_subcommand(
+      "sketch", "a hand-drawn-like coarse map of a ROS world map (seeded distortions), plus its .reg.yaml");
+  bool moderate = false;
+  SketchGiven given;
+  add_sketch_options(*sketch, sk, moderate, given);
+
   std::filesystem::path info_file;
   bool info_json = false;
   auto* info = app.add_subcommand("info", "size, free fraction, regions and metadata of a map");
@@ -136,7 +226,7 @@ int dispatch(int argc, char** argv) {
   };
   if (argc > 1 && argv[1][0] != '-' && !known(argv[1])) {
     throw UsageError(std::string("unknown subcommand '") + argv[1] +
-                     "' (convert, derive, info, preview, tune; see cmn-map --help)");
+                     "' (convert, derive, info, preview, sketch, tune; see cmn-map --help)");
   }
   try {
     app.parse(argc, argv);
@@ -155,6 +245,10 @@ int dispatch(int argc, char** argv) {
   if (*derive) return run_derive(der);
   if (*info) return run_info(info_file, info_json);
   if (*preview) return run_preview(prev);
+  if (*sketch) {
+    if (moderate) apply_moderate_preset(sk.params, given);
+    return run_sketch(sk);
+  }
   return run_tune(tun);
 }
 
