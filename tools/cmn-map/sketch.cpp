@@ -20,7 +20,7 @@ namespace {
 cv::Mat side_by_side(const CoarseMap& sketch, const CoarseMap& derived) {
   PreviewParams p;
   const int longest = std::max({sketch.rows(), sketch.cols(), derived.rows(), derived.cols()});
-  p.cell_px = std::clamp(600 / longest, 2, 16);
+  p.cell_px = std::clamp(400 / longest, 2, 16);
   const cv::Mat a = render_preview(sketch, p), b = render_preview(derived, p);
   constexpr int kGapPx = 16;
   cv::Mat out(std::max(a.rows, b.rows), a.cols + kGapPx + b.cols, CV_8UC3, cv::Scalar(255, 255, 255));
