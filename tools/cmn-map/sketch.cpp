@@ -1,6 +1,7 @@
 // cmn-map sketch: a hand-drawn-like coarse map of a ROS world map, with its registration.
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <iostream>
 #include <opencv2/core.hpp>
@@ -60,7 +61,12 @@ void apply_moderate_preset(SketchParams& p, const SketchGiven& given) {
 
 int run_sketch(const SketchOptions& o) {
   map_file_kind(o.out);  // an unknown output extension fails before any work
-  if (!o.preview.empty()) check_output_path(o.preview);
+  if (!o.preview.empty()) {
+    check_output_path(o.preview);
+    std::string ext = o.preview.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (ext != ".png") throw MapIoError(o.preview, "a preview is written as .png only");
+  }
   const std::filesystem::path reg_path = o.reg.empty() ? registration_path_for(o.out) : o.reg;
   check_output_path(reg_path);
   const WorldMap world = load_world_map(o.world);
