@@ -1,6 +1,7 @@
 #include "daemon/navigator.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -112,6 +113,7 @@ DiscreteNavigator::DiscreteNavigator(const CoarseMap& map, const NavigatorParams
       astar_(plan_map_),
       grid_(params.grid),
       goal_(goal) {
+  if (params_.policy.symmetry_agreement > 0.0) twins_ = find_map_twins(map_, params_.policy.symmetry_agreement);
   set_goal(goal);
   path_.reserve(static_cast<std::size_t>(map_.rows() + map_.cols()) * 4);
 }
@@ -144,14 +146,45 @@ void DiscreteNavigator::relocalize() {
 // Success is being within one cell of the goal, so arrival is judged on the same area: CMN cannot
 // tell neighbouring cells apart reliably (the robot may be anywhere inside a cell), but it can be
 // sure it is next to the goal.
-double DiscreteNavigator::goal_area_mass() const {
+double DiscreteNavigator::goal_area_mass() const { return area_mass(goal_); }
+
+double DiscreteNavigator::area_mass(CellIndex centre) const {
   double m = 0.0;
   for (int dr = -1; dr <= 1; ++dr)
     for (int dc = -1; dc <= 1; ++dc) {
-      const CellIndex c{goal_.row + dr, goal_.col + dc};
+      const CellIndex c{centre.row + dr, centre.col + dc};
       if (map_.in_bounds(c)) m += filter().mass_of(c);
     }
   return m;
+}
+
+// The goal has an image elsewhere under a map symmetry, and the belief is confident at the goal
+// or at that image: the robot is at one of two places it cannot tell apart.
+bool DiscreteNavigator::goal_has_twin(bool confident_at_goal) const {
+  for (const MapTwin& t : twins_) {
+    const CellIndex g = t.apply(goal_);
+    if (std::max(std::abs(g.row - goal_.row), std::abs(g.col - goal_.col)) <= 1) continue;
+    if (confident_at_goal || area_mass(g) >= params_.policy.arrive_above_p) return true;
+  }
+  return false;
+}
+
+bool DiscreteNavigator::belief_has_rival(const Hypothesis& best) const {
+  std::array<Hypothesis, 64> top;
+  const std::size_t n = filter().top_k(top);
+  const auto cluster = [this](CellIndex at) {
+    double m = 0.0;
+    for (int dr = -2; dr <= 2; ++dr)
+      for (int dc = -2; dc <= 2; ++dc) m += filter().mass_of({at.row + dr, at.col + dc});
+    return m;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const CellIndex c = top[i].cell;
+    if (std::max(std::abs(c.row - best.cell.row), std::abs(c.col - best.cell.col)) < 3) continue;
+    const double mine = cluster(best.cell), rival = cluster(c);
+    return rival >= params_.policy.rival_ratio * mine && mine + rival >= 0.5;
+  }
+  return false;
 }
 
 bool DiscreteNavigator::blocked_facing_goal(const Hypothesis& est, bool wall) const {
@@ -320,7 +353,10 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   const PolicyParams& policy = params_.policy;
   const bool placed = d.estimate.cell == goal_ || !policy.arrival_needs_estimate_on_goal ||
                       (policy.arrive_when_goal_blocked && blocked_facing_goal(d.estimate, d.wall_ahead));
-  const bool at_goal = placed && goal_area_mass() >= policy.arrive_above_p;
+  const bool confident_at_goal = placed && goal_area_mass() >= policy.arrive_above_p;
+  d.symmetric_goal = goal_has_twin(confident_at_goal);
+  d.ambiguous = d.symmetric_goal || belief_has_rival(filter().best());
+  const bool at_goal = confident_at_goal && !d.symmetric_goal;  // never at a goal it cannot tell from its twin
   // A vote is a measurement from a distinct spot; the first one may be the last measurement,
   // taken here before a turn brought the robot to face the goal.
   if (!at_goal) arrival_votes_ = 0;

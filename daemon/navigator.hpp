@@ -18,6 +18,7 @@
 #include "daemon/planning/belief_action.hpp"
 #include "estimators/discrete_bayes_filter.hpp"
 #include "estimators/local_occupancy.hpp"
+#include "estimators/map_symmetry.hpp"
 #include "estimators/scale_bank.hpp"
 #include "estimators/scan.hpp"
 #include "estimators/scan_coverage.hpp"
@@ -72,6 +73,13 @@ struct PolicyParams {
   // Arrival must hold on this many measurements from different spots (the robot moves on once
   // between them): one scan that happens to fit the goal area is not enough.
   int arrival_confirmations = 1;
+  // Map symmetries: a rotation of the map that keeps at least this share of its free cells on free
+  // cells makes a goal whose image is elsewhere ambiguous (0: never).
+  double symmetry_agreement = 0.95;
+  // A second cluster of the belief (3 or more cells from the estimate) holding at least this share
+  // of the estimate's cluster mass (cells within 2) makes the belief ambiguous, once the two hold
+  // half the mass between them.
+  double rival_ratio = 0.5;
 };
 
 // The filter's defaults, tuned for LiDAR local occupancy (each measured with cmn-sim,
@@ -154,6 +162,13 @@ struct Decision {
   // scale estimate (NavigatorParams::step_m when the scale is known).
   double forward_m = 0.0;
   ScaleEstimate scale;  // metres per cell, the bank's estimate (the known scale when there is one)
+  // Two places explain what the robot has seen about equally: the goal's area has the mass but the
+  // map maps it onto another place by a near-symmetry (estimators/map_symmetry.hpp), so arrival is
+  // withheld; or a second cluster of the belief, away from the estimate, holds at least
+  // PolicyParams::rival_ratio of its mass. The robot keeps exploring; a run that ends so is
+  // "ambiguous", not an arrival.
+  bool ambiguous = false;
+  bool symmetric_goal = false;  // the first reason: the goal has a twin elsewhere, and the belief is at one of them
 };
 
 class DiscreteNavigator {
@@ -180,6 +195,9 @@ class DiscreteNavigator {
   Hypothesis update_estimate();
   void rescale_grid(double cell_m);
   double goal_area_mass() const;
+  bool goal_has_twin(bool confident_at_goal) const;
+  double area_mass(CellIndex centre) const;  // within one cell, all headings
+  bool belief_has_rival(const Hypothesis& best) const;
   bool blocked_facing_goal(const Hypothesis& est, bool wall) const;
   double estimate_mass(const Hypothesis& est) const;
   Action explore_action(bool wall);
@@ -205,6 +223,7 @@ class DiscreteNavigator {
   std::vector<Blocked> blocked_;
   AStar astar_;
   BeliefActionPlanner belief_planner_;
+  std::vector<MapTwin> twins_;
   bool belief_planner_stale_ = true;  // the goal or the blocked cells changed
   LocalOccupancy grid_;
   CellIndex goal_;

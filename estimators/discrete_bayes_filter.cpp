@@ -30,6 +30,10 @@ void validate(const DbfParams& params, Heading known) {
     throw std::invalid_argument("discrete Bayes filter: patch_cells must be 3, 5 or 7, got " +
                                 std::to_string(params.patch_cells));
   }
+  if (!(params.wall_crossing_penalty > 0.0 && params.wall_crossing_penalty <= 1.0)) {
+    throw std::invalid_argument("discrete Bayes filter: wall_crossing_penalty must be in (0, 1], got " +
+                                std::to_string(params.wall_crossing_penalty));
+  }
   if (params.subcells < 1 || params.subcells > 4) {
     throw std::invalid_argument("discrete Bayes filter: subcells must be 1..4, got " +
                                 std::to_string(params.subcells));
@@ -607,7 +611,9 @@ void DiscreteBayesFilter::predict_travel(double cells_along_cols, double cells_a
     longest = travel_moves(cells_along_rows, sigma_fraction);
     scatter_moves(longest, [this](std::size_t l) { return !along_cols(l); });
   }
-  normalise(total_mass());
+  const double total = total_mass();
+  log_travel_evidence_ = total > 0.0 && std::isfinite(total) ? std::log(total) : -std::numeric_limits<double>::infinity();
+  normalise(total);
 }
 
 // Fills move_p_ with P(move m states) for a travel of `cells` cells; returns the longest move.
@@ -616,6 +622,14 @@ int DiscreteBayesFilter::travel_moves(double cells, double sigma_fraction) {
   const double sigma = sigma_fraction * x;
   const int longest = std::min(kMaxMoveStates, static_cast<int>(std::ceil(x + 4.0 * sigma)) + 1);
   std::fill(move_p_.begin(), move_p_.end(), 0.0);
+  if (params_.wall_crossing_penalty < 1.0) {
+    // Up to half a cell through a wall is the map's slack (a wall lies anywhere inside its
+    // occupied cell), not evidence.
+    const double slack = 0.5 * params_.subcells;
+    for (int e = 0; e <= longest; ++e)
+      wall_penalty_[static_cast<std::size_t>(e)] =
+          e <= slack ? 1.0 : std::pow(params_.wall_crossing_penalty, (e - slack) / params_.subcells);
+  }
   // A position uniform over the start state, moved by y: it ends in state floor(y) with
   // probability 1 - frac(y) and floor(y) + 1 with frac(y). y is x, or x plus Gaussian noise
   // integrated on a fixed grid of +-4 sigma.
@@ -651,14 +665,19 @@ void DiscreteBayesFilter::scatter_moves(int longest, LayerFilter&& chosen) {
     const std::uint8_t* run = run_[l].data();
     const std::ptrdiff_t offset = step_offset_[l];
     std::fill(scratch_.begin(), scratch_.end(), 0.0);
+    const bool penalise = params_.wall_crossing_penalty < 1.0;
     for (std::size_t i = 0; i < fine_count(); ++i) {
       const double mass = b[i];
       if (mass == 0.0) continue;
       for (int m = 0; m <= longest; ++m) {
         const double p = move_p_[static_cast<std::size_t>(m)];
         if (p == 0.0) continue;
-        const std::ptrdiff_t to = static_cast<std::ptrdiff_t>(i) + std::min<std::ptrdiff_t>(m, run[i]) * offset;
-        scratch_[static_cast<std::size_t>(to)] += p * mass;
+        const int moved = std::min<int>(m, run[i]);
+        const std::ptrdiff_t to = static_cast<std::ptrdiff_t>(i) + moved * offset;
+        // The robot travelled m states; a map wall after `moved` of them says this state (or this
+        // scale) is unlikely, by the penalty per cell it would have driven through.
+        const double keep = penalise && m > moved ? wall_penalty_[static_cast<std::size_t>(m - moved)] : 1.0;
+        scratch_[static_cast<std::size_t>(to)] += keep * p * mass;
       }
     }
     belief_[l].swap(scratch_);

@@ -74,6 +74,13 @@ struct DbfParams {
   // Sub-cell states per cell and axis, 1..4 (1: the thesis's one state per cell). More than 1
   // needs patch_cells <= 5.
   int subcells = 1;
+  // A forward travel that the map's walls would have stopped short: the mass is kept at the last
+  // free state, as always, but scaled by this per cell it would have driven through beyond half a
+  // cell, in (0, 1]; 1 (off) is the thesis's rule. The robot did drive that far, so the state, or
+  // the scale that put a wall there, is unlikely: the strongest scale cue a map gives
+  // (../shared/research/scale_and_sketch_anchors.md §6.6). The mass lost is reported by
+  // last_log_travel_evidence().
+  double wall_crossing_penalty = 1.0;
 };
 
 struct Hypothesis {
@@ -110,6 +117,8 @@ class DiscreteBayesFilter {
   // log of the sum over states of prior x likelihood of the last measure(): the evidence a scale
   // bank weighs hypotheses by (-inf if the belief underflowed; 0 before the first measurement).
   double last_log_evidence() const { return log_evidence_; }
+  // log of the mass left after the last predict_travel's wall-crossing penalty (0 without one).
+  double last_log_travel_evidence() const { return log_travel_evidence_; }
   // One forward action with probability p_move of having crossed into the next cell, in [0, 1];
   // throws std::invalid_argument otherwise.
   void predict_forward(double p_move);
@@ -221,6 +230,7 @@ class DiscreteBayesFilter {
   int rows_ = 0;
   int cols_ = 0;
   double log_evidence_ = 0.0;
+  double log_travel_evidence_ = 0.0;
   int integer_gamma_ = 0;  // gamma when it is a whole number up to 64 (computed by squaring), else 0
   int frows_ = 0;  // fine states: rows_ * subcells
   int fcols_ = 0;
@@ -245,6 +255,7 @@ class DiscreteBayesFilter {
   std::array<CodeTable, kMaxLayers> code_table_{};  // per layer: likelihood of each patch code
   std::vector<double> integral1_, integral2_;    // (n + 1)² prefix sums of o and o², sub-cells only
   std::array<double, kMaxMoveStates + 1> move_p_{};  // predict_travel: P(move m states)
+  std::array<double, kMaxMoveStates + 1> wall_penalty_{};  // per state driven through a wall
   std::array<double, 7 * kRowCodes> row_table_{};    // measure_subcells: per window row and row code
 };
 

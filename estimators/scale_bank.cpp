@@ -25,6 +25,8 @@ void validate(const ScaleBankParams& p) {
     fail("prune_below must be in [0, 0.1), got " + std::to_string(p.prune_below));
   if (p.prior_m_per_cell != ScaleBankParams::kUnsetScale && !(p.prior_m_per_cell > 0.0 && std::isfinite(p.prior_m_per_cell)))
     fail("prior_m_per_cell must be > 0, got " + std::to_string(p.prior_m_per_cell));
+  if (!(p.wall_crossing_penalty > 0.0 && p.wall_crossing_penalty <= 1.0))
+    fail("wall_crossing_penalty must be in (0, 1], got " + std::to_string(p.wall_crossing_penalty));
   if (!(p.prior_log_sigma > 0.0) || !std::isfinite(p.prior_log_sigma))
     fail("prior_log_sigma must be > 0, got " + std::to_string(p.prior_log_sigma));
 }
@@ -74,7 +76,9 @@ void ScaleBank::build_layers(const CoarseMap& map, const DbfParams& filter) {
     throw std::invalid_argument("scale bank: " + std::to_string(at.size()) + " layers is more than " +
                                 std::to_string(kMaxLayers) + ": narrow the range or raise the ratio");
   }
-  const DiscreteBayesFilter prototype(map, filter);  // throws for bad filter params or map
+  DbfParams layer_params = filter;
+  if (at.size() > 1) layer_params.wall_crossing_penalty = params_.wall_crossing_penalty;
+  const DiscreteBayesFilter prototype(map, layer_params);  // throws for bad filter params or map
   layers_.reserve(at.size());
   for (const auto& [ix, iy] : at) {
     Layer l{steps[static_cast<std::size_t>(ix)], steps[static_cast<std::size_t>(iy)], 0.0, 0.0, prototype};
@@ -199,9 +203,21 @@ void ScaleBank::predict_travel(double metres, double sigma_fraction) {
   if (!(metres >= 0.0) || !std::isfinite(metres))
     throw std::invalid_argument("scale bank: a forward travel must be finite and >= 0 m, got " + std::to_string(metres));
   const double cap = DiscreteBayesFilter::kMaxTravelCells;
+  double best = -std::numeric_limits<double>::infinity();
   for (Layer& l : layers_) {
     if (l.weight == 0.0) continue;
     l.filter.predict_travel(std::min(cap, metres / l.sx), std::min(cap, metres / l.sy), sigma_fraction);
+    best = std::max(best, l.filter.last_log_travel_evidence());
+  }
+  // With a wall-crossing penalty, a scale whose walls the robot would have driven through loses
+  // weight (not tempered: it is a count of impossible cells, not an over-sharpened score).
+  if (std::isfinite(best) && layers_.size() > 1) {
+    for (Layer& l : layers_) {
+      if (l.weight == 0.0) continue;
+      const double e = l.filter.last_log_travel_evidence();
+      l.weight = std::isfinite(e) ? l.weight * std::exp(e - best) : 0.0;
+    }
+    normalise_weights();
   }
   if (layers_.size() > 1) drift(std::min(0.25, metres * params_.drift_per_m));
   marginal_stale_ = true;

@@ -52,6 +52,9 @@ struct ScaleBankParams {
   double evidence_exponent = 0.5;        // beta, in (0, 1]
   double drift_per_m = 0.01;             // share of the mass that moves to each neighbour per metre
   double prune_below = 1e-3;             // weights below this are set to 0 and skipped
+  // DbfParams::wall_crossing_penalty for every layer when there is more than one (a single known
+  // scale keeps the filter's own setting), in (0, 1].
+  double wall_crossing_penalty = 0.2;
   // A prior centred on this scale (log-normal, sigma prior_log_sigma), or flat in log when unset.
   double prior_m_per_cell = kUnsetScale;
   double prior_log_sigma = 0.35;  // about x1.4 per sigma: a hint that may be off by 2x is 2 sigma

@@ -233,6 +233,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
     j["scale_ratio"] = sc.nav.scale.ratio;
     j["scale_evidence_exponent"] = sc.nav.scale.evidence_exponent;
     j["scale_drift_per_m"] = sc.nav.scale.drift_per_m;
+    j["scale_wall_penalty"] = sc.nav.scale.wall_crossing_penalty;
   }
   return j;
 }
@@ -289,6 +290,9 @@ int run(int argc, char** argv) {
   app.add_option("--scale-drift-per-m", nav.scale.drift_per_m,
                  "with --scale-range: share of mass moving to each neighbouring scale per metre driven")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str()->needs(range);
+  app.add_option("--scale-wall-penalty", nav.scale.wall_crossing_penalty,
+                 "with --scale-range: weight kept per cell a layer's map says the robot drove through a wall (1: off)")
+      ->check(CLI::Range(0.001, 1.0))->capture_default_str()->needs(range);
   app.add_option("--markdown", o.markdown, "also print the summary as a markdown table row labelled NAME");
   // World and sensor noise.
   app.add_option("--robot-radius-m", sim.robot_radius_m, "robot disc radius")->check(CLI::PositiveNumber)->capture_default_str();

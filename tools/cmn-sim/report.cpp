@@ -20,13 +20,14 @@ Summary summarize(const std::vector<TrialResult>& results) {
   Summary s;
   s.trials = static_cast<int>(results.size());
   if (results.empty()) return s;
-  int succ = 0, loc = 0, false_arr = 0;
+  int succ = 0, loc = 0, false_arr = 0, ambiguous = 0;
   double spl = 0.0, steps = 0.0;
   std::vector<int> converge;
   for (const TrialResult& r : results) {
     succ += r.success() ? 1 : 0;
     loc += r.localized ? 1 : 0;
     false_arr += (r.declared_arrival && !r.reached_goal) ? 1 : 0;
+    ambiguous += r.ambiguous ? 1 : 0;
     spl += r.spl;
     steps += r.steps;
     if (r.steps_to_converge) converge.push_back(*r.steps_to_converge);
@@ -51,6 +52,7 @@ Summary summarize(const std::vector<TrialResult>& results) {
   s.success_ci95 = wilson_ci95(succ, s.trials);
   s.localization_rate = loc / n;
   s.false_arrival_rate = false_arr / n;
+  s.ambiguous_rate = ambiguous / n;
   s.mean_spl = spl / n;
   s.mean_steps = steps / n;
   if (!converge.empty()) {
@@ -73,6 +75,7 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["budget"] = r.budget;
   j["reached_goal"] = r.reached_goal;
   j["declared_arrival"] = r.declared_arrival;
+  j["outcome"] = r.declared_arrival ? "arrived" : r.ambiguous ? "ambiguous" : "budget";
   j["success"] = r.success();
   j["localized"] = r.localized;
   j["steps"] = r.steps;
@@ -101,6 +104,7 @@ nlohmann::json summary_json(const Summary& s) {
   j["success_ci95"] = {s.success_ci95.first, s.success_ci95.second};
   j["localization_rate"] = s.localization_rate;
   j["false_arrival_rate"] = s.false_arrival_rate;
+  j["ambiguous_rate"] = s.ambiguous_rate;
   j["median_steps_to_converge"] =
       s.median_steps_to_converge ? nlohmann::json(*s.median_steps_to_converge) : nlohmann::json();
   j["mean_spl"] = s.mean_spl;
@@ -123,6 +127,10 @@ std::string summary_line(const Summary& s) {
                                            : "-",
                 s.mean_spl, s.trials);
   std::string out = buf;
+  if (s.ambiguous_rate > 0.0) {
+    std::snprintf(buf, sizeof buf, "  ambiguous %.1f%%", 100 * s.ambiguous_rate);
+    out += buf;
+  }
   if (s.scale_estimated) {
     std::snprintf(buf, sizeof buf, "  scale within 10%%: %s of successes (median error x %.1f%%, y %.1f%%)",
                   s.scale_within_10pct_rate ? (std::to_string(static_cast<int>(std::lround(100 * *s.scale_within_10pct_rate))) + "%").c_str() : "-",

@@ -18,6 +18,7 @@ struct Summary {
   std::pair<double, double> success_ci95{0.0, 0.0};  // Wilson score interval
   double localization_rate = 0.0;
   double false_arrival_rate = 0.0;
+  double ambiguous_rate = 0.0;  // ended "ambiguous" (no arrival declared)
   std::optional<double> median_steps_to_converge;
   double mean_spl = 0.0;
   double mean_steps = 0.0;

@@ -297,6 +297,7 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
   }
   exec.finish(res);
   res.localized = localized_at(sc, d, sim.pose());
+  res.ambiguous = !res.declared_arrival && d.ambiguous;
   if (res.localized) res.steps_to_converge = converged_since;
   res.final_estimate = d.estimate.cell;
   const ScaleEstimate scale = nav.scale_estimate();

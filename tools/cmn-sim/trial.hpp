@@ -78,6 +78,9 @@ struct TrialResult {
   int budget = 0;
   bool reached_goal = false;
   bool declared_arrival = false;
+  // The run ended without arrival while two places explained the robot's view about equally
+  // (Decision::ambiguous): outcome "ambiguous", never an arrival.
+  bool ambiguous = false;
   bool localized = false;
   int steps = 0;
   std::optional<int> steps_to_converge;
