@@ -714,7 +714,7 @@ void DiscreteBayesFilter::set_mixture(std::span<const DiscreteBayesFilter* const
   }
   for (std::size_t i = 0; i < parts.size(); ++i) {
     const DiscreteBayesFilter& p = *parts[i];
-    if (p.layers_ != layers_ || p.frows_ != frows_ || p.fcols_ != fcols_ || p.free_ != free_) {
+    if (p.layers_ != layers_ || p.frows_ != frows_ || p.fcols_ != fcols_ || p.free_cells_ != free_cells_) {
       throw std::invalid_argument("discrete Bayes filter: a mixture's parts must share the map and layers");
     }
     if (!(weights[i] >= 0.0) || !std::isfinite(weights[i])) {
@@ -741,6 +741,22 @@ void DiscreteBayesFilter::copy_belief_from(const DiscreteBayesFilter& other) {
     std::copy(other.belief_[l].begin(), other.belief_[l].end(), belief_[l].begin());
     if (params_.subcells > 1) std::copy(other.coarse_belief_[l].begin(), other.coarse_belief_[l].end(), coarse_belief_[l].begin());
   }
+}
+
+void DiscreteBayesFilter::spread_from(const DiscreteBayesFilter& coarser) {
+  if (coarser.layers_ != layers_ || coarser.rows_ != rows_ || coarser.cols_ != cols_ || coarser.params_.subcells != 1) {
+    throw std::invalid_argument("discrete Bayes filter: spread_from needs a filter on the same map with one state per cell");
+  }
+  const int s = params_.subcells;
+  const double share = 1.0 / (s * s);
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    const std::vector<double>& from = coarser.belief_[l];
+    std::vector<double>& to = belief_[l];
+    for (int r = 0; r < frows_; ++r)
+      for (int c = 0; c < fcols_; ++c)
+        to[static_cast<std::size_t>(r) * fcols_ + c] = share * from[static_cast<std::size_t>(r / s) * cols_ + c / s];
+  }
+  normalise(total_mass());
 }
 
 double DiscreteBayesFilter::total_mass() const {

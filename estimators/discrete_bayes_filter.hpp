@@ -145,6 +145,9 @@ class DiscreteBayesFilter {
   // The belief (not the likelihood) of a filter built on the same map with the same layers and
   // sub-cells; throws std::invalid_argument otherwise. Allocation-free.
   void copy_belief_from(const DiscreteBayesFilter& other);
+  // The belief of a filter on the same map with one state per cell, each cell's mass shared
+  // equally among its sub-cells. Throws std::invalid_argument otherwise.
+  void spread_from(const DiscreteBayesFilter& coarser);
 
   // The most probable (heading, cell); ties go to the lowest (layer, row, col).
   Hypothesis best() const;

@@ -27,6 +27,8 @@ void validate(const ScaleBankParams& p) {
     fail("prior_m_per_cell must be > 0, got " + std::to_string(p.prior_m_per_cell));
   if (!(p.wall_crossing_penalty > 0.0 && p.wall_crossing_penalty <= 1.0))
     fail("wall_crossing_penalty must be in (0, 1], got " + std::to_string(p.wall_crossing_penalty));
+  if (!(p.search_until_log_spread > 0.0) || !std::isfinite(p.search_until_log_spread))
+    fail("search_until_log_spread must be > 0, got " + std::to_string(p.search_until_log_spread));
   if (!(p.prior_log_sigma > 0.0) || !std::isfinite(p.prior_log_sigma))
     fail("prior_log_sigma must be > 0, got " + std::to_string(p.prior_log_sigma));
 }
@@ -78,7 +80,12 @@ void ScaleBank::build_layers(const CoarseMap& map, const DbfParams& filter) {
   }
   DbfParams layer_params = filter;
   if (at.size() > 1) layer_params.wall_crossing_penalty = params_.wall_crossing_penalty;
-  const DiscreteBayesFilter prototype(map, layer_params);  // throws for bad filter params or map
+  fine_params_ = layer_params;
+  // While the scale is open, one state per cell: the search costs a ninth (with 3 x 3 sub-cells).
+  searching_ = at.size() > 1 && params_.search_without_subcells && layer_params.subcells > 1;
+  if (searching_) layer_params.subcells = 1;
+  const DiscreteBayesFilter fine_check(map, fine_params_);  // throws for bad filter params or map
+  const DiscreteBayesFilter prototype(map, layer_params);
   layers_.reserve(at.size());
   for (const auto& [ix, iy] : at) {
     Layer l{steps[static_cast<std::size_t>(ix)], steps[static_cast<std::size_t>(iy)], 0.0, 0.0, prototype};
@@ -109,6 +116,7 @@ void ScaleBank::build_layers(const CoarseMap& map, const DbfParams& filter) {
     drift_scratch_.assign(2, prototype);
     marginal_.assign(1, prototype);
   }
+  map_ = map;
   parts_.reserve(layers_.size());
   part_weights_.reserve(layers_.size());
 }
@@ -117,7 +125,39 @@ int ScaleBank::active_layers() const {
   return static_cast<int>(std::count_if(layers_.begin(), layers_.end(), [](const Layer& l) { return l.weight > 0.0; }));
 }
 
+// The scale has settled: every layer moves to sub-cell states, each cell's mass shared among its
+// sub-cells (the position inside a cell was not tracked during the search anyway).
+void ScaleBank::end_search() {
+  searching_ = false;
+  const DiscreteBayesFilter prototype(map_, fine_params_);
+  for (Layer& l : layers_) {
+    DiscreteBayesFilter fine = prototype;
+    fine.spread_from(l.filter);
+    l.filter = std::move(fine);
+  }
+  drift_scratch_.assign(2, prototype);
+  marginal_.assign(1, prototype);
+  marginal_stale_ = true;
+}
+
+bool ScaleBank::search_settled() const {
+  if (!searching_) return false;
+  const ScaleEstimate e = estimate();
+  return std::max(e.x_log_spread, e.y_log_spread) <= params_.search_until_log_spread;
+}
+
 void ScaleBank::reset() {
+  if (!searching_ && params_.search_without_subcells && fine_params_.subcells > 1 && layers_.size() > 1) {
+    // Back to the search: rebuild the layers with one state per cell.
+    DbfParams coarse = fine_params_;
+    coarse.subcells = 1;
+    const DiscreteBayesFilter prototype(map_, coarse);
+    for (Layer& l : layers_) l.filter = prototype;
+    drift_scratch_.assign(2, prototype);
+    marginal_.assign(1, prototype);
+    searching_ = true;
+  }
+  undrifted_m_ = 0.0;
   for (Layer& l : layers_) {
     l.filter.reset_uniform();
     l.weight = l.prior;
@@ -197,6 +237,7 @@ void ScaleBank::measure(const Scan& scan) {
     l.weight = std::isfinite(e) ? l.weight * std::exp(beta * (e - best)) : 0.0;
   }
   normalise_weights();
+  if (search_settled()) end_search();
 }
 
 void ScaleBank::predict_travel(double metres, double sigma_fraction) {
@@ -219,7 +260,13 @@ void ScaleBank::predict_travel(double metres, double sigma_fraction) {
     }
     normalise_weights();
   }
-  if (layers_.size() > 1) drift(std::min(0.25, metres * params_.drift_per_m));
+  // Drift is linear in the mass and slow: applied once the travel since the last time makes it
+  // worth a pass over every layer (each pass costs about a measurement).
+  undrifted_m_ += metres;
+  if (layers_.size() > 1 && undrifted_m_ * params_.drift_per_m >= kDriftBatch) {
+    drift(std::min(0.25, undrifted_m_ * params_.drift_per_m));
+    undrifted_m_ = 0.0;
+  }
   marginal_stale_ = true;
 }
 
@@ -256,7 +303,8 @@ void ScaleBank::drift_chain(const std::vector<int>& chain, double rho) {
       add(l.filter, stay * old_weight_[i]);
       if (has_prev) add(drift_scratch_[0], rho * prev_w);
       if (has_next) add(layers_[static_cast<std::size_t>(chain[i + 1])].filter, rho * next_w);
-      if (!parts_.empty()) l.filter.set_mixture(parts_, part_weights_);
+      const bool only_itself = parts_.size() == 1 && parts_[0] == &l.filter;  // nothing to mix in
+      if (!parts_.empty() && !only_itself) l.filter.set_mixture(parts_, part_weights_);
       l.weight = w;
     } else {
       l.weight = 0.0;

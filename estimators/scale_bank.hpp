@@ -55,6 +55,11 @@ struct ScaleBankParams {
   // DbfParams::wall_crossing_penalty for every layer when there is more than one (a single known
   // scale keeps the filter's own setting), in (0, 1].
   double wall_crossing_penalty = 0.2;
+  // While the scale is open (more than one layer), the layers keep one state per cell even when
+  // the filter asks for sub-cells, until the weighted spread of log scale falls to
+  // search_until_log_spread; then every layer moves to sub-cells. A reset starts the search again.
+  bool search_without_subcells = true;
+  double search_until_log_spread = 0.1;
   // A prior centred on this scale (log-normal, sigma prior_log_sigma), or flat in log when unset.
   double prior_m_per_cell = kUnsetScale;
   double prior_log_sigma = 0.35;  // about x1.4 per sigma: a hint that may be off by 2x is 2 sigma
@@ -86,6 +91,7 @@ class ScaleBank {
 
   int layers() const { return static_cast<int>(layers_.size()); }
   int active_layers() const;
+  bool searching() const { return searching_; }  // ScaleBankParams::search_without_subcells
   double weight(int k) const { return layers_.at(static_cast<std::size_t>(k)).weight; }
   double layer_x_m_per_cell(int k) const { return layers_.at(static_cast<std::size_t>(k)).sx; }
   double layer_y_m_per_cell(int k) const { return layers_.at(static_cast<std::size_t>(k)).sy; }
@@ -114,18 +120,25 @@ class ScaleBank {
     DiscreteBayesFilter filter;
   };
   void build_layers(const CoarseMap& map, const DbfParams& filter);
+  void end_search();
+  bool search_settled() const;
   void draw(const Scan& scan, double forward_scale, double side_scale, LocalOccupancy& out);
   void drift(double rho);
   void drift_chain(const std::vector<int>& chain, double rho);
   void normalise_weights();
 
   ScaleBankParams params_;
+  CoarseMap map_;
+  DbfParams fine_params_;   // the layers' filter once the search is over
+  bool searching_ = false;  // layers hold one state per cell (search_without_subcells)
   LocalOccupancyParams grid_;
   double grid_scale_m_per_cell_;
   ScanOccupancyParams rays_;
   std::vector<Layer> layers_;
   std::vector<std::vector<int>> chains_;  // neighbouring scales, in order, for the drift
   std::vector<double> old_weight_;
+  double undrifted_m_ = 0.0;  // travel since the last drift
+  static constexpr double kDriftBatch = 0.02;  // drift once rho reaches this (2 m at the default)
   LocalOccupancy obs_cols_, obs_rows_;
   Scan scaled_scan_;  // the scan in cell units for an anisotropic layer
   // Scratch for drift: the previous layer's belief before it was mixed, and the current one's.

@@ -234,6 +234,9 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
     j["scale_evidence_exponent"] = sc.nav.scale.evidence_exponent;
     j["scale_drift_per_m"] = sc.nav.scale.drift_per_m;
     j["scale_wall_penalty"] = sc.nav.scale.wall_crossing_penalty;
+    j["scale_prune"] = sc.nav.scale.prune_below;
+    j["scale_search_without_subcells"] = sc.nav.scale.search_without_subcells;
+    j["scale_search_until_log_spread"] = sc.nav.scale.search_until_log_spread;
   }
   return j;
 }
@@ -290,6 +293,15 @@ int run(int argc, char** argv) {
   app.add_option("--scale-drift-per-m", nav.scale.drift_per_m,
                  "with --scale-range: share of mass moving to each neighbouring scale per metre driven")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str()->needs(range);
+  app.add_option("--scale-prune", nav.scale.prune_below,
+                 "with --scale-range: scale layers whose weight falls below this stop being updated")
+      ->check(CLI::Range(0.0, 0.099))->capture_default_str()->needs(range);
+  app.add_flag_callback("--no-scale-search", [&nav] { nav.scale.search_without_subcells = false; },
+                        "with --scale-range: sub-cell states from the start, not only once the scale has settled")
+      ->needs(range);
+  app.add_option("--scale-search-until", nav.scale.search_until_log_spread,
+                 "with --scale-range: the search (one state per cell) ends when the spread of log scale falls to this")
+      ->check(CLI::Range(0.001, 2.0))->capture_default_str()->needs(range);
   app.add_option("--scale-wall-penalty", nav.scale.wall_crossing_penalty,
                  "with --scale-range: weight kept per cell a layer's map says the robot drove through a wall (1: off)")
       ->check(CLI::Range(0.001, 1.0))->capture_default_str()->needs(range);
