@@ -14,7 +14,8 @@ hal:
 
 map:
   coarse: maps/aws_small_house_0.4m.cmap
-  cell_size_hint_m: 0.4
+  # No cell size: the robot estimates the map's scale (0.2-1.0 m per cell) while it localizes;
+  # `cmnctl status` shows the estimate.
 
 status:
   # Relative to this file: build/demo/ of the checkout (tools/run-demo creates it), not the

@@ -27,6 +27,7 @@ hal:
 map:
   coarse: maps/aws_small_house_0.4m.cmap
   cell_size_hint_m: 0.4
+  scale: known   # the map was derived at 0.4 m: these real-time tests do not spend time on the scale
 
 status:
   socket: ../build/emulated/cmnd.sock

@@ -33,7 +33,8 @@ hal:
 
 map:
   coarse: maps/aws_small_house_0.4m.cmap   # replace with your own sketch (cmn-map)
-  cell_size_hint_m: 0.4
+  # The robot estimates the map's scale (0.2-1.0 m per cell by default). If you know your sketch's
+  # cell size roughly, give it as a prior (it may be off by 2x): cell_size_hint_m: 0.4
 
 status:
   socket: /run/cmnd/cmnd.sock

@@ -13,9 +13,9 @@ hal:
 
 map:
   coarse: maps/aws_small_house_0.4m.cmap
-  # The derived map's cells are 0.4 m. Leave the hint out to test CMN's own assumption (a 1.28 m
-  # local grid over 3 cells) against a map of unknown scale.
-  cell_size_hint_m: 0.4
+  # The derived map's cells are 0.4 m, and the robot is not told: it estimates the map's scale
+  # (map.scale estimate, over 0.2-1.0 m per cell) while it localizes. Give map.cell_size_hint_m
+  # for a rough prior, or that and `scale: known` when the cell size is exact.
 
 control:
   rate_hz: 100

@@ -121,9 +121,17 @@ struct HalConfig {
 
 struct MapConfig {
   std::filesystem::path coarse;  // .cmap / image; resolved against the config's folder
-  // The coarse map's cell size when known: the local grid spans the filter's patch of cells of
-  // this size and one forward action drives one cell (scaled_to_cell in daemon/navigator.hpp).
+  // The coarse map's cell size, if anyone knows it roughly: with scale "estimate" the centre of the
+  // scale prior (it may be off by hint_spread either way); with scale "known" the exact cell size,
+  // one filter at that scale (scaled_to_cell in daemon/navigator.hpp).
   std::optional<double> cell_size_hint_m;
+  // "estimate" (the default): the robot estimates the map's metres per cell while it localizes
+  // (estimators/scale_bank.hpp); "known": the hint is the truth.
+  std::string scale = "estimate";
+  double scale_hint_spread = 2.0;      // with a hint: the scale is searched in [hint / this, hint x this]
+  double scale_min_m_per_cell = 0.2;   // without a hint: the range searched
+  double scale_max_m_per_cell = 1.0;
+  bool scale_per_axis = false;         // separate scales along the map's columns and rows
 };
 
 struct RobotConfig {

@@ -248,6 +248,18 @@ class Loader {
       fail("hal.sim.lidar.range_min_m", "must be below hal.sim.lidar.range_max_m");
     if (c.map.cell_size_hint_m && (given("navigation.step_m") || given("navigation.assumed_cell_m")))
       fail("map.cell_size_hint_m", "sets navigation.step_m and navigation.assumed_cell_m: give one or the others");
+    one_of("map.scale", c.map.scale, {"estimate", "known"});
+    if (c.map.scale == "known" && !c.map.cell_size_hint_m && !given("navigation.assumed_cell_m"))
+      fail("map.scale", "is known, but map.cell_size_hint_m (the known cell size) is not given");
+    if (c.map.scale == "estimate" && !(c.map.scale_min_m_per_cell < c.map.scale_max_m_per_cell))
+      fail("map.scale_min_m_per_cell", "must be below map.scale_max_m_per_cell");
+    // (The code's defaults are accepted, so that a file listing every key loads.)
+    const NavigatorParams defaults;
+    const auto set_apart = [&](const char* key, double v, double d) { return given(key) && std::abs(v - d) > 1e-6 * d; };
+    if (c.map.scale == "estimate" && (set_apart("navigation.step_m", c.navigation.step_m, defaults.step_m) ||
+                                      set_apart("navigation.assumed_cell_m", c.navigation.assumed_cell_m, defaults.assumed_cell_m)))
+      fail("map.scale", "is estimate: the step and the assumed cell follow the estimate; give map.scale known to fix "
+                        "navigation.step_m / assumed_cell_m");
   }
 
   // A relative socket path is relative to the config file's folder, like every other path; the
@@ -278,7 +290,15 @@ class Loader {
     c.hal.sim.params.robot_radius_m = c.robot.radius_m;
     NavigatorParams& nav = c.navigation;
     nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;
-    if (c.map.cell_size_hint_m) nav = scaled_to_cell(nav, *c.map.cell_size_hint_m);
+    const MapConfig& m = c.map;
+    if (m.scale == "known") {
+      if (m.cell_size_hint_m) nav = scaled_to_cell(nav, *m.cell_size_hint_m);
+    } else if (m.cell_size_hint_m) {
+      const double h = *m.cell_size_hint_m;
+      nav = with_unknown_scale(nav, h / m.scale_hint_spread, h * m.scale_hint_spread, h, m.scale_per_axis);
+    } else {
+      nav = with_unknown_scale(nav, m.scale_min_m_per_cell, m.scale_max_m_per_cell, 0.0, m.scale_per_axis);
+    }
     c.status.socket = socket_path(c.status.socket);
     c.hal.kobuki.port = device_path(c.hal.kobuki.port);
     c.hal.rplidar.port = device_path(c.hal.rplidar.port);

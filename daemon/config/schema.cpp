@@ -182,7 +182,19 @@ const KeySpec kSchema[] = {
     {"map.coarse", [](C& c) -> auto& { return c.map.coarse; }, "", {},
      "the coarse map (.cmap, .png, ...), relative to this file", 1.0, true},
     {"map.cell_size_hint_m", [](C& c) -> auto& { return c.map.cell_size_hint_m; }, "m", open_closed(0, 100),
-     "the map's cell size when known: sets navigation.step_m, assumed_cell_m and the grid's span"},
+     "the map's cell size if roughly known: the centre of the scale prior (map.scale estimate) or the exact "
+     "size (map.scale known); sets the first step and grid span"},
+    {"map.scale", [](C& c) -> auto& { return c.map.scale; }, "", {},
+     "estimate: the robot estimates the map's metres per cell while it localizes; known: "
+     "map.cell_size_hint_m is exact"},
+    {"map.scale_hint_spread", [](C& c) -> auto& { return c.map.scale_hint_spread; }, "", closed(1, 10),
+     "with a hint: the scale is searched from hint / this to hint x this"},
+    {"map.scale_min_m_per_cell", [](C& c) -> auto& { return c.map.scale_min_m_per_cell; }, "m",
+     open_closed(0, 100), "without a hint: the smallest cell size considered"},
+    {"map.scale_max_m_per_cell", [](C& c) -> auto& { return c.map.scale_max_m_per_cell; }, "m",
+     open_closed(0, 100), "without a hint: the largest cell size considered"},
+    {"map.scale_per_axis", [](C& c) -> auto& { return c.map.scale_per_axis; }, "", {},
+     "estimate the scale along the map's columns and rows apart (a sketch stretched one way)"},
     // robot
     {"robot.radius_m", [](C& c) -> auto& { return c.robot.radius_m; }, "m", open_closed(0, 1),
      "footprint radius: clearance checks (and the simulated robot's size)"},
@@ -275,7 +287,7 @@ const KeySpec kSchema[] = {
      "measurements from different spots that must agree before arrival"},
     // navigation: motion model
     {"navigation.step_m", [](C& c) -> auto& { return c.navigation.step_m; }, "m", open_closed(0, 10),
-     "distance of one forward action"},
+     "distance of one forward action (map.scale known; estimated, it follows the scale)"},
     {"navigation.assumed_cell_m", [](C& c) -> auto& { return c.navigation.assumed_cell_m; }, "m",
      open_closed(0, 10), "cell size the filter assumes when it moves the belief"},
     {"navigation.odometry_sigma_fraction", [](C& c) -> auto& { return c.navigation.odometry_sigma_fraction; },

@@ -286,9 +286,14 @@ void Worker::publish(const Decision* d, const Scan* scan) {
       s.belief.emplace_back(b.begin(), b.end());
     }
     s.path = nav_->path();
+    const ScaleBank& bank = nav_->scale_bank();
+    const ScaleEstimate e = bank.estimate();
+    s.scale = {e.x_m_per_cell, e.y_m_per_cell, e.x_log_spread, e.y_log_spread, bank.layers() > 1, bank.layers(),
+               bank.active_layers()};
   }
   if (d) {
     s.mode = mode_of(d->mode);
+    if (d->ambiguous && d->mode != NavMode::kArrived) s.mode = status::Mode::kAmbiguous;
     s.estimate = {d->estimate.cell, d->estimate.heading};
     s.confidence = d->confidence;
     s.obstacle.blocked = d->wall_ahead;

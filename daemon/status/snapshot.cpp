@@ -84,6 +84,7 @@ const char* mode_name(Mode m) {
     case Mode::kUnreachable: return "unreachable";
     case Mode::kPaused: return "paused";
     case Mode::kStopped: return "stopped";
+    case Mode::kAmbiguous: return "ambiguous";
   }
   return "unknown";
 }
@@ -95,6 +96,11 @@ json to_json(const StatusSnapshot& s, bool include_belief) {
   j["confidence"] = number(s.confidence);
   j["hypotheses"] = hypotheses_json(s.hypotheses);
   j["entropy_nats"] = number(s.entropy_nats);
+  j["scale"] = {{"estimated", s.scale.estimated},
+                {"m_per_cell", {number(s.scale.x_m_per_cell), number(s.scale.y_m_per_cell)}},
+                {"log_spread", {number(s.scale.x_log_spread), number(s.scale.y_log_spread)}},
+                {"layers", s.scale.layers},
+                {"active_layers", s.scale.active_layers}};
   j["goal"] = s.goal ? cell_json(*s.goal) : json(nullptr);
   j["path"] = path_json(s.path);
   j["last_command"] = {{"name", s.last_command.name}, {"result", s.last_command.result}};

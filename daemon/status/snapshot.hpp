@@ -21,7 +21,9 @@ namespace cmn::status {
 
 // What the daemon is doing. kIdle: no goal yet; kPaused: held by `pause` (resumes where it was);
 // kStopped: latched e-stop from `stop` or a fault, cleared only by `resume`.
-enum class Mode : std::uint8_t { kIdle, kExploring, kPlanning, kArrived, kUnreachable, kPaused, kStopped };
+// kAmbiguous: the robot explores on because two places explain what it sees about equally
+// (Decision::ambiguous); it never declares arrival meanwhile.
+enum class Mode : std::uint8_t { kIdle, kExploring, kPlanning, kArrived, kUnreachable, kPaused, kStopped, kAmbiguous };
 const char* mode_name(Mode m);  // "idle", "exploring", ...: the strings of the JSON
 
 // A pose on the coarse map with the filter's mass at it.
@@ -92,6 +94,15 @@ struct StatusSnapshot {
   FaultState faults;
   LoopTiming loop;
   std::uint64_t iteration = 0;  // CMN iterations (measure, update, command) completed
+  // The map's scale as the robot believes it: metres per cell along the columns (x) and rows (y),
+  // and the spread (weighted standard deviation of log scale); `estimated` false when the scale
+  // is known (map.scale known), the spread then 0.
+  struct Scale {
+    double x_m_per_cell = 0.0, y_m_per_cell = 0.0;
+    double x_log_spread = 0.0, y_log_spread = 0.0;
+    bool estimated = false;
+    int layers = 0, active_layers = 0;
+  } scale;
 
   // For the snapshot PNG and `status` with belief. The map is immutable for the daemon's life, so
   // it is shared, not copied with each snapshot; null before the daemon has one.

@@ -158,6 +158,10 @@ std::string title_line(const StatusSnapshot& s) {
                 static_cast<unsigned long long>(s.iteration));
   std::string line = text;
   if (s.goal) line += "   goal (" + std::to_string(s.goal->row) + ", " + std::to_string(s.goal->col) + ")";
+  if (s.scale.estimated) {
+    std::snprintf(text, sizeof text, "   scale %.2f x %.2f m/cell", s.scale.x_m_per_cell, s.scale.y_m_per_cell);
+    line += text;
+  }
   return line;
 }
 

@@ -44,7 +44,7 @@ std::string sim_config(const std::filesystem::path& dir, double time_scale, int 
     << "    world: " << (kMaps / "aws_small_house.yaml").string() << "\n"
     << "    registration: " << (kMaps / "aws_small_house_0.4m.reg.yaml").string() << "\n"
     << "    time_scale: " << time_scale << "\n    seed: " << seed << "\n"
-    << "map:\n  coarse: " << (kMaps / "aws_small_house_0.4m.cmap").string() << "\n  cell_size_hint_m: 0.4\n"
+    << "map:\n  coarse: " << (kMaps / "aws_small_house_0.4m.cmap").string() << "\n  cell_size_hint_m: 0.4\n  scale: known\n"
     << "status:\n  socket: " << (dir / "cmnd.sock").string() << "\n  group: \"\"\n";  // owner-only motion
   return y.str();
 }

@@ -98,8 +98,9 @@ TEST_F(ConfigLoader, KeysNotGivenKeepTheCodesDefaults) {
   EXPECT_EQ(c.navigation.filter.subcells, nav.filter.subcells);
   EXPECT_EQ(c.navigation.policy.heading_trim_max_rad, nav.policy.heading_trim_max_rad);
   EXPECT_EQ(c.navigation.policy.explore_below_p, nav.policy.explore_below_p);
-  EXPECT_EQ(c.navigation.step_m, nav.step_m);
-  EXPECT_EQ(c.navigation.grid.m_per_px, nav.grid.m_per_px);  // patch x assumed cell / size
+  // The scale is estimated: the step starts at the search range's geometric mean.
+  EXPECT_DOUBLE_EQ(c.navigation.step_m, std::sqrt(c.map.scale_min_m_per_cell * c.map.scale_max_m_per_cell));
+  EXPECT_DOUBLE_EQ(c.navigation.grid.m_per_px, nav.filter.patch_cells * c.navigation.step_m / nav.grid.size_px);
   EXPECT_EQ(c.hal.sim.params.noise.pivot_sigma_rad, SimParams{}.noise.pivot_sigma_rad);
   EXPECT_EQ(c.control.rate_hz, 100.0);
   EXPECT_EQ(c.status.socket, "/run/cmnd/cmnd.sock");
@@ -127,7 +128,7 @@ TEST_F(ConfigLoader, GivenValuesReachTheirFields) {
 TEST_F(ConfigLoader, StartPoseAndScaleHint) {
   const DaemonConfig c = load_text(
       "hal:\n  sim:\n    world: world.yaml\n    start: [1.5, -2, 0.25]\n"
-      "map:\n  coarse: map.cmap\n  cell_size_hint_m: 0.5\n");
+      "map:\n  coarse: map.cmap\n  cell_size_hint_m: 0.5\n  scale: known\n");
   ASSERT_TRUE(c.hal.sim.start.has_value());
   EXPECT_EQ(c.hal.sim.start->x(), 1.5);
   EXPECT_EQ(c.hal.sim.start->y(), -2.0);
@@ -135,6 +136,33 @@ TEST_F(ConfigLoader, StartPoseAndScaleHint) {
   EXPECT_EQ(c.navigation.step_m, 0.5);
   EXPECT_EQ(c.navigation.assumed_cell_m, 0.5);
   EXPECT_DOUBLE_EQ(c.navigation.grid.m_per_px, c.navigation.filter.patch_cells * 0.5 / c.navigation.grid.size_px);
+  EXPECT_EQ(c.navigation.scale.min_m_per_cell, ScaleBankParams::kUnsetScale) << "known: one filter";
+}
+
+TEST_F(ConfigLoader, TheScaleIsEstimatedByDefaultAndAHintIsItsPrior) {
+  const DaemonConfig none = load_text("hal:\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n");
+  EXPECT_EQ(none.map.scale, "estimate");
+  EXPECT_EQ(none.navigation.scale.min_m_per_cell, 0.2);
+  EXPECT_EQ(none.navigation.scale.max_m_per_cell, 1.0);
+  EXPECT_EQ(none.navigation.scale.prior_m_per_cell, ScaleBankParams::kUnsetScale);
+  EXPECT_NEAR(none.navigation.step_m, std::sqrt(0.2), 1e-12) << "the range's geometric mean to start";
+  const DaemonConfig hint = load_text(
+      "hal:\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n  cell_size_hint_m: 0.5\n"
+      "  scale_hint_spread: 1.5\n  scale_per_axis: true\n");
+  EXPECT_NEAR(hint.navigation.scale.min_m_per_cell, 0.5 / 1.5, 1e-12);
+  EXPECT_NEAR(hint.navigation.scale.max_m_per_cell, 0.75, 1e-12);
+  EXPECT_EQ(hint.navigation.scale.prior_m_per_cell, 0.5);
+  EXPECT_TRUE(hint.navigation.scale.per_axis);
+  EXPECT_EQ(hint.navigation.step_m, 0.5);
+}
+
+TEST_F(ConfigLoader, BadScaleSettingsAreRejectedWithTheKey) {
+  const std::string head = "hal:\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n";
+  EXPECT_THAT(error_of(head + "  scale: guess\n"), HasSubstr("map.scale"));
+  EXPECT_THAT(error_of(head + "  scale: known\n"), HasSubstr("map.cell_size_hint_m (the known cell size) is not given"));
+  EXPECT_THAT(error_of(head + "  scale_min_m_per_cell: 0.8\n  scale_max_m_per_cell: 0.5\n"),
+              HasSubstr("map.scale_min_m_per_cell: must be below"));
+  EXPECT_THAT(error_of(head + "navigation:\n  step_m: 0.3\n"), HasSubstr("map.scale: is estimate"));
 }
 
 TEST_F(ConfigLoader, OutOfRangeNamesFileKeyAndRange) {
@@ -301,8 +329,16 @@ TEST_F(ConfigLoader, EveryDefaultRoundTripsThroughTheFile) {
     const std::string shown = value_text(k, defaults);
     if (k.required || shown == "unset") continue;
     SCOPED_TRACE(std::string(k.key) + ": " + shown);
-    DaemonConfig loaded =
-        load_text(yaml_of({{"hal.sim.world", "world.yaml"}, {"map.coarse", "map.cmap"}, {std::string(k.key), shown}}));
+    std::vector<std::pair<std::string, std::string>> keys = {
+        {"hal.sim.world", "world.yaml"}, {"map.coarse", "map.cmap"}, {std::string(k.key), shown}};
+    // With the scale estimated (the default) the step follows the estimate: the step keys hold
+    // only with a known scale.
+    const std::string key(k.key);
+    if (key == "navigation.step_m" || key == "navigation.assumed_cell_m") {
+      keys.push_back({"map.scale", "known"});
+      if (key == "navigation.step_m") keys.push_back({"navigation.assumed_cell_m", std::to_string(defaults.navigation.assumed_cell_m)});
+    }
+    DaemonConfig loaded = load_text(yaml_of(keys));
     EXPECT_EQ(value_text(k, loaded), shown);
     ++checked;
   }
@@ -329,8 +365,8 @@ TEST(ConfigSim, BundledSimConfigLoads) {
   EXPECT_TRUE(fs::is_regular_file(c.hal.sim.world));
   EXPECT_TRUE(fs::is_regular_file(c.map.coarse));
   EXPECT_EQ(c.map.coarse.extension(), ".cmap");
-  ASSERT_TRUE(c.map.cell_size_hint_m.has_value());
-  EXPECT_EQ(c.navigation.step_m, *c.map.cell_size_hint_m);
+  EXPECT_FALSE(c.map.cell_size_hint_m.has_value()) << "the bundled config lets the robot find the scale";
+  EXPECT_EQ(c.map.scale, "estimate");
   EXPECT_EQ(c.status.socket, "/run/cmnd/cmnd.sock");
   EXPECT_EQ(c.status.group, "cmn");
 }

@@ -47,7 +47,7 @@ std::string robot_config(const fs::path& dir, const std::string& base) {
     << "  emulator:\n    world: " << (kMaps / "aws_small_house.yaml").string() << "\n"
     << "    registration: " << (kMaps / "aws_small_house_0.4m.reg.yaml").string() << "\n"
     << "    seed: 7\n    start: [-0.3, 1.5, 0.6]\n    rplidar_model: a2m8\n"
-    << "map:\n  coarse: " << (kMaps / "aws_small_house_0.4m.cmap").string() << "\n  cell_size_hint_m: 0.4\n"
+    << "map:\n  coarse: " << (kMaps / "aws_small_house_0.4m.cmap").string() << "\n  cell_size_hint_m: 0.4\n  scale: known\n"
     << "status:\n  socket: " << (dir / "cmnd.sock").string() << "\n  group: \"\"\n";
   return y.str();
 }

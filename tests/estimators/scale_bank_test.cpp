@@ -158,6 +158,7 @@ TEST(ScaleBank, DriftFeedsTheNeighbouringScalesAndKeepsTheMass) {
   ScaleBankParams p = range(0.2, 0.8);
   p.drift_per_m = 0.1;
   p.prune_below = 0.0;
+  p.wall_crossing_penalty = 1.0;  // the travel itself then leaves the weights alone
   ScaleBank bank(kRoom, filter_params(), p, grid_at(0.4), 0.4, {});
   // Concentrate the weight: many measurements of one scan at one place.
   for (int i = 0; i < 30; ++i) bank.measure(ring_scan(1.0));
@@ -180,7 +181,7 @@ TEST(ScaleBank, DriftFeedsTheNeighbouringScalesAndKeepsTheMass) {
   std::vector<double> w;
   for (int k = 0; k < fixed.layers(); ++k) w.push_back(fixed.weight(k));
   fixed.predict_travel(1.0, 0.0);
-  for (int k = 0; k < fixed.layers(); ++k) EXPECT_EQ(fixed.weight(k), w[static_cast<std::size_t>(k)]);
+  for (int k = 0; k < fixed.layers(); ++k) EXPECT_NEAR(fixed.weight(k), w[static_cast<std::size_t>(k)], 1e-12);
 }
 
 TEST(ScaleBank, PrunedLayersCostNothingUntilAResetRevivesThem) {
@@ -246,7 +247,7 @@ ScaleEstimate drive_and_estimate(double cell_m, const ScaleBankParams& p, std::u
   sim.pivot(-sim.pose().yaw_rad + std::round(sim.pose().yaw_rad / (std::numbers::pi / 2)) * (std::numbers::pi / 2));
   ScaleBank bank(dm.map.with_unknown_as(UnknownPolicy::kAsOccupied), filter_params(), p, grid_at(0.4), 0.4, {});
   Scan scan;
-  for (int step = 0; step < 60; ++step) {
+  for (int step = 0; step < 150; ++step) {
     sim.scan(scan);
     bank.measure(scan);
     const MoveResult m = sim.forward(0.35);

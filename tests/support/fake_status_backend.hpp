@@ -40,6 +40,7 @@ inline status::StatusSnapshot sample_snapshot(int layers = 4) {
   s.faults = {false, {}};
   s.loop = {1234, 2, 1, 12.0, 40.0, 85.0, 0.01};
   s.iteration = 42;
+  s.scale = {0.41, 0.375, 0.0583, 0.0488, true, 13, 3};
   s.map = small_test_map();
   const std::size_t cells = static_cast<std::size_t>(s.map->rows() * s.map->cols());
   for (int l = 0; l < layers; ++l) {

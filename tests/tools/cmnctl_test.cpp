@@ -65,6 +65,7 @@ TEST_F(CmnctlCli, StatusPrintsAlignedLinesForPeople) {
   EXPECT_THAT(r.out, HasSubstr("mode        exploring   (iteration 42)\n"));
   EXPECT_THAT(r.out, HasSubstr("estimate    (2, 3) E   confidence 0.81   entropy 0.75 nats\n"));
   EXPECT_THAT(r.out, HasSubstr("goal        (4, 6)   path 6 cells\n"));
+  EXPECT_THAT(r.out, HasSubstr("scale       0.410 x 0.375 m per cell (+-6%, +-5%), 3 of 13 scale layers active\n"));
   EXPECT_THAT(r.out, HasSubstr("hypotheses  (2, 3) E 0.81 | (3, 5) N 0.12\n"));
   EXPECT_THAT(r.out, HasSubstr("command     forward: completed\n"));
   EXPECT_THAT(r.out, HasSubstr("controller  pivot -> yaw N, 0.50 rad left\n"));
@@ -72,7 +73,7 @@ TEST_F(CmnctlCli, StatusPrintsAlignedLinesForPeople) {
   EXPECT_THAT(r.out, HasSubstr("devices     base ok, lidar stale\n"));
   EXPECT_THAT(r.out, HasSubstr("faults      none\n"));
   EXPECT_THAT(r.out, HasSubstr("loop        100 Hz, 1234 iterations, 2 overruns, 1 skipped, wake-up p50 12 p99 40 max 85 us\n"));
-  EXPECT_EQ(lines_in(r.out), 10);
+  EXPECT_EQ(lines_in(r.out), 11);
   EXPECT_EQ(r.err, "");
 }
 
@@ -130,11 +131,12 @@ TEST_F(CmnctlCli, MetricsPrintsTheDaemonsJson) {
 TEST_F(CmnctlCli, StatusLineIsOneLineOfProgress) {
   const auto r = run("status --line");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, "exploring  iteration   42  estimate (2, 3) E  confidence 0.81  last forward\n");
+  EXPECT_EQ(r.out, "exploring  iteration   42  estimate (2, 3) E  confidence 0.81  scale 0.41x0.38 m  last forward\n");
   status::StatusSnapshot s = cmn::testing::sample_snapshot();
   s.mode = status::Mode::kArrived;
   s.iteration = 12345;
   s.last_command = {};
+  s.scale.estimated = false;  // a known scale is not repeated on every line
   backend_.set_snapshot(s);
   EXPECT_EQ(run("status --line").out, "arrived    iteration 12345  estimate (2, 3) E  confidence 0.81  last -\n");
 }

@@ -1,5 +1,6 @@
 #include "tools/cmnctl/status_text.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <sstream>
@@ -60,6 +61,26 @@ std::string mode_line(const json& s) { return text(field(s, "mode")) + "   (iter
 std::string estimate_line(const json& s) {
   return pose(field(s, "estimate")) + "   confidence " + fixed(field(s, "confidence"), 2) + "   entropy " +
          fixed(field(s, "entropy_nats"), 2) + " nats";
+}
+
+// "0.41 x 0.39 m per cell (+-6%, +-5%), 4 of 13 layers" or "0.40 m per cell (known)".
+std::string scale_line(const json& s) {
+  const json& sc = field(s, "scale");
+  const json& m = field(sc, "m_per_cell");
+  if (!m.is_array() || m.size() != 2) return "-";
+  const bool estimated = field(sc, "estimated").is_boolean() && field(sc, "estimated").get<bool>();
+  if (!estimated) return fixed(m[0], 3) + " m per cell (known)";
+  const json& spread = field(sc, "log_spread");
+  const auto percent = [](const json& v) {
+    if (!v.is_number()) return std::string("-");
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "+-%.0f%%", 100.0 * (std::exp(v.get<double>()) - 1.0));
+    return std::string(buf);
+  };
+  const bool two = spread.is_array() && spread.size() == 2;
+  return fixed(m[0], 3) + " x " + fixed(m[1], 3) + " m per cell (" + (two ? percent(spread[0]) : "-") + ", " +
+         (two ? percent(spread[1]) : "-") + "), " + text(field(sc, "active_layers")) + " of " +
+         text(field(sc, "layers")) + " scale layers active";
 }
 
 std::string goal_line(const json& s) {
@@ -142,8 +163,13 @@ std::string loop_line(const json& s) {
 
 std::string format_status_line(const json& s) {
   const std::string last = text(field(field(s, "last_command"), "name"), "");
+  const json& sc = field(s, "scale");
+  const bool estimated = field(sc, "estimated").is_boolean() && field(sc, "estimated").get<bool>();
+  const json& m = field(sc, "m_per_cell");
+  const std::string scale =
+      estimated && m.is_array() && m.size() == 2 ? "  scale " + fixed(m[0], 2) + "x" + fixed(m[1], 2) + " m" : "";
   return padded(text(field(s, "mode")), 10) + " iteration " + integer(field(s, "iteration"), 4) + "  estimate " +
-         pose(field(s, "estimate")) + "  confidence " + fixed(field(s, "confidence"), 2) + "  last " +
+         pose(field(s, "estimate")) + "  confidence " + fixed(field(s, "confidence"), 2) + scale + "  last " +
          (last.empty() ? "-" : last);
 }
 
@@ -157,6 +183,7 @@ std::string format_status(const json& s) {
   std::ostringstream out;
   line(out, "mode", mode_line(s));
   line(out, "estimate", estimate_line(s));
+  line(out, "scale", scale_line(s));
   line(out, "goal", goal_line(s));
   line(out, "hypotheses", hypotheses_line(s));
   line(out, "command", command_line(s));
