@@ -115,7 +115,9 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
                                        watched);
 
   daemon::WorkerParams wp;
-  wp.navigation = cfg.navigation;
+  std::string scale_note;
+  wp.navigation = navigation_for_map(cfg, *map, &scale_note);
+  say(scale_note);
   wp.pivot_tolerance_rad = cfg.control.pivot_tolerance_rad;
   const auto devices_alive = [&] { return devices.watchdog_ok(); };
   daemon::WorkerContext context{[&] { return loop_clock.now_ns(); },

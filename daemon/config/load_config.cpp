@@ -331,4 +331,26 @@ DaemonConfig load_config(const std::filesystem::path& file) {
   return parse_config(text.str(), file);
 }
 
+NavigatorParams navigation_for_map(const DaemonConfig& cfg, const CoarseMap& map, std::string* why) {
+  const MapConfig& m = cfg.map;
+  const std::optional<double> nominal = map.metadata().nominal_cell_size_m;
+  if (m.scale == "known") {
+    if (why) *why = "the map's scale is known: " + std::to_string(cfg.navigation.assumed_cell_m) + " m per cell";
+    return cfg.navigation;
+  }
+  if (m.cell_size_hint_m || !nominal) {
+    if (why)
+      *why = m.cell_size_hint_m ? "the map's scale is estimated around the configured hint of " +
+                                      std::to_string(*m.cell_size_hint_m) + " m per cell"
+                                : "the map's scale is estimated over " + std::to_string(m.scale_min_m_per_cell) + "-" +
+                                      std::to_string(m.scale_max_m_per_cell) + " m per cell (no hint)";
+    return cfg.navigation;
+  }
+  if (why)
+    *why = "the map's scale is estimated around its own nominal cell size of " + std::to_string(*nominal) +
+           " m per cell (map metadata)";
+  return with_unknown_scale(cfg.navigation, *nominal / m.scale_hint_spread, *nominal * m.scale_hint_spread, *nominal,
+                            m.scale_per_axis);
+}
+
 }  // namespace cmn

@@ -22,4 +22,11 @@ DaemonConfig load_config(const std::filesystem::path& file);
 // against file's folder.
 DaemonConfig parse_config(std::string_view yaml_text, const std::filesystem::path& file);
 
+// The navigation parameters for this map: when the scale is estimated and the config gives no
+// hint, the map's own nominal cell size (metadata, e.g. a scale learned on an earlier run and
+// written back with `cmn-map set-scale`) becomes the prior, searched over
+// [size / map.scale_hint_spread, size x map.scale_hint_spread]. Otherwise cfg.navigation as is.
+// `why` (if given) is set to a line saying which prior was used.
+NavigatorParams navigation_for_map(const DaemonConfig& cfg, const CoarseMap& map, std::string* why = nullptr);
+
 }  // namespace cmn

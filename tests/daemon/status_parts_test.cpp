@@ -94,7 +94,18 @@ TEST(StatusSnapshotJson, EveryFieldIsThere) {
   EXPECT_EQ(j["loop"]["wake_latency_p99_us"], 40.0);
   EXPECT_EQ(j["loop"]["period_s"], 0.01);
   EXPECT_EQ(j["iteration"], 42);
+  EXPECT_EQ(j["scale"], json({{"estimated", true},
+                              {"m_per_cell", {0.41, 0.375}},
+                              {"log_spread", {0.0583, 0.0488}},
+                              {"layers", 13},
+                              {"active_layers", 3}}));
   EXPECT_FALSE(j.contains("belief"));
+}
+
+TEST(StatusSnapshotJson, AnAmbiguousRunSaysSo) {
+  status::StatusSnapshot s = cmn::testing::sample_snapshot();
+  s.mode = status::Mode::kAmbiguous;
+  EXPECT_EQ(to_json(s, false)["mode"], "ambiguous");
 }
 
 TEST(StatusSnapshotJson, NoGoalIsNullAndNonFiniteNumbersAreNull) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -61,7 +62,7 @@ class CmnMapCli : public ::testing::Test {
 };
 
 TEST_F(CmnMapCli, HelpEverywhere) {
-  for (const std::string sub : {"", "convert ", "derive ", "info ", "preview ", "sketch ", "tune "}) {
+  for (const std::string sub : {"", "convert ", "derive ", "info ", "preview ", "set-scale ", "sketch ", "tune "}) {
     const Result r = run(sub + "--help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_THAT(r.out, HasSubstr("Usage: cmn-map")) << sub;
@@ -301,4 +302,46 @@ TEST_F(CmnMapCli, SketchBadInputIsOneLineAndExitTwo) {
 }
 
 }  // namespace
+// The scale a run learned goes back into the map, so the next run's prior starts there.
+TEST_F(CmnMapCli, SetScaleWritesTheLearnedCellSizeIntoTheMap) {
+  fs::copy_file(kMaps / "aws_small_house_0.4m.cmap", work("house.cmap"));
+  const auto status = [&](const std::string& scale) {
+    std::ofstream(work("status.json")) << R"({"mode": "arrived", "scale": )" << scale << "}\n";
+  };
+  status(R"({"estimated": true, "m_per_cell": [0.42, 0.40], "log_spread": [0.03, 0.04], "layers": 13, "active_layers": 3})");
+  const Result r = run("set-scale " + work("house.cmap").string() + " --from-status " + work("status.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("nominal cell size 0.410 m (learned 0.420 x 0.400 m per cell (+-4%))"));
+  const CoarseMap back = load_coarse_map(work("house.cmap"));
+  ASSERT_TRUE(back.metadata().nominal_cell_size_m.has_value());
+  EXPECT_NEAR(*back.metadata().nominal_cell_size_m, std::sqrt(0.42 * 0.40), 1e-12);
+  EXPECT_EQ(back.cells(), load_coarse_map(kMaps / "aws_small_house_0.4m.cmap").cells()) << "only the metadata changes";
+
+  ASSERT_EQ(run("set-scale " + work("house.cmap").string() + " --cell-size-m 0.55 --out " + work("out.cmap").string()).code, 0);
+  EXPECT_EQ(*load_coarse_map(work("out.cmap")).metadata().nominal_cell_size_m, 0.55);
+}
+
+TEST_F(CmnMapCli, SetScaleRefusesWhatWasNotLearned) {
+  fs::copy_file(kMaps / "aws_small_house_0.4m.cmap", work("house.cmap"));
+  const std::string map = work("house.cmap").string();
+  const auto status = [&](const std::string& body) { std::ofstream(work("status.json")) << body; };
+  const MapMetadata meta_before = load_coarse_map(work("house.cmap")).metadata();
+  status(R"({"scale": {"estimated": true, "m_per_cell": [0.42, 0.40], "log_spread": [0.3, 0.2]}})");
+  std::vector<std::string> files = work_files();
+  expect_bad_input(run("set-scale " + map + " --from-status " + work("status.json").string()), "status.json",
+                   "still spread by +-35%", files);
+  status(R"({"scale": {"estimated": false, "m_per_cell": [0.4, 0.4], "log_spread": [0, 0]}})");
+  expect_bad_input(run("set-scale " + map + " --from-status " + work("status.json").string()), "status.json",
+                   "not estimated", files);
+  status("not json");
+  expect_bad_input(run("set-scale " + map + " --from-status " + work("status.json").string()), "status.json",
+                   "not JSON", files);
+  status(R"({"mode": "idle"})");
+  expect_bad_input(run("set-scale " + map + " --from-status " + work("status.json").string()), "status.json",
+                   "no \"scale\"", files);
+  expect_bad_input(run("set-scale " + map), "set-scale", "--cell-size-m or --from-status", files);
+  EXPECT_EQ(run("set-scale " + map + " --cell-size-m -1").code, 2);
+  EXPECT_EQ(load_coarse_map(work("house.cmap")).metadata(), meta_before) << "the map is untouched";
+}
+
 }  // namespace cmn

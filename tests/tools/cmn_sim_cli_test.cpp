@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -76,6 +77,57 @@ TEST_F(CmnSimCli, JsonFollowsTheContractAndJobsDoNotChangeResults) {
   EXPECT_LE(ci[0].get<double>(), a["summary"]["success_rate"].get<double>());
   EXPECT_GE(ci[1].get<double>(), a["summary"]["success_rate"].get<double>());
   EXPECT_THAT(one.out, HasSubstr("success"));
+}
+
+// No cell size given: the robot estimates it, and each trial reports the estimate beside the
+// registration's truth (DESIGN 6.3).
+TEST_F(CmnSimCli, AnUnknownScaleIsEstimatedAndReportedBesideTheTruth) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.5 --trials 3 --seed 3 --motion discrete "
+                             "--quiet --scale-range 0.2 1.0 --json " + (tmp_ / "s.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "s.json"));
+  int close = 0;
+  for (const auto& t : j["trials"]) {
+    ASSERT_TRUE(t.contains("scale_estimate_m_per_cell")) << t;
+    ASSERT_EQ(t["scale_truth_m_per_cell"].size(), 2u);
+    EXPECT_NEAR(t["scale_truth_m_per_cell"][0].get<double>(), 0.5, 1e-9);
+    EXPECT_NEAR(t["scale_truth_m_per_cell"][1].get<double>(), 0.5, 1e-9);
+    const double e = t["scale_estimate_m_per_cell"][0].get<double>();
+    EXPECT_GE(e, 0.2);
+    EXPECT_LE(e, 1.0);
+    close += std::abs(e / 0.5 - 1.0) <= 0.1 ? 1 : 0;
+    EXPECT_TRUE(t["outcome"] == "arrived" || t["outcome"] == "ambiguous" || t["outcome"] == "budget") << t["outcome"];
+  }
+  EXPECT_GE(close, 2) << "the estimate within 10% of 0.5 m in at least 2 of 3 trials";
+  EXPECT_TRUE(j["summary"].contains("scale_within_10pct_rate"));
+  EXPECT_EQ(j["config"]["scale_range_m_per_cell"], nlohmann::json({0.2, 1.0}));
+  EXPECT_THAT(r.out, HasSubstr("scale within 10%"));
+  // A known scale reports no estimate, but the truth still.
+  const Result k = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.5 --trials 1 --seed 3 --motion discrete "
+                             "--quiet --scale-hint --json " + (tmp_ / "k.json").string());
+  ASSERT_EQ(k.code, 0) << k.err;
+  const auto kj = nlohmann::json::parse(slurp(tmp_ / "k.json"));
+  EXPECT_FALSE(kj["trials"][0].contains("scale_estimate_m_per_cell"));
+  EXPECT_TRUE(kj["trials"][0].contains("scale_truth_m_per_cell"));
+}
+
+// The TurtleBot3 world is symmetric under a half turn: the robot must never claim arrival at a
+// goal it cannot tell from its twin; such runs end "ambiguous".
+TEST_F(CmnSimCli, ASymmetricMapEndsAmbiguousInsteadOfAFalseArrival) {
+  const fs::path tb3 = fs::path(CMN_SHARED_MAPS) / "tb3_world/map.yaml";
+  if (!fs::exists(tb3)) GTEST_SKIP() << tb3 << " is not available";
+  const Result r = run(kSim, "--world " + tb3.string() + " --cell-size-m 0.4 --trials 8 --seed 1 --motion discrete "
+                             "--quiet --scale-hint --budget 300 --json " + (tmp_ / "t.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "t.json"));
+  int ambiguous = 0;
+  for (const auto& t : j["trials"]) {
+    EXPECT_FALSE(t["declared_arrival"].get<bool>() && !t["reached_goal"].get<bool>()) << "a false arrival: " << t;
+    ambiguous += t["outcome"] == "ambiguous" ? 1 : 0;
+  }
+  EXPECT_GE(ambiguous, 1);
+  EXPECT_EQ(j["summary"]["false_arrival_rate"].get<double>(), 0.0);
+  EXPECT_GT(j["summary"]["ambiguous_rate"].get<double>(), 0.0);
 }
 
 TEST_F(CmnSimCli, PhysicsIsTheDefaultAndReachesTheGoalMostOfTheTime) {

@@ -60,7 +60,15 @@ struct TuneOptions {
   DrawingImportParams drawing;
 };
 
+struct SetScaleOptions {
+  std::filesystem::path map, out;      // out empty: rewrite map in place (atomically)
+  std::optional<double> cell_size_m;   // given, or
+  std::filesystem::path from_status;   // learned: a `cmnctl status --json` reply
+  double max_spread = 0.1;             // refuse a learned scale spread more than this (relative)
+};
+
 int run_convert(const ConvertOptions& o);
+int run_set_scale(const SetScaleOptions& o);
 int run_derive(const DeriveOptions& o);
 int run_info(const std::filesystem::path& file, bool json);
 int run_preview(const PreviewOptions& o);

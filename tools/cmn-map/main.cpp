@@ -196,6 +196,21 @@ int dispatch(int argc, char** argv) {
   SketchGiven given;
   add_sketch_options(*sketch, sk, moderate, given);
 
+  SetScaleOptions ss;
+  auto* set_scale = app.add_subcommand(
+      "set-scale", "record a cell size in a .cmap's metadata: given, or learned by cmnd (cmnctl status --json)");
+  set_scale->add_option("MAP", ss.map, "the coarse map (.cmap) to update")->required();
+  auto* ss_cell = set_scale->add_option_function<double>("--cell-size-m", [&ss](double v) { ss.cell_size_m = v; },
+                                                         "the cell size, metres")
+                      ->check(CLI::PositiveNumber);
+  auto* ss_status = set_scale->add_option("--from-status", ss.from_status,
+                                          "a `cmnctl status --json` reply of a run that estimated the scale");
+  ss_cell->excludes(ss_status);
+  set_scale->add_option("--max-spread", ss.max_spread, "with --from-status: refuse an estimate spread more than this")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  set_scale->add_option("--out", ss.out, "write here instead of rewriting MAP");
+
   std::filesystem::path info_file;
   bool info_json = false;
   auto* info = app.add_subcommand("info", "size, free fraction, regions and metadata of a map");
@@ -226,7 +241,7 @@ int dispatch(int argc, char** argv) {
   };
   if (argc > 1 && argv[1][0] != '-' && !known(argv[1])) {
     throw UsageError(std::string("unknown subcommand '") + argv[1] +
-                     "' (convert, derive, info, preview, sketch, tune; see cmn-map --help)");
+                     "' (convert, derive, info, preview, set-scale, sketch, tune; see cmn-map --help)");
   }
   try {
     app.parse(argc, argv);
@@ -245,6 +260,10 @@ int dispatch(int argc, char** argv) {
   if (*derive) return run_derive(der);
   if (*info) return run_info(info_file, info_json);
   if (*preview) return run_preview(prev);
+  if (*set_scale) {
+    if (!ss.cell_size_m && ss.from_status.empty()) throw UsageError("set-scale: give --cell-size-m or --from-status");
+    return run_set_scale(ss);
+  }
   if (*sketch) {
     if (moderate) apply_moderate_preset(sk.params, given);
     return run_sketch(sk);
