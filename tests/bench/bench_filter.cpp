@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "estimators/discrete_bayes_filter.hpp"
+#include "estimators/scale_bank.hpp"
 #include "tests/support/counting_new.hpp"  // the one inclusion in cmn_bench
 #include "tests/support/naive_dbf.hpp"
 
@@ -110,6 +111,37 @@ void BM_SubcellFilterIteration(benchmark::State& state) {
   state.counters["states"] = static_cast<double>(side) * side * 4 * 9;
 }
 BENCHMARK(BM_SubcellFilterIteration)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond);
+
+// The scale bank (estimators/scale_bank.hpp) on the thesis's filter (3 x 3 patch, one state per
+// cell, 4 layers), one iteration = measure a 360-beam scan (each layer draws its own grid) + a
+// 0.4 m travel, on a random 256² map. Arg: the layers kept updated: 13 is the whole default range
+// 0.2-1.0 m per cell at ratio 1.15 with pruning off (the first iterations of a run, the worst
+// case); 3 is a settled scale and its two neighbours (after pruning). The baseline is
+// BM_DiscreteBayesFilterIteration/256/4 in the same run (the same filter without a scale belief).
+void BM_ScaleBankIteration(benchmark::State& state) {
+  const int layers = static_cast<int>(state.range(0));
+  ScaleBankParams p;
+  p.min_m_per_cell = layers == 13 ? 0.2 : 0.4 / 1.15;
+  p.max_m_per_cell = layers == 13 ? 1.0 : 0.4 * 1.15;
+  p.prune_below = 0.0;
+  ScaleBank bank(dbf_bench_map(256), DbfParams{}, p, LocalOccupancyParams{kObsSidePx, 3 * 0.4 / kObsSidePx}, 0.4, {});
+  Scan scan;
+  for (int i = 0; i < 360; ++i) {
+    scan.angles_rad.push_back(static_cast<float>(i * 3.14159265358979 / 180.0));
+    scan.ranges_m.push_back(static_cast<float>(1.2 + 0.6 * ((i * 37) % 11) / 10.0));
+  }
+  bank.measure(scan);  // sizes the scratch scan
+  const std::size_t before = testing::allocations_on_this_thread();
+  for (auto _ : state) {
+    bank.measure(scan);
+    bank.predict_travel(0.4, 0.03);
+    benchmark::DoNotOptimize(bank.marginal().belief(0).data());
+  }
+  set_counters(state, 256, 4, testing::allocations_on_this_thread() - before);
+  state.counters["layers"] = bank.layers();
+  state.counters["active_layers"] = bank.active_layers();
+}
+BENCHMARK(BM_ScaleBankIteration)->Arg(13)->Arg(3)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace cmn

@@ -241,7 +241,61 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   return j;
 }
 
+// cmn-sim merge OUT.json PART.json... [--markdown NAME]: the trials of several runs (shards, or one
+// run per sketch) as one result, the summary computed again over all of them.
+int run_merge(int argc, char** argv) {
+  CLI::App app{"cmn-sim merge: the trials of several cmn-sim --json results as one", "cmn-sim merge"};
+  fs::path out;
+  std::vector<fs::path> parts;
+  std::string markdown;
+  app.add_option("OUT", out, "the merged result (.json)")->required();
+  app.add_option("PARTS", parts, "cmn-sim --json results")->required()->check(CLI::ExistingFile);
+  app.add_option("--markdown", markdown, "also print the summary as a markdown table row labelled NAME");
+  try {
+    app.parse(argc - 1, argv + 1);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "cmn-sim merge: " << e.what() << " (see cmn-sim merge --help)\n";
+    return 2;
+  }
+  nlohmann::json merged;
+  merged["trials"] = nlohmann::json::array();
+  std::vector<TrialResult> results;
+  int rows = 0, cols = 0;
+  for (const fs::path& p : parts) {
+    std::ifstream in(p);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("trials") || !j["trials"].is_array())
+      throw UsageError(p.string() + ": not a cmn-sim --json result (no \"trials\" list)");
+    if (merged.find("config") == merged.end()) {
+      merged["config"] = j.value("config", nlohmann::json::object());
+      rows = merged["config"].value("coarse_rows", 0);
+      cols = merged["config"].value("coarse_cols", 0);
+    }
+    merged["config"]["merged_from"].push_back(p.string());
+    for (const nlohmann::json& t : j["trials"]) {
+      try {
+        results.push_back(trial_from_json(t));
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(p.string() + ": " + e.what());
+      }
+      merged["trials"].push_back(t);
+    }
+  }
+  if (results.empty()) throw UsageError("merge: the parts hold no trial");
+  const Summary s = summarize(results);
+  merged["summary"] = summary_json(s);
+  const std::string text = merged.dump(1) + "\n";
+  write_file_atomically(out, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+  std::cout << "merged " << results.size() << " trials: " << summary_line(s) << "\n";
+  if (!markdown.empty()) std::cout << markdown_row(markdown, rows, cols, s) << "\n";
+  return 0;
+}
+
 int run(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "merge") return run_merge(argc, argv);
   CLI::App app{"cmn-sim: batch simulation of discrete CMN on a world map and a coarse map of it", "cmn-sim"};
   Options o;
   SimParams sim;

@@ -1,5 +1,7 @@
 #include "tools/cmn-sim/report.hpp"
 
+#include <stdexcept>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -95,6 +97,45 @@ nlohmann::json trial_json(const TrialResult& r) {
   }
   j["scale_truth_m_per_cell"] = {r.scale_truth_m_per_cell[0], r.scale_truth_m_per_cell[1]};
   return j;
+}
+
+TrialResult trial_from_json(const nlohmann::json& j) {
+  const auto need = [&](const char* key) -> const nlohmann::json& {
+    if (!j.is_object() || !j.contains(key)) throw std::invalid_argument(std::string("a trial has no \"") + key + "\"");
+    return j[key];
+  };
+  const auto boolean = [&](const char* key) {
+    const nlohmann::json& v = need(key);
+    if (!v.is_boolean()) throw std::invalid_argument(std::string("trial field \"") + key + "\" is not true/false");
+    return v.get<bool>();
+  };
+  const auto number = [&](const char* key) {
+    const nlohmann::json& v = need(key);
+    if (!v.is_number()) throw std::invalid_argument(std::string("trial field \"") + key + "\" is not a number");
+    return v.get<double>();
+  };
+  const auto pair = [&](const char* key) {
+    const nlohmann::json& v = need(key);
+    if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number())
+      throw std::invalid_argument(std::string("trial field \"") + key + "\" is not a pair of numbers");
+    return std::array<double, 2>{v[0].get<double>(), v[1].get<double>()};
+  };
+  TrialResult r;
+  r.seed = static_cast<std::uint64_t>(number("seed"));
+  r.reached_goal = boolean("reached_goal");
+  r.declared_arrival = boolean("declared_arrival");
+  r.localized = boolean("localized");
+  r.ambiguous = j.value("outcome", std::string()) == "ambiguous";
+  r.steps = static_cast<int>(number("steps"));
+  const nlohmann::json& c = need("steps_to_converge");
+  if (!c.is_null()) r.steps_to_converge = static_cast<int>(number("steps_to_converge"));
+  r.spl = number("spl");
+  if (j.contains("scale_truth_m_per_cell")) r.scale_truth_m_per_cell = pair("scale_truth_m_per_cell");
+  if (j.contains("scale_estimate_m_per_cell")) {
+    r.scale_estimated = true;
+    r.scale_estimate_m_per_cell = pair("scale_estimate_m_per_cell");
+  }
+  return r;
 }
 
 nlohmann::json summary_json(const Summary& s) {

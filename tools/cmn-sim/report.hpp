@@ -33,6 +33,9 @@ std::pair<double, double> wilson_ci95(int k, int n);
 Summary summarize(const std::vector<TrialResult>& results);
 
 nlohmann::json trial_json(const TrialResult& r);
+// The fields summarize() needs, read back from trial_json's output (cmn-sim merge). Throws
+// std::invalid_argument naming the field when one is missing or of the wrong type.
+TrialResult trial_from_json(const nlohmann::json& j);
 nlohmann::json summary_json(const Summary& s);
 
 // "success 93.5% [89.3, 96.2]  localized 95.0%  false arrivals 1.0%  median converge 41  SPL 0.61"
