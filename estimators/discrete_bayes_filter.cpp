@@ -666,10 +666,14 @@ void DiscreteBayesFilter::scatter_moves(int longest, LayerFilter&& chosen) {
     const std::ptrdiff_t offset = step_offset_[l];
     std::fill(scratch_.begin(), scratch_.end(), 0.0);
     const bool penalise = params_.wall_crossing_penalty < 1.0;
+    // Only the moves with a probability: a long travel has none of the short ones.
+    int m_lo = 0, m_hi = longest;
+    while (m_lo < m_hi && move_p_[static_cast<std::size_t>(m_lo)] == 0.0) ++m_lo;
+    while (m_hi > m_lo && move_p_[static_cast<std::size_t>(m_hi)] == 0.0) --m_hi;
     for (std::size_t i = 0; i < fine_count(); ++i) {
       const double mass = b[i];
       if (mass == 0.0) continue;
-      for (int m = 0; m <= longest; ++m) {
+      for (int m = m_lo; m <= m_hi; ++m) {
         const double p = move_p_[static_cast<std::size_t>(m)];
         if (p == 0.0) continue;
         const int moved = std::min<int>(m, run[i]);

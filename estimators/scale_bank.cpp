@@ -49,9 +49,7 @@ ScaleBank::ScaleBank(const CoarseMap& map, const DbfParams& filter, const ScaleB
     : params_((validate(params), params)),
       grid_(grid),
       grid_scale_m_per_cell_(grid_scale_m_per_cell),
-      rays_(rays),
-      obs_cols_(grid),
-      obs_rows_(grid) {
+      rays_(rays) {
   if (!(grid_scale_m_per_cell > 0.0) || !std::isfinite(grid_scale_m_per_cell))
     throw std::invalid_argument("scale bank: the grid's cell size must be > 0");
   build_layers(map, filter);
@@ -88,7 +86,10 @@ void ScaleBank::build_layers(const CoarseMap& map, const DbfParams& filter) {
   const DiscreteBayesFilter prototype(map, layer_params);
   layers_.reserve(at.size());
   for (const auto& [ix, iy] : at) {
-    Layer l{steps[static_cast<std::size_t>(ix)], steps[static_cast<std::size_t>(iy)], 0.0, 0.0, prototype};
+    const double sx = steps[static_cast<std::size_t>(ix)], sy = steps[static_cast<std::size_t>(iy)];
+    const double m_per_px_per_m = grid_.m_per_px / grid_scale_m_per_cell_;
+    Layer l{sx, sy, 0.0, 0.0, prototype, LocalOccupancy({grid_.size_px, m_per_px_per_m * sx}),
+            sx == sy ? LocalOccupancy({8, 1.0}) : LocalOccupancy({grid_.size_px, m_per_px_per_m * sy})};
     const double log_s = 0.5 * (std::log(l.sx) + std::log(l.sy));
     const double z = params_.prior_m_per_cell == ScaleBankParams::kUnsetScale
                          ? 0.0
@@ -186,10 +187,9 @@ void ScaleBank::normalise_weights() {
 
 // Draws the scan with the robot's forward axis at `forward_scale` and its left axis at
 // `side_scale` metres per cell into `out`, whose pixels span patch cells of the grid.
+// `out` is at forward_scale's metres per pixel already (Layer::grid_cols / grid_rows).
 void ScaleBank::draw(const Scan& scan, double forward_scale, double side_scale, LocalOccupancy& out) {
-  const double ratio = grid_.m_per_px / grid_scale_m_per_cell_;  // metres per pixel per (m per cell)
   if (forward_scale == side_scale) {
-    if (out.m_per_px() != ratio * forward_scale) out = LocalOccupancy({grid_.size_px, ratio * forward_scale});
     scan_to_local_occupancy(scan, rays_, out);
     return;
   }
@@ -210,7 +210,6 @@ void ScaleBank::draw(const Scan& scan, double forward_scale, double side_scale, 
     scaled_scan_.angles_rad[i] = static_cast<float>(std::atan2(y, x));
     scaled_scan_.ranges_m[i] = valid ? static_cast<float>(std::hypot(x, y)) : std::numeric_limits<float>::quiet_NaN();
   }
-  if (out.m_per_px() != ratio * forward_scale) out = LocalOccupancy({grid_.size_px, ratio * forward_scale});
   scan_to_local_occupancy(scaled_scan_, rays_, out);
 }
 
@@ -221,12 +220,12 @@ void ScaleBank::measure(const Scan& scan) {
   double best = -std::numeric_limits<double>::infinity();
   for (Layer& l : layers_) {
     if (l.weight == 0.0) continue;
-    draw(scan, l.sx, l.sy, obs_cols_);  // facing E/W: forward along the columns
+    draw(scan, l.sx, l.sy, l.grid_cols);  // facing E/W: forward along the columns
     if (l.sx == l.sy) {
-      l.filter.measure(obs_cols_);
+      l.filter.measure(l.grid_cols);
     } else {
-      draw(scan, l.sy, l.sx, obs_rows_);  // facing N/S: forward along the rows
-      l.filter.measure(obs_cols_, obs_rows_);
+      draw(scan, l.sy, l.sx, l.grid_rows);  // facing N/S: forward along the rows
+      l.filter.measure(l.grid_cols, l.grid_rows);
     }
     best = std::max(best, l.filter.last_log_evidence());
   }

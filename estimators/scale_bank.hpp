@@ -118,6 +118,9 @@ class ScaleBank {
     double weight = 0.0;
     double prior = 0.0;
     DiscreteBayesFilter filter;
+    // The scan drawn for this scale, facing along the columns (E/W) and the rows (N/S; only when
+    // sx != sy): sized once, at this layer's metres per pixel.
+    LocalOccupancy grid_cols{}, grid_rows{};
   };
   void build_layers(const CoarseMap& map, const DbfParams& filter);
   void end_search();
@@ -139,7 +142,6 @@ class ScaleBank {
   std::vector<double> old_weight_;
   double undrifted_m_ = 0.0;  // travel since the last drift
   static constexpr double kDriftBatch = 0.02;  // drift once rho reaches this (2 m at the default)
-  LocalOccupancy obs_cols_, obs_rows_;
   Scan scaled_scan_;  // the scan in cell units for an anisotropic layer
   // Scratch for drift: the previous layer's belief before it was mixed, and the current one's.
   std::vector<DiscreteBayesFilter> drift_scratch_;

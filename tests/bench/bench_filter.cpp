@@ -112,6 +112,22 @@ void BM_SubcellFilterIteration(benchmark::State& state) {
 }
 BENCHMARK(BM_SubcellFilterIteration)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond);
 
+// The same filter with the prediction the navigator uses: a travel of 1.02 cells with 3% noise
+// by odometry (predict_travel) instead of a p_move split. The baseline of BM_ScaleBankIteration.
+void BM_DiscreteBayesFilterTravelIteration(benchmark::State& state) {
+  const int side = static_cast<int>(state.range(0));
+  DiscreteBayesFilter filter(dbf_bench_map(side), DbfParams{});
+  const LocalOccupancy obs = dbf_bench_obs();
+  const std::size_t before = testing::allocations_on_this_thread();
+  for (auto _ : state) {
+    filter.measure(obs);
+    filter.predict_travel(1.02, 0.03);
+    benchmark::DoNotOptimize(filter.belief(0).data());
+  }
+  set_counters(state, side, 4, testing::allocations_on_this_thread() - before);
+}
+BENCHMARK(BM_DiscreteBayesFilterTravelIteration)->Arg(256)->Unit(benchmark::kMicrosecond);
+
 // The scale bank (estimators/scale_bank.hpp) on the thesis's filter (3 x 3 patch, one state per
 // cell, 4 layers), one iteration = measure a 360-beam scan (each layer draws its own grid) + a
 // 0.4 m travel, on a random 256² map. Arg: the layers kept updated: 13 is the whole default range

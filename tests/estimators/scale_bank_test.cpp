@@ -274,5 +274,55 @@ TEST(ScaleBank, FindsTheCellSizeOfARealHouseFromScansAndOdometry) {
   }
 }
 
+// A room 3 cells wide and 5 tall whose cells are 0.3 m along the columns and 0.4 m along the
+// rows: 0.9 m x 2.0 m, the robot in the middle. Of the four (sx, sy) layers only (0.3, 0.4) puts
+// every wall on a cell border, whether the robot faces east (forward along the columns) or north
+// (forward along the rows, the scan drawn per axis the other way round), so it must win. (In a
+// room as many cells wide as tall, (0.4, 0.3) facing the other way would explain it as well.)
+// Also what the bank does not do: the first scan alone favours (0.4, 0.4), see below.
+Scan rectangle_scan(double half_forward_m, double half_left_m) {
+  Scan s;
+  for (int i = 0; i < 720; ++i) {
+    const double a = i * std::numbers::pi / 360.0;
+    const double c = std::abs(std::cos(a)), sn = std::abs(std::sin(a));
+    const double r = std::min(c > 1e-9 ? half_forward_m / c : 1e9, sn > 1e-9 ? half_left_m / sn : 1e9);
+    s.angles_rad.push_back(static_cast<float>(a));
+    s.ranges_m.push_back(static_cast<float>(r));
+  }
+  return s;
+}
+
+TEST(ScaleBank, PerAxisLayersDrawTheScanAtEachAxissScale) {
+  const CoarseMap room = from_rows(
+      {"#######", "#######", "##...##", "##...##", "##...##", "##...##", "##...##", "#######", "#######"});
+  ScaleBankParams p = range(0.3, 0.4);
+  p.per_axis = true;
+  p.ratio = 1.34;
+  p.max_aspect = 0.4;
+  p.prune_below = 0.0;
+  DbfParams f;
+  f.patch_cells = 5;
+  const auto best_layer = [&](const Scan& scan) {
+    ScaleBank bank(room, f, p, grid_at(0.35), 0.35, {});
+    EXPECT_EQ(bank.layers(), 4);
+    // The first scan's evidence is an average over a uniform belief, which favours the scale whose
+    // view looks like the typical place; repeated, it is the best place's that counts (the product
+    // of the evidences tends to the largest likelihood's power), as it does once a robot drives.
+    for (int i = 0; i < 12; ++i) bank.measure(scan);
+    int best = 0;
+    for (int k = 1; k < bank.layers(); ++k)
+      if (bank.weight(k) > bank.weight(best)) best = k;
+    return std::pair{bank.layer_x_m_per_cell(best), bank.layer_y_m_per_cell(best)};
+  };
+  // Facing east: forward is along the columns (0.9 m across), left along the rows (1.2 m).
+  const auto east = best_layer(rectangle_scan(0.45, 1.0));
+  EXPECT_DOUBLE_EQ(east.first, 0.3);
+  EXPECT_DOUBLE_EQ(east.second, 0.4);
+  // Facing north: forward is along the rows, left along the columns.
+  const auto north = best_layer(rectangle_scan(1.0, 0.45));
+  EXPECT_DOUBLE_EQ(north.first, 0.3);
+  EXPECT_DOUBLE_EQ(north.second, 0.4);
+}
+
 }  // namespace
 }  // namespace cmn
