@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <stdexcept>
 
 #include "estimators/wall_direction.hpp"
@@ -323,7 +321,8 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   d.scale = bank_.estimate();
   const double cell_m = d.scale.along(have_estimate_ ? estimate_.heading : Heading::kEast);
   rescale_grid(cell_m);
-  forward_m_ = cell_m * params_.step_m / params_.assumed_cell_m;
+  // A known scale drives exactly step_m (no rounding through the estimate).
+  forward_m_ = bank_.layers() == 1 ? params_.step_m : cell_m * params_.step_m / params_.assumed_cell_m;
   scan_to_local_occupancy(scan, params_.rays, grid_);
   d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction, params_.filter.patch_cells) ||
                  !forward_clear(scan);
@@ -338,11 +337,6 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     d.measured = true;
     if (params_.uniform_mix > 0.0) bank_.mix_uniform(params_.uniform_mix);
     d.scale = bank_.estimate();
-    if (std::getenv("CMN_DEBUG_SCALE")) {
-      std::fprintf(stderr, "active %d est %.3f spread %.3f |", bank_.active_layers(), d.scale.x_m_per_cell, d.scale.x_log_spread);
-      for (int k = 0; k < bank_.layers(); ++k) std::fprintf(stderr, " %.2f:%.3f", bank_.layer_x_m_per_cell(k), bank_.weight(k));
-      std::fprintf(stderr, "\n");
-    }
   }
   d.forward_m = forward_m_;
   d.estimate = update_estimate();
@@ -389,7 +383,8 @@ Decision DiscreteNavigator::step(const Scan& scan) {
 void DiscreteNavigator::executed(Action action, double travelled_m, bool blocked) {
   if (action == Action::kForward) {
     const double travelled = std::max(0.0, travelled_m);
-    const double cell_m = have_estimate_ ? bank_.estimate().along(estimate_.heading) : params_.assumed_cell_m;
+    const double cell_m = have_estimate_ && bank_.layers() > 1 ? bank_.estimate().along(estimate_.heading)
+                                                               : params_.assumed_cell_m;
     bank_.predict_travel(travelled, params_.odometry_sigma_fraction);
     const double p_move = std::min(travelled / cell_m, 1.0);
     since_measure_m_ += std::max(0.0, travelled_m);

@@ -341,6 +341,7 @@ const DiscreteBayesFilter& ScaleBank::marginal() const {
 }
 
 ScaleEstimate ScaleBank::estimate() const {
+  if (layers_.size() == 1) return {layers_[0].sx, layers_[0].sy, 0.0, 0.0};  // exact, not through log/exp
   double mx = 0.0, my = 0.0;
   for (const Layer& l : layers_) {
     mx += l.weight * std::log(l.sx);
