@@ -168,19 +168,6 @@ std::vector<double> mean_occupancy(const WorldMap& world, const std::vector<Axis
   return mean;
 }
 
-// World (x, y) to continuous image (col_px, row_px): the origin is the lower-left corner of the
-// image, the image's +col axis points along the origin yaw and row 0 is the top.
-Eigen::Matrix<double, 2, 3> world_to_pixel(const WorldMap& world) {
-  const double c = std::cos(world.meta.origin.z());
-  const double s = std::sin(world.meta.origin.z());
-  const double inv_res = 1.0 / world.meta.resolution_m;
-  const double ox = world.meta.origin.x();
-  const double oy = world.meta.origin.y();
-  Eigen::Matrix<double, 2, 3> a;
-  a << c * inv_res, s * inv_res, -(c * ox + s * oy) * inv_res,
-       s * inv_res, -c * inv_res, world.height + (c * oy - s * ox) * inv_res;
-  return a;
-}
 
 std::string shortest(double v) {
   std::array<char, 32> buf{};

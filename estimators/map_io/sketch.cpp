@@ -114,19 +114,6 @@ Geometry draw_geometry(const SketchParams& p) {
   return g;
 }
 
-// World (x, y) to continuous image (col_px, row_px): origin = lower-left corner, +col along the
-// origin yaw, row 0 at the top (the same geometry as derive_coarse_map).
-Eigen::Matrix<double, 2, 3> world_to_pixel(const WorldMap& world) {
-  const double c = std::cos(world.meta.origin.z());
-  const double s = std::sin(world.meta.origin.z());
-  const double inv_res = 1.0 / world.meta.resolution_m;
-  const double ox = world.meta.origin.x();
-  const double oy = world.meta.origin.y();
-  Eigen::Matrix<double, 2, 3> a;
-  a << c * inv_res, s * inv_res, -(c * ox + s * oy) * inv_res,
-       s * inv_res, -c * inv_res, world.height + (c * oy - s * ox) * inv_res;
-  return a;
-}
 
 double pixels_per_cell(const WorldMap& world, double cell_size_m) {
   const double k = cell_size_m / world.meta.resolution_m;

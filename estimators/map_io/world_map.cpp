@@ -412,4 +412,16 @@ void save_ros_map(const CoarseMap& map, const fs::path& yaml_path, double resolu
   }
 }
 
+Eigen::Matrix<double, 2, 3> world_to_pixel(const WorldMap& world) {
+  const double c = std::cos(world.meta.origin.z());
+  const double s = std::sin(world.meta.origin.z());
+  const double inv_res = 1.0 / world.meta.resolution_m;
+  const double ox = world.meta.origin.x();
+  const double oy = world.meta.origin.y();
+  Eigen::Matrix<double, 2, 3> a;
+  a << c * inv_res, s * inv_res, -(c * ox + s * oy) * inv_res,
+       s * inv_res, -c * inv_res, world.height + (c * oy - s * ox) * inv_res;
+  return a;
+}
+
 }  // namespace cmn

@@ -75,6 +75,11 @@ RosMapYaml read_ros_map_yaml(const std::filesystem::path& yaml_path);
 // image, a side of 0 or over kMaxWorldImageSidePx).
 WorldMap load_world_map(const std::filesystem::path& yaml_path);
 
+// World (x, y) metres to continuous image (col_px, row_px) as an affine map: the origin is the
+// lower-left corner of the image, the image's +col axis points along the origin yaw and row 0 is
+// the top (WorldMap::pixel_of for one point). derive_coarse_map and make_sketch build on it.
+Eigen::Matrix<double, 2, 3> world_to_pixel(const WorldMap& world);
+
 // The same bound as read_image (image_file.hpp), which decodes every map image.
 inline constexpr int kMaxWorldImageSidePx = 20000;
 
