@@ -14,8 +14,8 @@ hal:
 
 map:
   coarse: maps/aws_small_house_0.4m.cmap
-  # No cell size: the robot estimates the map's scale (0.2-1.0 m per cell) while it localizes;
-  # `cmnctl status` shows the estimate.
+  # No cell size is configured: the robot estimates the map's scale while it localizes, from the
+  # .cmap's recorded 0.4 m as a prior only (searched from 0.2 to 0.8 m); `cmnctl status` shows it.
 
 status:
   # Relative to this file: build/demo/ of the checkout (tools/run-demo creates it), not the

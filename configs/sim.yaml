@@ -13,9 +13,10 @@ hal:
 
 map:
   coarse: maps/aws_small_house_0.4m.cmap
-  # The derived map's cells are 0.4 m, and the robot is not told: it estimates the map's scale
-  # (map.scale estimate, over 0.2-1.0 m per cell) while it localizes. Give map.cell_size_hint_m
-  # for a rough prior, or that and `scale: known` when the cell size is exact.
+  # The derived map's cells are 0.4 m. The robot estimates the map's scale while it localizes
+  # (map.scale estimate): this .cmap records a nominal 0.4 m, which is only its prior (searched
+  # from 0.2 to 0.8 m; without one, 0.2-1.0 m). Give map.cell_size_hint_m to override the prior,
+  # and `scale: known` as well when the cell size is exact.
 
 control:
   rate_hz: 100

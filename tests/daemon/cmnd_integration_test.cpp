@@ -2,6 +2,7 @@
 // its status socket to a goal, stopped with SIGTERM.
 
 #include <fcntl.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -38,13 +39,15 @@ constexpr double kTimeScale = 5.0;
 constexpr double kTimeScale = 10.0;
 #endif
 
-std::string sim_config(const std::filesystem::path& dir, double time_scale, int seed) {
+// known_scale false: the robot is not told the map's 0.4 m cells (map.scale estimate, the default).
+std::string sim_config(const std::filesystem::path& dir, double time_scale, int seed, bool known_scale = true) {
   std::ostringstream y;
   y << "hal:\n  kind: sim\n  sim:\n"
     << "    world: " << (kMaps / "aws_small_house.yaml").string() << "\n"
     << "    registration: " << (kMaps / "aws_small_house_0.4m.reg.yaml").string() << "\n"
     << "    time_scale: " << time_scale << "\n    seed: " << seed << "\n"
-    << "map:\n  coarse: " << (kMaps / "aws_small_house_0.4m.cmap").string() << "\n  cell_size_hint_m: 0.4\n  scale: known\n"
+    << "map:\n  coarse: " << (kMaps / "aws_small_house_0.4m.cmap").string() << "\n"
+    << (known_scale ? "  cell_size_hint_m: 0.4\n  scale: known\n" : "")
     << "status:\n  socket: " << (dir / "cmnd.sock").string() << "\n  group: \"\"\n";  // owner-only motion
   return y.str();
 }
@@ -121,9 +124,10 @@ class NotifyLog {
   std::thread reader_;
 };
 
+// The robot is not told the map's scale: cmnd estimates it with the same bank cmn-sim measures.
 TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   testing::TempDir dir("cmnd-it");
-  write(dir / "sim.yaml", sim_config(dir.path(), kTimeScale, 7));
+  write(dir / "sim.yaml", sim_config(dir.path(), kTimeScale, 7, false));
   NotifyLog notify((dir / "notify").string());
   Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
   ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
@@ -150,6 +154,14 @@ TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   EXPECT_LE(std::abs(cell[0].get<int>() - 10), 1) << metrics.dump();
   EXPECT_LE(std::abs(cell[1].get<int>() - 20), 1) << metrics.dump();
   EXPECT_GT(metrics["metrics"]["loop"]["iterations"].get<int>(), 100);
+  const nlohmann::json& scale = status["status"]["scale"];
+  ASSERT_TRUE(scale["estimated"].get<bool>()) << scale.dump();
+  // The bundled map records a nominal 0.4 m: a prior only, searched from 0.2 to 0.8 m.
+  EXPECT_EQ(scale["layers"].get<int>(), 11) << "0.2-0.8 m per cell at ratio 1.15";
+  for (int axis = 0; axis < 2; ++axis)
+    EXPECT_NEAR(scale["m_per_cell"][axis].get<double>(), 0.4, 0.4 * 0.15) << "the map's cells are 0.4 m: " << scale.dump();
+  EXPECT_THAT(testing::slurp(dir / "cmnd.log"),
+              ::testing::HasSubstr("the map's scale is estimated around its own nominal cell size of 0.4"));
 
   // Relocalize forgets the confident belief: the robot is lost again and sets off anew.
   const double settled = status["status"]["entropy_nats"].get<double>();

@@ -156,6 +156,31 @@ TEST_F(ConfigLoader, TheScaleIsEstimatedByDefaultAndAHintIsItsPrior) {
   EXPECT_EQ(hint.navigation.step_m, 0.5);
 }
 
+// A map's own nominal cell size (e.g. learned on an earlier run, cmn-map set-scale) is the prior
+// when the config gives none; a configured hint or a known scale wins over it.
+TEST_F(ConfigLoader, TheMapsOwnCellSizeIsThePriorWhenTheConfigHasNone) {
+  const std::string head = "hal:\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n";
+  CoarseMap map(3, 3);
+  std::string why;
+  const NavigatorParams plain = navigation_for_map(load_text(head), map, &why);
+  EXPECT_EQ(plain.scale.min_m_per_cell, 0.2);
+  EXPECT_EQ(plain.scale.max_m_per_cell, 1.0);
+  EXPECT_THAT(why, HasSubstr("(no hint)"));
+  map.metadata().nominal_cell_size_m = 0.5;
+  const NavigatorParams learned = navigation_for_map(load_text(head), map, &why);
+  EXPECT_DOUBLE_EQ(learned.scale.min_m_per_cell, 0.25);
+  EXPECT_DOUBLE_EQ(learned.scale.max_m_per_cell, 1.0);
+  EXPECT_EQ(learned.scale.prior_m_per_cell, 0.5);
+  EXPECT_EQ(learned.step_m, 0.5);
+  EXPECT_THAT(why, HasSubstr("its own nominal cell size of 0.5"));
+  const NavigatorParams hinted = navigation_for_map(load_text(head + "  cell_size_hint_m: 0.3\n"), map, &why);
+  EXPECT_EQ(hinted.scale.prior_m_per_cell, 0.3) << "the config's hint wins";
+  const NavigatorParams known =
+      navigation_for_map(load_text(head + "  cell_size_hint_m: 0.3\n  scale: known\n"), map, &why);
+  EXPECT_EQ(known.scale.min_m_per_cell, ScaleBankParams::kUnsetScale);
+  EXPECT_EQ(known.step_m, 0.3);
+}
+
 TEST_F(ConfigLoader, BadScaleSettingsAreRejectedWithTheKey) {
   const std::string head = "hal:\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n";
   EXPECT_THAT(error_of(head + "  scale: guess\n"), HasSubstr("map.scale"));
