@@ -214,8 +214,7 @@ void ScaleBank::draw(const Scan& scan, double forward_scale, double side_scale, 
 }
 
 void ScaleBank::measure(const Scan& scan) {
-  // Every layer's evidence first, then the weights: a throw leaves the weights untouched (a layer
-  // throws before its belief changes, and the first layer measured sees the bad pixel first).
+  // Every layer's evidence first, then the weights, which compare each layer with the best.
   const double beta = params_.evidence_exponent;
   double best = -std::numeric_limits<double>::infinity();
   for (Layer& l : layers_) {

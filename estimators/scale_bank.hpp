@@ -99,8 +99,9 @@ class ScaleBank {
 
   // Uniform beliefs, the prior's weights, every layer active.
   void reset();
-  // Throws std::invalid_argument (from the filter) for a scan that cannot be drawn, before any
-  // layer changes.
+  // Any scan is accepted: returns that are not finite or outside the scan's range are left out of
+  // the drawing (scan_to_local_occupancy), so each layer's grid holds only 0 and 1 and its filter
+  // never refuses it.
   void measure(const Scan& scan);
   // A forward travel of `metres` (>= 0) by odometry with the relative sigma of the filter's
   // predict_travel. Throws std::invalid_argument for a negative or non-finite distance.
