@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 #include "estimators/wall_direction.hpp"
@@ -10,6 +11,10 @@
 namespace cmn {
 
 namespace {
+
+// PolicyParams::align_at_start: the largest first trim. Walls are found modulo 90 degrees, so 45
+// is a tie between two headings.
+constexpr double kStartAlignMaxRad = 44.0 * std::numbers::pi / 180.0;
 
 void validate(const NavigatorParams& p) {
   const PolicyParams& q = p.policy;
@@ -138,6 +143,7 @@ void DiscreteNavigator::relocalize() {
   arrival_votes_ = 0;
   seeking_evidence_ = false;
   have_estimate_ = false;
+  aligned_ = false;
   since_measure_m_ = 1e9;
 }
 
@@ -329,12 +335,17 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   age_blocked();
   if (params_.policy.heading_trim_max_rad > 0.0) {
     const std::optional<double> wall = dominant_wall_direction_rad(scan);
-    if (wall && std::abs(*wall) <= params_.policy.heading_trim_max_rad) d.heading_trim_rad = *wall;
+    const double limit = params_.policy.align_at_start && !aligned_ ? kStartAlignMaxRad : params_.policy.heading_trim_max_rad;
+    if (wall && std::abs(*wall) <= limit) {
+      d.heading_trim_rad = *wall;
+      aligned_ = true;
+    }
   }
   if (since_measure_m_ >= params_.measure_after_m) {
     bank_.measure(scan);
     since_measure_m_ = 0.0;
     d.measured = true;
+    d.log_evidence = bank_.last_log_evidence();
     if (params_.uniform_mix > 0.0) bank_.mix_uniform(params_.uniform_mix);
     d.scale = bank_.estimate();
   }

@@ -61,6 +61,13 @@ struct PolicyParams {
   // robot then drove diagonally across rows for the rest of the trial (nav2_depot 200 trials: 87.5%
   // at 8 degrees, 90.0% at 16, docs/accuracy.md §5).
   double heading_trim_max_rad = 0.2793;  // 16 degrees
+  // Until the first trim (at start, and after relocalize()), line up with the walls at any angle
+  // up to 44 degrees: a robot is put down facing anywhere, and the trim above never catches a
+  // start 16-45 degrees off the walls, so the robot drove diagonally across rows for the whole
+  // trial while the filter moved it along them (7 of 8 failures in 60 nav2_depot trials started
+  // more than 16 degrees off). A trim never changes the nearest cardinal heading, so it is safe
+  // while the heading is unknown; after that, a large one is more often a diagonal wall.
+  bool align_at_start = true;
   // Arrival is also declared when the goal area's mass is high, the estimate is next to the goal
   // facing it and the way ahead is blocked: the robot cannot get closer, and a one-cell error of
   // the estimate across a wall (it is often one cell off near a cell's border) is the likelier
@@ -162,6 +169,8 @@ struct Decision {
   // scale estimate (NavigatorParams::step_m when the scale is known).
   double forward_m = 0.0;
   ScaleEstimate scale;  // metres per cell, the bank's estimate (the known scale when there is one)
+  // When measured: log of the scan's average likelihood under the belief (ScaleBank::last_log_evidence).
+  double log_evidence = 0.0;
   // Two places explain what the robot has seen about equally: the goal's area has the mass but the
   // map maps it onto another place by a near-symmetry (estimators/map_symmetry.hpp), so arrival is
   // withheld; or a second cluster of the belief, away from the estimate, holds at least
@@ -230,6 +239,7 @@ class DiscreteNavigator {
   std::vector<CellIndex> path_;
   Hypothesis estimate_;
   bool have_estimate_ = false;
+  bool aligned_ = false;  // PolicyParams::align_at_start: a trim has lined the robot up
   double since_measure_m_ = 1e9;  // the first scan is always measured
   int consecutive_turns_ = 0;
   int arrival_votes_ = 0;  // measurements in a row that put the robot at the goal

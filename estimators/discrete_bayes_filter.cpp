@@ -34,6 +34,10 @@ void validate(const DbfParams& params, Heading known) {
     throw std::invalid_argument("discrete Bayes filter: wall_crossing_penalty must be in (0, 1], got " +
                                 std::to_string(params.wall_crossing_penalty));
   }
+  if (!(params.prune_below_max >= 0.0 && params.prune_below_max <= 1e-3)) {
+    throw std::invalid_argument("discrete Bayes filter: prune_below_max must be in [0, 1e-3], got " +
+                                std::to_string(params.prune_below_max));
+  }
   if (params.subcells < 1 || params.subcells > 4) {
     throw std::invalid_argument("discrete Bayes filter: subcells must be 1..4, got " +
                                 std::to_string(params.subcells));
@@ -362,11 +366,20 @@ void DiscreteBayesFilter::fill_code_table(const BlockErrors& err, double pixels,
 }
 
 // Wider patches have too many codes for a table: each cell sums the deltas of its free blocks.
-double DiscreteBayesFilter::wide_patch_likelihood(const BlockErrors& err, std::uint64_t code,
-                                                  double pixels) const {
-  double sse = err.base;
-  for (; code != 0; code &= code - 1) sse += err.free_minus_occupied[static_cast<std::size_t>(std::countr_zero(code))];
-  return likelihood_of_error(sse, pixels);
+// Per window row, the summed deltas of every w-bit row code, so that a cell's error costs w
+// lookups (row_table_sse) instead of one per free block: on a 5 x 5 patch the measurement was
+// mostly that loop.
+void DiscreteBayesFilter::fill_row_tables(const BlockErrors& err) {
+  const int w = window();
+  const unsigned row_mask = (1u << w) - 1;
+  for (int jr = 0; jr < w; ++jr) {
+    double* t = row_table_.data() + static_cast<std::size_t>(jr) * kRowCodes;
+    t[0] = 0.0;
+    for (unsigned code = 1; code <= row_mask; ++code) {
+      const unsigned low = code & (0u - code);
+      t[code] = t[code ^ low] + err.free_minus_occupied[static_cast<std::size_t>(jr * w + std::countr_zero(low))];
+    }
+  }
 }
 
 namespace {
@@ -415,7 +428,9 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs_cols, const LocalOcc
       const CodeTable& table = code_table_[l];
       for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = table[code_[i]];
     } else {
-      for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = wide_patch_likelihood(err, code_[i], pixels);
+      fill_row_tables(err);
+      const double inv_pixels = 1.0 / pixels;
+      for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = likelihood_of_error_fast(row_table_sse(err, code_[i]), inv_pixels);
     }
     for (std::size_t i = 0; i < cell_count(); ++i) b[i] = flushed(b[i] * lik[i]);
   }
@@ -511,29 +526,21 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const
                            subcell_shift_px(qc, s, n, k), sums);
         BlockErrors err;
         block_errors(sums, w * w, err);
-        // Per window row, the summed deltas of every w-bit row code; a cell then costs w lookups.
-        const std::uint64_t row_mask = (std::uint64_t{1} << w) - 1;
-        for (int jr = 0; jr < w; ++jr) {
-          double* t = row_table_.data() + static_cast<std::size_t>(jr) * kRowCodes;
-          t[0] = 0.0;
-          for (unsigned code = 1; code <= row_mask; ++code) {
-            const unsigned low = code & (0u - code);
-            t[code] = t[code ^ low] + err.free_minus_occupied[static_cast<std::size_t>(jr * w + std::countr_zero(low))];
-          }
-        }
+        fill_row_tables(err);
         for (int r = 0; r < rows_; ++r) {
-          double* out = lik + static_cast<std::size_t>(r * s + qr) * fcols_ + qc;
+          const std::size_t row_start = static_cast<std::size_t>(r * s + qr) * fcols_ + qc;
+          double* out = lik + row_start;
+          const double* prior = belief_[l].data() + row_start;
           const std::uint64_t* codes = code_.data() + static_cast<std::size_t>(r) * cols_;
           const std::uint8_t* free_cell = coarse_free_.data() + static_cast<std::size_t>(r) * cols_;
           for (int c = 0; c < cols_; ++c) {
-            if (!free_cell[c]) {  // no state there ever holds mass: not worth scoring
+            // A state with no mass stays at none whatever it scores (occupied cells never hold
+            // any; with pruning most states hold none once the belief has narrowed).
+            if (!free_cell[c] || prior[c * s] == 0.0) {
               out[c * s] = 0.0;
               continue;
             }
-            double sse = err.base;
-            for (int jr = 0; jr < w; ++jr)
-              sse += row_table_[static_cast<std::size_t>(jr) * kRowCodes + ((codes[c] >> (jr * w)) & row_mask)];
-            out[c * s] = likelihood_of_error_fast(sse, inv_pixels);
+            out[c * s] = likelihood_of_error_fast(row_table_sse(err, codes[c]), inv_pixels);
           }
         }
       }
@@ -554,7 +561,20 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const
 
 void DiscreteBayesFilter::normalise_measured(double total) {
   log_evidence_ = total > 0.0 && std::isfinite(total) ? std::log(total) : -std::numeric_limits<double>::infinity();
-  normalise(total);
+  if (params_.prune_below_max > 0.0 && total >= std::numeric_limits<double>::min() && std::isfinite(total)) prune();
+  normalise(total_mass());
+}
+
+// Branch-free: which states fall below is random. The largest state always stays, so some mass is
+// left.
+void DiscreteBayesFilter::prune() {
+  double largest = 0.0;
+  for (std::size_t l = 0; l < layer_count(); ++l) largest = std::max(largest, as_array(belief_[l]).maxCoeff());
+  const double below = largest * params_.prune_below_max;
+  for (std::size_t l = 0; l < layer_count(); ++l) {
+    ArrayMap b = as_array(belief_[l]);
+    b = (b >= below).select(b, 0.0);
+  }
 }
 
 // Branch-free, since on a real map which cells can move is unpredictable: moved = p_move *

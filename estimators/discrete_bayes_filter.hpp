@@ -81,6 +81,13 @@ struct DbfParams {
   // (../shared/research/scale_and_sketch_anchors.md §6.6). The mass lost is reported by
   // last_log_travel_evidence().
   double wall_crossing_penalty = 1.0;
+  // After each measurement, a state whose mass is below this fraction of the largest state's is
+  // set to 0, in [0, 1e-3]; 0 (off) keeps them all. A state with no mass is not scored by the
+  // sub-cell measurement and skipped by the forward move, so once the belief has narrowed an
+  // iteration costs little. The price: a state pruned is gone until something puts mass back
+  // (mix_uniform, reset_uniform, a mixture). 1e-12 is some two measurements at the likelihood
+  // floor behind the best state.
+  double prune_below_max = 0.0;
 };
 
 struct Hypothesis {
@@ -158,9 +165,11 @@ class DiscreteBayesFilter {
   double mass_of(CellIndex c) const;  // summed over layers; 0 off the map
 
   // Layer l's belief, rows*cols row-major; and the likelihood of the last measurement (all ones
-  // before the first; with sub-cells, the best of the cell's sub-cells), for every cell including
-  // occupied ones, except that with sub-cells an occupied cell's states are not scored and read 0
-  // (they never hold mass; skipping them halves the measurement on a typical building map).
+  // before the first; with sub-cells, the best of the cell's sub-cells). The states that held no
+  // mass before it (an occupied cell's, any flushed or pruned) are not scored and read 0: their
+  // mass stays 0 whatever they score, and skipping them halves the measurement on a typical
+  // building map. The exception is the 3 x 3 patch with one state per cell, which scores every
+  // cell, occupied ones included (a table lookup costs less than the test).
   // Throw std::out_of_range for a bad l.
   std::span<const double> belief(int layer) const;
   std::span<const double> likelihood(int layer) const;
@@ -200,7 +209,8 @@ class DiscreteBayesFilter {
   void block_sums(const LocalOccupancy& obs, std::array<BlockSums, kMaxLayers>& sums) const;
   void block_errors(const BlockSums& sums, int count, BlockErrors& out) const;
   void measure_subcells(const LocalOccupancy& obs_cols, const LocalOccupancy& obs_rows);
-  void normalise_measured(double total);  // records the evidence, then normalises
+  void normalise_measured(double total);  // records the evidence, prunes, then normalises
+  void prune();
   int travel_moves(double cells, double sigma_fraction);
   void integral_images(const LocalOccupancy& obs);
   void subcell_block_sums(int n, Heading h, int shift_r, int shift_c, BlockSums& out) const;
@@ -222,7 +232,16 @@ class DiscreteBayesFilter {
     return result > params_.likelihood_floor ? result : params_.likelihood_floor;
   }
   void fill_code_table(const BlockErrors& err, double pixels, CodeTable& table) const;
-  double wide_patch_likelihood(const BlockErrors& err, std::uint64_t code, double pixels) const;
+  void fill_row_tables(const BlockErrors& err);
+  // The squared error of a window()²-bit neighbourhood code, from the tables fill_row_tables made.
+  double row_table_sse(const BlockErrors& err, std::uint64_t code) const {
+    const int w = window();
+    const std::uint64_t row_mask = (std::uint64_t{1} << w) - 1;
+    double sse = err.base;
+    for (int jr = 0; jr < w; ++jr)
+      sse += row_table_[static_cast<std::size_t>(jr) * kRowCodes + ((code >> (jr * w)) & row_mask)];
+    return sse;
+  }
   // Scales the belief to total 1 (`total` is its current sum); resets to uniform if the total
   // itself has underflowed (or is not finite). measure() flushes tiny values to 0 beforehand.
   void normalise(double total);
@@ -259,7 +278,7 @@ class DiscreteBayesFilter {
   std::vector<double> integral1_, integral2_;    // (n + 1)² prefix sums of o and o², sub-cells only
   std::array<double, kMaxMoveStates + 1> move_p_{};  // predict_travel: P(move m states)
   std::array<double, kMaxMoveStates + 1> wall_penalty_{};  // per state driven through a wall
-  std::array<double, 7 * kRowCodes> row_table_{};    // measure_subcells: per window row and row code
+  std::array<double, 7 * kRowCodes> row_table_{};    // wide patches: per window row and row code
 };
 
 }  // namespace cmn

@@ -159,6 +159,7 @@ void ScaleBank::reset() {
     searching_ = true;
   }
   undrifted_m_ = 0.0;
+  log_evidence_ = 0.0;
   for (Layer& l : layers_) {
     l.filter.reset_uniform();
     l.weight = l.prior;
@@ -228,7 +229,14 @@ void ScaleBank::measure(const Scan& scan) {
     }
     best = std::max(best, l.filter.last_log_evidence());
   }
+  log_evidence_ = best;
   if (!std::isfinite(best)) return;  // every layer underflowed: no scale is told apart
+  double mixed = 0.0;  // sum of weight x exp(evidence - best), the weights still the prior's
+  for (const Layer& l : layers_) {
+    const double e = l.filter.last_log_evidence();
+    if (l.weight > 0.0 && std::isfinite(e)) mixed += l.weight * std::exp(e - best);
+  }
+  log_evidence_ = best + std::log(mixed);
   for (Layer& l : layers_) {
     if (l.weight == 0.0) continue;
     const double e = l.filter.last_log_evidence();

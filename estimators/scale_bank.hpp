@@ -103,6 +103,11 @@ class ScaleBank {
   // the drawing (scan_to_local_occupancy), so each layer's grid holds only 0 and 1 and its filter
   // never refuses it.
   void measure(const Scan& scan);
+  // log of the last measure()'s evidence with the scale summed out: log sum over layers of weight
+  // x exp(the layer's last_log_evidence), the weights as they were before it; the average
+  // likelihood of the scan under the belief. 0 before the first measurement, -inf if every layer
+  // underflowed.
+  double last_log_evidence() const { return log_evidence_; }
   // A forward travel of `metres` (>= 0) by odometry with the relative sigma of the filter's
   // predict_travel. Throws std::invalid_argument for a negative or non-finite distance.
   void predict_travel(double metres, double sigma_fraction);
@@ -142,6 +147,7 @@ class ScaleBank {
   std::vector<std::vector<int>> chains_;  // neighbouring scales, in order, for the drift
   std::vector<double> old_weight_;
   double undrifted_m_ = 0.0;  // travel since the last drift
+  double log_evidence_ = 0.0;
   static constexpr double kDriftBatch = 0.02;  // drift once rho reaches this (2 m at the default)
   Scan scaled_scan_;  // the scan in cell units for an anisotropic layer
   // Scratch for drift: the previous layer's belief before it was mixed, and the current one's.

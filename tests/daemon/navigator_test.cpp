@@ -145,11 +145,39 @@ TEST(Navigator, ReportsTheHeadingTrimThatLinesItUpWithTheWalls) {
   const double four = 4.0 * std::numbers::pi / 180.0;
   EXPECT_NEAR(nav.step(room_scan(four)).heading_trim_rad, -four, 0.5 * std::numbers::pi / 180.0);
   EXPECT_NEAR(nav.step(room_scan(-four)).heading_trim_rad, four, 0.5 * std::numbers::pi / 180.0);
-  // 20 degrees off is not a drift of a cardinal heading: no trim.
+  // 20 degrees off, after the first trim, is not a drift of a cardinal heading: no trim.
   EXPECT_EQ(nav.step(room_scan(20.0 * std::numbers::pi / 180.0)).heading_trim_rad, 0.0);
   p.policy.heading_trim_max_rad = 0.0;  // disabled
   DiscreteNavigator off(kRoom, p, {1, 1});
   EXPECT_EQ(off.step(room_scan(four)).heading_trim_rad, 0.0);
+}
+
+// A robot put down 30 degrees off the walls, whose first scan shows none (a circular view:
+// dominant_wall_direction_rad finds no direction), must still line up once walls appear: the
+// first trim may be up to 44 degrees. After it, 30 degrees is again too far for a trim; and
+// relocalize() (the robot may have been carried off) allows a large one again.
+Scan circle_scan() {
+  Scan s;
+  for (int i = 0; i < 360; ++i) {
+    s.angles_rad.push_back(static_cast<float>(i * std::numbers::pi / 180.0));
+    s.ranges_m.push_back(1.2f);
+  }
+  return s;
+}
+
+TEST(Navigator, LinesUpWithTheFirstWallsItSeesAtAnyAngle) {
+  const double thirty = 30.0 * std::numbers::pi / 180.0, tol = 0.5 * std::numbers::pi / 180.0;
+  NavigatorParams p;
+  DiscreteNavigator nav(kRoom, p, {1, 1});
+  EXPECT_EQ(nav.step(circle_scan()).heading_trim_rad, 0.0);  // no walls to line up with
+  EXPECT_NEAR(nav.step(room_scan(thirty)).heading_trim_rad, -thirty, tol);
+  EXPECT_EQ(nav.step(room_scan(thirty)).heading_trim_rad, 0.0);  // lined up once: back to 16 degrees
+  nav.relocalize();
+  EXPECT_NEAR(nav.step(room_scan(-thirty)).heading_trim_rad, thirty, tol);
+  // The baseline: without it, the first trim is bounded like every other.
+  p.policy.align_at_start = false;
+  DiscreteNavigator bounded(kRoom, p, {1, 1});
+  EXPECT_EQ(bounded.step(room_scan(thirty)).heading_trim_rad, 0.0);
 }
 
 // A scan from inside an axis-aligned box whose walls are these distances away (robot facing east).

@@ -212,6 +212,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["gamma"] = sc.nav.filter.gamma;
   j["likelihood_floor"] = sc.nav.filter.likelihood_floor;
   j["occupied_saturation"] = sc.nav.filter.occupied_saturation;
+  j["prune_below"] = sc.nav.filter.prune_below_max;
   j["odometry_sigma"] = sc.nav.odometry_sigma_fraction;
   j["binarize"] = sc.nav.filter.binarize;
   j["explore_below_p"] = sc.nav.policy.explore_below_p;
@@ -219,6 +220,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["confidence_radius_cells"] = sc.nav.policy.confidence_radius_cells;
   j["belief_planning"] = sc.nav.policy.belief_planning;
   j["heading_trim_max_deg"] = o.heading_trim_max_deg;
+  j["align_at_start"] = sc.nav.policy.align_at_start;
   j["arrival_needs_estimate_on_goal"] = sc.nav.policy.arrival_needs_estimate_on_goal;
   j["step_m"] = sc.nav.step_m;
   j["assumed_cell_m"] = sc.nav.assumed_cell_m;
@@ -377,6 +379,9 @@ int run(int argc, char** argv) {
   app.add_option("--occupied-saturation", nav.filter.occupied_saturation,
                  "an occupied cell is fully matched once this fraction of its block is occupied (1: plain MSE)")
       ->check(CLI::Range(0.001, 1.0))->capture_default_str();
+  app.add_option("--prune-below", nav.filter.prune_below_max,
+                 "after each measurement, drop states below this fraction of the best state's mass (0: keep all)")
+      ->check(CLI::Range(0.0, 1e-3))->capture_default_str();
   app.add_flag_callback("--soft", [&nav] { nav.filter.binarize = false; }, "compare the soft local occupancy, not binarized");
   app.add_option("--explore-below-p", nav.policy.explore_below_p, "explore while the estimate's mass is below this")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--arrive-above-p", nav.policy.arrive_above_p, "declare arrival at the goal above this mass")->check(CLI::Range(0.0, 1.0))->capture_default_str();
@@ -397,6 +402,8 @@ int run(int argc, char** argv) {
   app.add_option("--heading-trim-max-deg", o.heading_trim_max_deg,
                  "line the heading up with the walls when they are within this many degrees (0: never)")
       ->check(CLI::Range(0.0, 44.0))->capture_default_str();
+  app.add_flag_callback("--no-align-at-start", [&nav] { nav.policy.align_at_start = false; },
+                        "the first wall trim is bounded by --heading-trim-max-deg too (before: any angle up to 44)");
   app.add_option("--arrival-confirmations", nav.policy.arrival_confirmations,
                  "measurements from different spots that must agree before arrival")
       ->check(CLI::Range(1, 10))->capture_default_str();
