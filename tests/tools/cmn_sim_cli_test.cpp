@@ -265,11 +265,12 @@ TEST_F(CmnSimCli, TraceHasOneRowPerStepAndTheJsonTheFinalCells) {
   std::string line;
   std::getline(csv, line);
   EXPECT_EQ(line, "step,true_row,true_col,true_heading,mode,action,est_row,est_col,est_heading,confidence,measured,wall_ahead,"
-                  "truth_area_mass,rival_row,rival_col,rival_heading,rival_mass,log_evidence,true_yaw_deg,trim_deg");
+                  "truth_area_mass,rival_row,rival_col,rival_heading,rival_mass,log_evidence,true_yaw_deg,trim_deg,"
+                  "scale_x_m_per_cell,scale_x_log_spread");
   int rows = 0;
   std::string last;
   while (std::getline(csv, line)) {
-    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 19) << line;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 21) << line;
     EXPECT_EQ(line.substr(0, line.find(',')), std::to_string(rows)) << "steps are numbered from 0";
     last = line;
     ++rows;
