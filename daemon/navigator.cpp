@@ -16,6 +16,12 @@ namespace {
 // is a tie between two headings.
 constexpr double kStartAlignMaxRad = 44.0 * std::numbers::pi / 180.0;
 
+InformationExplorerParams explorer_params(const NavigatorParams& p) {
+  InformationExplorerParams e = p.explorer;
+  e.patch_cells = p.filter.patch_cells;
+  return e;
+}
+
 void validate(const NavigatorParams& p) {
   const PolicyParams& q = p.policy;
   if (!(q.explore_below_p >= 0.0 && q.explore_below_p <= 1.0))
@@ -114,6 +120,7 @@ DiscreteNavigator::DiscreteNavigator(const CoarseMap& map, const NavigatorParams
       forward_m_(params.step_m),
       plan_map_(map_),
       astar_(plan_map_),
+      explorer_(map_, explorer_params(params)),
       grid_(params.grid),
       goal_(goal) {
   if (params_.policy.symmetry_agreement > 0.0) twins_ = find_map_twins(map_, params_.policy.symmetry_agreement);
@@ -275,6 +282,11 @@ Action DiscreteNavigator::explore_action(bool wall) {
   return Action::kForward;
 }
 
+Action DiscreteNavigator::informative_action(bool wall) {
+  const std::optional<ExplorationChoice> c = explorer_.choose(filter(), !wall && !last_forward_blocked_);
+  return c ? c->action : explore_action(wall);
+}
+
 BeliefActionValues DiscreteNavigator::belief_action_values() {
   if (belief_planner_stale_) {
     belief_planner_.set_goal(plan_map_, goal_);
@@ -383,7 +395,7 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     if (d.action != Action::kForward) seeking_evidence_ = false;  // at a wall: plan back from here
   } else if (d.confidence < policy.explore_below_p) {
     d.mode = NavMode::kExploring;
-    d.action = explore_action(d.wall_ahead);
+    d.action = params_.seek_information ? informative_action(d.wall_ahead) : explore_action(d.wall_ahead);
   } else {
     d.action = plan_action(d.estimate, d.wall_ahead, d.mode);
   }

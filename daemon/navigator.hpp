@@ -16,6 +16,7 @@
 #include "daemon/planning/actions.hpp"
 #include "daemon/planning/astar.hpp"
 #include "daemon/planning/belief_action.hpp"
+#include "daemon/planning/information_explorer.hpp"
 #include "estimators/discrete_bayes_filter.hpp"
 #include "estimators/local_occupancy.hpp"
 #include "estimators/map_symmetry.hpp"
@@ -138,6 +139,16 @@ struct NavigatorParams {
   // the planner for `blocked_memory_steps` iterations: the map said free, the world did not.
   double blocked_below_fraction = 0.5;
   int blocked_memory_steps = 60;
+  // While exploring (the estimate's mass below PolicyParams::explore_below_p), take the first
+  // action of the short plan whose views would tell the most probable states apart
+  // (daemon/planning/information_explorer.hpp) instead of driving on until a wall; when no plan
+  // tells them apart, drive on as before. Its patch_cells is the filter's. Off: measured at 100
+  // trials (scale given, docs/accuracy.md §5) it converged later on all three maps tried and won
+  // only on mit_building31 (63% -> 69%, false arrivals 1% -> 4%), losing on willow_garage (75% ->
+  // 67%) and nav2_depot (94% -> 88%): a one-cell difference in a 5 x 5 view counts as telling two
+  // places apart, which the filter's soft likelihood barely does.
+  bool seek_information = false;
+  InformationExplorerParams explorer;
 };
 
 // The same parameters with a scale hint: the local grid is made to span the filter's patch
@@ -210,6 +221,7 @@ class DiscreteNavigator {
   bool blocked_facing_goal(const Hypothesis& est, bool wall) const;
   double estimate_mass(const Hypothesis& est) const;
   Action explore_action(bool wall);
+  Action informative_action(bool wall);  // NavigatorParams::seek_information
   Action plan_action(const Hypothesis& est, bool wall, NavMode& mode);
   Action belief_plan_action(const Hypothesis& est, bool wall);
   BeliefActionValues belief_action_values();  // refreshes the goal's distance field when stale
@@ -232,6 +244,7 @@ class DiscreteNavigator {
   std::vector<Blocked> blocked_;
   AStar astar_;
   BeliefActionPlanner belief_planner_;
+  InformationExplorer explorer_;
   std::vector<MapTwin> twins_;
   bool belief_planner_stale_ = true;  // the goal or the blocked cells changed
   LocalOccupancy grid_;

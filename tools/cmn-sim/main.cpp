@@ -221,6 +221,9 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["belief_planning"] = sc.nav.policy.belief_planning;
   j["heading_trim_max_deg"] = o.heading_trim_max_deg;
   j["align_at_start"] = sc.nav.policy.align_at_start;
+  j["seek_information"] = sc.nav.seek_information;
+  j["explore_horizon"] = sc.nav.explorer.horizon_steps;
+  j["explore_hypotheses"] = sc.nav.explorer.hypotheses;
   j["arrival_needs_estimate_on_goal"] = sc.nav.policy.arrival_needs_estimate_on_goal;
   j["step_m"] = sc.nav.step_m;
   j["assumed_cell_m"] = sc.nav.assumed_cell_m;
@@ -402,6 +405,12 @@ int run(int argc, char** argv) {
   app.add_option("--heading-trim-max-deg", o.heading_trim_max_deg,
                  "line the heading up with the walls when they are within this many degrees (0: never)")
       ->check(CLI::Range(0.0, 44.0))->capture_default_str();
+  app.add_flag_callback("--seek-information", [&nav] { nav.seek_information = true; },
+                        "explore where the most probable states would see different things, not on until a wall");
+  app.add_option("--explore-horizon", nav.explorer.horizon_steps, "steps the information-seeking exploration looks ahead")
+      ->check(CLI::Range(1, 16))->capture_default_str();
+  app.add_option("--explore-hypotheses", nav.explorer.hypotheses, "most probable states the exploration tells apart")
+      ->check(CLI::Range(2, 1024))->capture_default_str();
   app.add_flag_callback("--no-align-at-start", [&nav] { nav.policy.align_at_start = false; },
                         "the first wall trim is bounded by --heading-trim-max-deg too (before: any angle up to 44)");
   app.add_option("--arrival-confirmations", nav.policy.arrival_confirmations,
