@@ -43,6 +43,9 @@ void validate(const NavigatorParams& p) {
     throw std::invalid_argument("odometry_sigma_fraction must be in [0, 1]");
   if (!(p.measure_after_m >= 0.0)) throw std::invalid_argument("measure_after_m must be >= 0");
   if (!(p.uniform_mix >= 0.0 && p.uniform_mix < 1.0)) throw std::invalid_argument("uniform_mix must be in [0, 1)");
+  if (!(p.collapse_mix >= 0.0 && p.collapse_mix < 1.0)) throw std::invalid_argument("collapse_mix must be in [0, 1)");
+  if (!(p.collapse_log_ratio < 0.0) || !std::isfinite(p.collapse_log_ratio))
+    throw std::invalid_argument("collapse_log_ratio must be finite and < 0");
   if (!(p.robot_radius_m > 0.0)) throw std::invalid_argument("robot_radius_m must be > 0");
   if (!(p.clearance_margin_m >= 0.0)) throw std::invalid_argument("clearance_margin_m must be >= 0");
   if (!(p.blocked_below_fraction >= 0.0 && p.blocked_below_fraction <= 1.0))
@@ -358,6 +361,12 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     since_measure_m_ = 0.0;
     d.measured = true;
     d.log_evidence = bank_.last_log_evidence();
+    d.log_uniform_evidence = bank_.last_log_uniform_evidence();
+    if (params_.collapse_mix > 0.0 && std::isfinite(d.log_evidence) && std::isfinite(d.log_uniform_evidence) &&
+        d.log_evidence - d.log_uniform_evidence < params_.collapse_log_ratio) {
+      bank_.mix_uniform(params_.collapse_mix);
+      d.recovering = true;
+    }
     if (params_.uniform_mix > 0.0) bank_.mix_uniform(params_.uniform_mix);
     d.scale = bank_.estimate();
   }

@@ -128,6 +128,17 @@ struct NavigatorParams {
   // after the robot has translated at least this far since the last measurement.
   double measure_after_m = 0.05;
   double uniform_mix = 0.0;  // per iteration, for recovery from a kidnapping
+  // Recovery when the truth's mass has collapsed: when a measurement's evidence (the scan's
+  // average likelihood under the belief) falls below exp(collapse_log_ratio) times its average
+  // over the states scored, as if the belief were uniform (ScaleBank::last_log_uniform_evidence),
+  // the belief sits where the scan fits worse than at a random place, and collapse_mix of uniform
+  // is mixed in. A triggered mix, not uniform_mix's constant one: while tracking holds, nothing is
+  // spent. collapse_mix 0 disables. Decision::recovering reports it.
+  // After a kidnapping on aws_small_house the evidence fell only 5-20% below the uniform one
+  // (cmn-sim --trace: log_evidence, log_uniform_evidence) before the belief settled on another
+  // wrong place, while tracking holds it 40-120% above: hence a threshold just below 0.
+  double collapse_log_ratio = -0.05;  // < 0
+  double collapse_mix = 0.3;          // in [0, 1)
   // The robot's footprint radius: a forward action is only taken when the scan shows the corridor
   // it would sweep (one step plus the radius ahead, the radius plus this margin to each side) clear.
   double robot_radius_m = 0.18;
@@ -180,8 +191,11 @@ struct Decision {
   // scale estimate (NavigatorParams::step_m when the scale is known).
   double forward_m = 0.0;
   ScaleEstimate scale;  // metres per cell, the bank's estimate (the known scale when there is one)
-  // When measured: log of the scan's average likelihood under the belief (ScaleBank::last_log_evidence).
+  // When measured: log of the scan's average likelihood under the belief (ScaleBank::last_log_evidence),
+  // and the same under a uniform belief (ScaleBank::last_log_uniform_evidence).
   double log_evidence = 0.0;
+  double log_uniform_evidence = 0.0;
+  bool recovering = false;  // this measurement looked like a lost truth: NavigatorParams::collapse_mix applied
   // Two places explain what the robot has seen about equally: the goal's area has the mass but the
   // map maps it onto another place by a near-symmetry (estimators/map_symmetry.hpp), so arrival is
   // withheld; or a second cluster of the belief, away from the estimate, holds at least

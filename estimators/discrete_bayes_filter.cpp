@@ -418,6 +418,7 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs_cols, const LocalOcc
   block_sums(obs_cols, sums_cols);  // both throw before the belief is touched
   if (&obs_rows != &obs_cols) block_sums(obs_rows, sums_rows);
   const double pixels = static_cast<double>(n) * n;
+  double scored_sum = 0.0;  // of the free cells' likelihoods
   for (std::size_t l = 0; l < layer_count(); ++l) {
     BlockErrors err;
     block_errors(along_cols(l) || &obs_rows == &obs_cols ? sums_cols[l] : sums_rows[l], blocks(), err);
@@ -432,8 +433,12 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs_cols, const LocalOcc
       const double inv_pixels = 1.0 / pixels;
       for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = likelihood_of_error_fast(row_table_sse(err, code_[i]), inv_pixels);
     }
-    for (std::size_t i = 0; i < cell_count(); ++i) b[i] = flushed(b[i] * lik[i]);
+    for (std::size_t i = 0; i < cell_count(); ++i) {
+      b[i] = flushed(b[i] * lik[i]);
+      scored_sum += lik[i] * coarse_free_[i];
+    }
   }
+  record_uniform_evidence(scored_sum, static_cast<double>(coarse_free_cells_) * layers_);
   normalise_measured(total_mass());
 }
 
@@ -512,6 +517,8 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const
   const LocalOccupancy* in_integrals = &obs_cols;
   const int n = obs_cols.size_px(), k = params_.patch_cells, s = params_.subcells, w = window();
   const double inv_pixels = 1.0 / (static_cast<double>(n) * n);
+  double scored_sum = 0.0;  // of the scored states' likelihoods
+  std::size_t scored = 0;
   for (std::size_t l = 0; l < layer_count(); ++l) {
     const LocalOccupancy* obs = along_cols(l) ? &obs_cols : &obs_rows;
     if (obs != in_integrals) {
@@ -541,6 +548,8 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const
               continue;
             }
             out[c * s] = likelihood_of_error_fast(row_table_sse(err, codes[c]), inv_pixels);
+            scored_sum += out[c * s];
+            ++scored;
           }
         }
       }
@@ -556,7 +565,14 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const
         for (int i = 0; i < s; ++i) out[c] = std::max(out[c], row[static_cast<std::size_t>(c) * s + i]);
     }
   }
+  record_uniform_evidence(scored_sum, static_cast<double>(scored));
   normalise_measured(total_mass());
+}
+
+void DiscreteBayesFilter::record_uniform_evidence(double likelihood_sum, double states) {
+  log_uniform_evidence_ = likelihood_sum > 0.0 && states > 0.0 && std::isfinite(likelihood_sum)
+                              ? std::log(likelihood_sum / states)
+                              : -std::numeric_limits<double>::infinity();
 }
 
 void DiscreteBayesFilter::normalise_measured(double total) {

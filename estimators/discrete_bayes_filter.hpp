@@ -124,6 +124,12 @@ class DiscreteBayesFilter {
   // log of the sum over states of prior x likelihood of the last measure(): the evidence a scale
   // bank weighs hypotheses by (-inf if the belief underflowed; 0 before the first measurement).
   double last_log_evidence() const { return log_evidence_; }
+  // log of the last measure()'s likelihood averaged over the free states it scored (those that
+  // held mass, or every free cell with the 3 x 3 patch and one state per cell): the evidence a
+  // uniform belief would have had, how well the scan fits "anywhere". Evidence well below it says
+  // the belief sits where the scan fits worse than a random place: the truth has been lost
+  // (NavigatorParams::collapse_log_ratio). 0 before the first measurement, -inf if nothing scored.
+  double last_log_uniform_evidence() const { return log_uniform_evidence_; }
   // log of the mass left after the last predict_travel's wall-crossing penalty (0 without one).
   double last_log_travel_evidence() const { return log_travel_evidence_; }
   // One forward action with probability p_move of having crossed into the next cell, in [0, 1];
@@ -210,6 +216,7 @@ class DiscreteBayesFilter {
   void block_errors(const BlockSums& sums, int count, BlockErrors& out) const;
   void measure_subcells(const LocalOccupancy& obs_cols, const LocalOccupancy& obs_rows);
   void normalise_measured(double total);  // records the evidence, prunes, then normalises
+  void record_uniform_evidence(double likelihood_sum, double states);
   void prune();
   int travel_moves(double cells, double sigma_fraction);
   void integral_images(const LocalOccupancy& obs);
@@ -253,6 +260,7 @@ class DiscreteBayesFilter {
   int cols_ = 0;
   double log_evidence_ = 0.0;
   double log_travel_evidence_ = 0.0;
+  double log_uniform_evidence_ = 0.0;
   int integer_gamma_ = 0;  // gamma when it is a whole number up to 64 (computed by squaring), else 0
   int frows_ = 0;  // fine states: rows_ * subcells
   int fcols_ = 0;

@@ -160,6 +160,7 @@ void ScaleBank::reset() {
   }
   undrifted_m_ = 0.0;
   log_evidence_ = 0.0;
+  log_uniform_evidence_ = 0.0;
   for (Layer& l : layers_) {
     l.filter.reset_uniform();
     l.weight = l.prior;
@@ -230,13 +231,18 @@ void ScaleBank::measure(const Scan& scan) {
     best = std::max(best, l.filter.last_log_evidence());
   }
   log_evidence_ = best;
+  log_uniform_evidence_ = -std::numeric_limits<double>::infinity();  // until every layer has been summed
   if (!std::isfinite(best)) return;  // every layer underflowed: no scale is told apart
   double mixed = 0.0;  // sum of weight x exp(evidence - best), the weights still the prior's
+  double uniform = 0.0;  // the same of the uniform evidence (relative to the same best)
   for (const Layer& l : layers_) {
-    const double e = l.filter.last_log_evidence();
-    if (l.weight > 0.0 && std::isfinite(e)) mixed += l.weight * std::exp(e - best);
+    if (l.weight == 0.0) continue;
+    const double e = l.filter.last_log_evidence(), u = l.filter.last_log_uniform_evidence();
+    if (std::isfinite(e)) mixed += l.weight * std::exp(e - best);
+    if (std::isfinite(u)) uniform += l.weight * std::exp(u - best);
   }
   log_evidence_ = best + std::log(mixed);
+  log_uniform_evidence_ = uniform > 0.0 ? best + std::log(uniform) : -std::numeric_limits<double>::infinity();
   for (Layer& l : layers_) {
     if (l.weight == 0.0) continue;
     const double e = l.filter.last_log_evidence();

@@ -108,6 +108,8 @@ class ScaleBank {
   // likelihood of the scan under the belief. 0 before the first measurement, -inf if every layer
   // underflowed.
   double last_log_evidence() const { return log_evidence_; }
+  // The same with each layer's uniform evidence (DiscreteBayesFilter::last_log_uniform_evidence).
+  double last_log_uniform_evidence() const { return log_uniform_evidence_; }
   // A forward travel of `metres` (>= 0) by odometry with the relative sigma of the filter's
   // predict_travel. Throws std::invalid_argument for a negative or non-finite distance.
   void predict_travel(double metres, double sigma_fraction);
@@ -148,6 +150,7 @@ class ScaleBank {
   std::vector<double> old_weight_;
   double undrifted_m_ = 0.0;  // travel since the last drift
   double log_evidence_ = 0.0;
+  double log_uniform_evidence_ = 0.0;
   static constexpr double kDriftBatch = 0.02;  // drift once rho reaches this (2 m at the default)
   Scan scaled_scan_;  // the scan in cell units for an anisotropic layer
   // Scratch for drift: the previous layer's belief before it was mixed, and the current one's.

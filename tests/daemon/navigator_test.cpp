@@ -203,6 +203,46 @@ NavigatorParams facing_east_known() {
   return p;
 }
 
+// The belief settles at a corridor's dead end; then the robot sees open floor all round, which fits
+// the dead end worse than it fits a random cell (the room at the other end): the truth is lost,
+// and the navigator mixes uniform back in (NavigatorParams::collapse_mix), unless told not to.
+TEST(Navigator, MixesUniformBackInWhenTheScanFitsTheBeliefWorseThanARandomPlace) {
+  const CoarseMap room_and_corridor = from_rows({
+      "############",
+      "#....#######",
+      "#..........#",
+      "#....#######",
+      "############",
+  });
+  const double half = kDefaultCellM / 2;
+  const Scan dead_end = box_scan(half, half, 9 * half, half);
+  const Scan open = box_scan(5 * half, 5 * half, 5 * half, 5 * half);
+  for (const double mix : {0.3, 0.0}) {
+    NavigatorParams p = facing_east_known();
+    p.collapse_mix = mix;
+    DiscreteNavigator nav(room_and_corridor, p, {2, 1});
+    const Decision first = nav.step(dead_end);
+    ASSERT_TRUE(first.measured);
+    EXPECT_FALSE(first.recovering);
+    EXPECT_NEAR(first.log_evidence, first.log_uniform_evidence, 1e-9);  // a uniform belief
+    for (int i = 0; i < 20; ++i) {  // more looks at the dead end, a few centimetres apart
+      nav.executed(Action::kForward, 0.06, false);
+      const Decision d = nav.step(dead_end);
+      ASSERT_TRUE(d.measured);
+      EXPECT_FALSE(d.recovering);
+    }
+    ASSERT_GT(nav.filter().mass_of({2, 10}), 0.9);
+    nav.executed(Action::kForward, 0.06, false);
+    const Decision second = nav.step(open);
+    ASSERT_TRUE(second.measured);
+    EXPECT_LT(second.log_evidence - second.log_uniform_evidence, p.collapse_log_ratio);
+    EXPECT_EQ(second.recovering, mix > 0.0) << "mix " << mix;
+    // Mixed or not shows in the mass the dead end keeps.
+    const double kept = nav.filter().mass_of({2, 10});
+    if (mix > 0.0) EXPECT_LT(kept, 0.8); else EXPECT_GT(kept, 0.8);
+  }
+}
+
 TEST(Navigator, ArrivesNextToAGoalItCannotEnter) {
   // Two free cells; the goal is the east one. The robot stands in the west one facing the goal
   // (walls half a cell away north, south and west, the east wall a cell and a half away) and

@@ -120,6 +120,37 @@ TEST_P(DiscreteBayesFilterMeasure, FastLikelihoodEqualsNaiveForEveryCellAndLayer
 // A LiDAR sees a wall as occupied only from the wall outwards: a true occupied neighbour shows
 // partly occupied. With saturation 0.25, a block a quarter occupied fully matches an occupied
 // cell; with plain MSE (1) it costs three quarters of the block.
+// The uniform evidence is the likelihood averaged over the free states scored, whatever the belief:
+// it equals the evidence while the belief is uniform, and stays the map-wide average after.
+TEST(DiscreteBayesFilterEvidence, UniformEvidenceIsTheMeanLikelihoodOverTheFreeStates) {
+  std::mt19937 rng(11);
+  const CoarseMap map = random_map(12, 15, rng);
+  for (const int subcells : {1, 2}) {
+    for (const int patch : {3, 5}) {
+      DbfParams p;
+      p.subcells = subcells;
+      p.patch_cells = patch;
+      DiscreteBayesFilter f(map, p);
+      f.measure(random_obs(30, ObsKind::kBinary, rng));
+      EXPECT_NEAR(f.last_log_evidence(), f.last_log_uniform_evidence(), 1e-9) << subcells << " " << patch;
+      f.measure(random_obs(30, ObsKind::kBinary, rng));  // the belief is not uniform any more
+      double total = 0.0;
+      std::size_t states = 0;
+      for (int l = 0; l < f.layers(); ++l) {
+        const auto lik = f.fine_likelihood(l);
+        for (int r = 0; r < map.rows() * subcells; ++r)
+          for (int c = 0; c < map.cols() * subcells; ++c) {
+            if (!map.is_free({r / subcells, c / subcells})) continue;
+            total += lik[static_cast<std::size_t>(r) * map.cols() * subcells + c];
+            ++states;
+          }
+      }
+      EXPECT_NEAR(f.last_log_uniform_evidence(), std::log(total / static_cast<double>(states)), 1e-9) << subcells << " " << patch;
+      EXPECT_NE(f.last_log_evidence(), f.last_log_uniform_evidence());
+    }
+  }
+}
+
 TEST(DiscreteBayesFilterSaturation, PartlyOccupiedBlockMatchesAnOccupiedCell) {
   const CoarseMap map = from_rows({
       ".....",

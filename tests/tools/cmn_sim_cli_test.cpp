@@ -257,6 +257,29 @@ TEST_F(CmnSimCli, RegistrationFromCmnMapDeriveWorks) {
   EXPECT_TRUE(fs::exists(tmp_ / "trial.png"));
 }
 
+// --kidnap-at-step carries the robot off before that step: every trial that got that far says
+// so, the others (arrived earlier) do not; the JSON's config records it.
+TEST_F(CmnSimCli, KidnapAtStepMovesTheRobotAndSaysWhen) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 4 --seed 2 --budget 60 "
+                                 "--kidnap-at-step 10 --motion discrete --quiet --json " + (tmp_ / "k.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "k.json"));
+  EXPECT_EQ(j["config"]["kidnap_at_step"], 10);
+  int kidnapped = 0;
+  for (const auto& t : j["trials"]) {
+    if (t["steps"].get<int>() >= 10) {
+      ASSERT_EQ(t["kidnapped_at_step"], 10) << t.dump();
+      ++kidnapped;
+    } else {
+      EXPECT_TRUE(t["kidnapped_at_step"].is_null()) << t.dump();
+    }
+  }
+  EXPECT_GT(kidnapped, 0);
+  const Result bad = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --kidnap-at-step -3");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("kidnap"), std::string::npos) << bad.err;
+}
+
 TEST_F(CmnSimCli, TraceHasOneRowPerStepAndTheJsonTheFinalCells) {
   const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 3 --budget 30 --quiet --json " +
                                  (tmp_ / "t.json").string() + " --trace " + (tmp_ / "t.csv").string());
@@ -266,11 +289,11 @@ TEST_F(CmnSimCli, TraceHasOneRowPerStepAndTheJsonTheFinalCells) {
   std::getline(csv, line);
   EXPECT_EQ(line, "step,true_row,true_col,true_heading,mode,action,est_row,est_col,est_heading,confidence,measured,wall_ahead,"
                   "truth_area_mass,rival_row,rival_col,rival_heading,rival_mass,log_evidence,true_yaw_deg,trim_deg,"
-                  "scale_x_m_per_cell,scale_x_log_spread");
+                  "scale_x_m_per_cell,scale_x_log_spread,log_uniform_evidence,recovering");
   int rows = 0;
   std::string last;
   while (std::getline(csv, line)) {
-    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 21) << line;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 23) << line;
     EXPECT_EQ(line.substr(0, line.find(',')), std::to_string(rows)) << "steps are numbered from 0";
     last = line;
     ++rows;

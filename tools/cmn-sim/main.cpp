@@ -39,6 +39,7 @@ struct Options {
   std::uint64_t seed = 1;
   int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int budget = 0;
+  int kidnap_at_step = 0;
   std::vector<int> goal;
   double pivot_noise_deg = 3.0;
   double odom_drift_deg = 0.5;
@@ -105,6 +106,7 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   const Eigen::Matrix2d per_cell = sc.reg.affine.block<2, 2>(0, 0).inverse();  // world metres per (col, row)
   sc.scale_truth_m_per_cell = {per_cell.col(0).norm(), per_cell.col(1).norm()};
   sc.budget = o.budget;
+  sc.kidnap_at_step = o.kidnap_at_step;
   sc.motion = o.motion;
   sc.lockstep.control_rate_hz = o.control_rate_hz;
   sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
@@ -189,6 +191,9 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["motion"] = motion_mode_name(sc.motion);
   j["control_rate_hz"] = sc.motion == MotionMode::kPhysics ? nlohmann::json(sc.lockstep.control_rate_hz)
                                                            : nlohmann::json();
+  j["kidnap_at_step"] = o.kidnap_at_step;
+  j["collapse_mix"] = sc.nav.collapse_mix;
+  j["collapse_log_ratio"] = sc.nav.collapse_log_ratio;
   j["budget"] = o.budget == 0 ? nlohmann::json("max(500, 4*shortest+200)") : nlohmann::json(o.budget);
   j["robot_radius_m"] = sc.sim.robot_radius_m;
   j["lidar_beams"] = sc.sim.lidar.beams;
@@ -320,6 +325,15 @@ int run(int argc, char** argv) {
   app.add_option("--seed", o.seed, "trial i uses seed SEED + i")->capture_default_str();
   app.add_option("--jobs", o.jobs, "worker threads (results do not depend on it)")
       ->check(CLI::Range(1, 256))->capture_default_str();
+  app.add_option("--collapse-mix", nav.collapse_mix,
+                 "mix this much uniform into the belief when a scan fits it worse than a random place (0: never)")
+      ->check(CLI::Range(0.0, 0.99))->capture_default_str();
+  app.add_option("--collapse-log-ratio", nav.collapse_log_ratio,
+                 "log of evidence over uniform evidence below which the truth counts as lost")
+      ->check(CLI::Range(-50.0, -0.001))->capture_default_str();
+  app.add_option("--kidnap-at-step", o.kidnap_at_step,
+                 "carry the robot elsewhere in its region before this step, without telling it (0: never)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--budget", o.budget, "step budget per trial; 0: max(500, 4 x shortest path + 200)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--goal", o.goal, "fixed goal cell ROW COL (default: random per trial)")->expected(2);

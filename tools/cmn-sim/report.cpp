@@ -85,6 +85,7 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["distance_m"] = r.distance_m;
   j["collisions"] = r.collisions;
   j["steps_off_map"] = r.steps_off_map;
+  j["kidnapped_at_step"] = r.kidnapped_at_step ? nlohmann::json(*r.kidnapped_at_step) : nlohmann::json();
   j["sim_seconds"] = r.sim_seconds;
   j["control_ticks"] = r.control_ticks;
   j["timeouts"] = r.timeouts;

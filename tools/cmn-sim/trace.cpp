@@ -48,7 +48,7 @@ double mass_within_one(const CoarseMap& map, const TrialFrame& f, CellIndex cent
 void write_trace(const std::filesystem::path& csv, const Scenario& sc, const std::vector<TrialFrame>& frames) {
   std::ostringstream out;
   out << "step,true_row,true_col,true_heading,mode,action,est_row,est_col,est_heading,confidence,measured,"
-         "wall_ahead,truth_area_mass,rival_row,rival_col,rival_heading,rival_mass,log_evidence,true_yaw_deg,trim_deg,scale_x_m_per_cell,scale_x_log_spread\n";
+         "wall_ahead,truth_area_mass,rival_row,rival_col,rival_heading,rival_mass,log_evidence,true_yaw_deg,trim_deg,scale_x_m_per_cell,scale_x_log_spread,log_uniform_evidence,recovering\n";
   for (const TrialFrame& f : frames) {
     const Decision& d = f.decision;
     const bool acted = d.mode != NavMode::kArrived;
@@ -61,7 +61,7 @@ void write_trace(const std::filesystem::path& csv, const Scenario& sc, const std
     out << mass_within_one(sc.coarse, f, f.true_cell) << ',' << r.cell.row << ',' << r.cell.col << ','
         << heading_name(r.heading) << ',' << r.p << ',' << d.log_evidence << ',' << f.true_pose.yaw_rad * 180.0 / std::numbers::pi << ','
         << d.heading_trim_rad * 180.0 / std::numbers::pi << ',' << d.scale.x_m_per_cell << ','
-        << d.scale.x_log_spread << '\n';
+        << d.scale.x_log_spread << ',' << d.log_uniform_evidence << ',' << (d.recovering ? 1 : 0) << '\n';
   }
   const std::string text = out.str();
   write_file_atomically(csv, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));

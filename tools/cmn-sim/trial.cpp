@@ -22,6 +22,7 @@ struct StartGoal {
   Pose2 start;
   CellIndex start_cell, goal;
   int shortest = 0;
+  int region = 0;  // the world region both lie in (Scenario::room_point_region)
 };
 
 StartGoal draw_start_goal(const Scenario& sc, std::mt19937_64& rng) {
@@ -47,9 +48,25 @@ StartGoal draw_start_goal(const Scenario& sc, std::mt19937_64& rng) {
     const int d = bfs_distances(sc.coarse, start_cell)[sc.coarse.index(goal)];
     if (d < kMinStartGoalCells) continue;
     const Eigen::Vector2d& p = sc.room_points[s];
-    return {Pose2(p.x(), p.y(), yaw(rng)), start_cell, goal, d};
+    return {Pose2(p.x(), p.y(), yaw(rng)), start_cell, goal, d, region};
   }
   throw std::runtime_error("could not draw a reachable start and goal");
+}
+
+// Scenario::kidnap_at_step: somewhere else in the same world region (the goal stays reachable),
+// at least kMinStartGoalCells from where it was, turned by a random multiple of 90 degrees (put
+// down along the walls, as it was, but facing any of the four ways).
+Pose2 draw_kidnap_pose(const Scenario& sc, const StartGoal& sg, const Pose2& now, std::mt19937_64& rng) {
+  std::uniform_int_distribution<std::size_t> pick(0, sc.room_points.size() - 1);
+  std::uniform_int_distribution<int> quarter(0, 3);
+  const CellIndex here = sc.reg.cell_of(now.position_m);
+  for (int attempt = 0; attempt < kMaxDrawAttempts; ++attempt) {
+    const std::size_t s = pick(rng);
+    if (sc.room_point_region[s] != sg.region || chebyshev(sc.room_point_cells[s], here) < kMinStartGoalCells) continue;
+    const Eigen::Vector2d& p = sc.room_points[s];
+    return Pose2(p.x(), p.y(), wrap_angle_rad(now.yaw_rad + quarter(rng) * std::numbers::pi / 2));
+  }
+  return now;  // a region too small to be carried away in: not kidnapped
 }
 
 bool localized_at(const Scenario& sc, const Decision& d, const Pose2& truth) {
@@ -90,6 +107,9 @@ class DiscreteExecutor {
   }
 
   void finish(TrialResult&) const {}
+
+  // The robot was carried off and turned by this much: its odometry did not see it.
+  void kidnapped(double turned_rad) { odom_error_rad_ -= turned_rad; }
 
  private:
   MoveResult move(const Decision& d) {
@@ -147,6 +167,10 @@ class PhysicsExecutor final : private CommandChannel {
     e.true_m = robot_.true_distance_m() - distance_before;
     return e;
   }
+
+  // Nothing to do: the wheel odometry integrates the wheels, which did not turn while the
+  // simulator moved the robot.
+  void kidnapped(double) {}
 
   void finish(TrialResult& r) const {
     r.sim_seconds = robot_.sim_seconds();
@@ -269,7 +293,7 @@ namespace {
 
 template <class Executor>
 void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& exec, TrialResult& res,
-              std::vector<TrialFrame>* frames) {
+              std::mt19937_64& rng, std::vector<TrialFrame>* frames) {
   DiscreteNavigator nav(sc.coarse, sc.nav, sg.goal);
   Scan scan;
   exec.align_with_walls(scan);
@@ -277,6 +301,14 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
   Decision d;
   int converged_since = -1;
   for (int step = 0;; ++step) {
+    if (step == sc.kidnap_at_step && step > 0) {
+      const Pose2 was = sim.pose();
+      const Pose2 to = draw_kidnap_pose(sc, sg, was, rng);
+      sim.set_pose(to);
+      exec.kidnapped(wrap_angle_rad(to.yaw_rad - was.yaw_rad));
+      if (to.position_m != was.position_m) res.kidnapped_at_step = step;
+      converged_since = -1;
+    }
     sim.scan(scan);  // the robot at rest: the last command has ended and the wheels settled
     d = nav.step(scan);
     const bool loc = localized_at(sc, d, sim.pose());
@@ -332,10 +364,10 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
   sim.set_pose(sg.start);
   if (sc.motion == MotionMode::kPhysics) {
     PhysicsExecutor exec(sc, sim);
-    navigate(sc, sg, sim, exec, res, frames);
+    navigate(sc, sg, sim, exec, res, rng, frames);
   } else {
     DiscreteExecutor exec(sc, sim, rng);
-    navigate(sc, sg, sim, exec, res, frames);
+    navigate(sc, sg, sim, exec, res, rng, frames);
   }
   res.final_cell = sc.reg.cell_of(sim.pose().position_m);
   res.reached_goal = chebyshev(res.final_cell, sg.goal) <= 1;

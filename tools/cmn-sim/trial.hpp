@@ -55,6 +55,9 @@ struct Scenario {
   double odom_yaw_drift_sigma_rad = 0.0087;  // per pivot (0.5 degrees), odometry's own error
   double odom_distance_sigma_fraction = 0.02;  // odometry's distance error, fraction of the distance
   int budget = 0;                            // 0: max(500, 4 x shortest path + 200)
+  // Before this step (> 0; 0: never) the robot is carried elsewhere without being told
+  // (draw_kidnap_pose in trial.cpp): the filter must notice and recover.
+  int kidnap_at_step = 0;
   std::optional<CellIndex> fixed_goal;
   std::vector<int> fixed_goal_regions;  // the world regions with room inside the fixed goal cell
 };
@@ -89,6 +92,7 @@ struct TrialResult {
   // Steps at which the robot stood in a cell the coarse map calls occupied (the filter cannot
   // hold it there): a measure of how well the coarse map fits the world.
   int steps_off_map = 0;
+  std::optional<int> kidnapped_at_step;  // Scenario::kidnap_at_step, when it happened
   // Physics mode (0 in discrete mode): simulated time and control periods of the whole trial,
   // and commands that ended in a timeout (the controller's own or the safety cap).
   double sim_seconds = 0.0;
