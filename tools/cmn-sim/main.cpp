@@ -192,6 +192,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["control_rate_hz"] = sc.motion == MotionMode::kPhysics ? nlohmann::json(sc.lockstep.control_rate_hz)
                                                            : nlohmann::json();
   j["kidnap_at_step"] = o.kidnap_at_step;
+  j["blocked_memory_steps"] = sc.nav.blocked_memory_steps;
   j["collapse_mix"] = sc.nav.collapse_mix;
   j["collapse_log_ratio"] = sc.nav.collapse_log_ratio;
   j["budget"] = o.budget == 0 ? nlohmann::json("max(500, 4*shortest+200)") : nlohmann::json(o.budget);
@@ -331,6 +332,9 @@ int run(int argc, char** argv) {
   app.add_option("--collapse-log-ratio", nav.collapse_log_ratio,
                  "log of evidence over uniform evidence below which the truth counts as lost")
       ->check(CLI::Range(-50.0, -0.001))->capture_default_str();
+  app.add_option("--blocked-memory-steps", nav.blocked_memory_steps,
+                 "iterations a cell the robot could not enter stays blocked for the planner")
+      ->check(CLI::Range(0, 100000))->capture_default_str();
   app.add_option("--kidnap-at-step", o.kidnap_at_step,
                  "carry the robot elsewhere in its region before this step, without telling it (0: never)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
