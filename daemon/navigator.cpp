@@ -154,6 +154,7 @@ void DiscreteNavigator::relocalize() {
   seeking_evidence_ = false;
   have_estimate_ = false;
   aligned_ = false;
+  last_confidence_ = 0.0;
   since_measure_m_ = 1e9;
 }
 
@@ -362,8 +363,11 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     d.measured = true;
     d.log_evidence = bank_.last_log_evidence();
     d.log_uniform_evidence = bank_.last_log_uniform_evidence();
-    if (params_.collapse_mix > 0.0 && std::isfinite(d.log_evidence) && std::isfinite(d.log_uniform_evidence) &&
-        d.log_evidence - d.log_uniform_evidence < params_.collapse_log_ratio) {
+    // Only a belief that had settled can have lost the truth: while it is still broad (the
+    // scale's search, or the first steps) the evidence sits near the uniform one by construction.
+    const bool settled = last_confidence_ >= params_.policy.explore_below_p;
+    if (params_.collapse_mix > 0.0 && settled && std::isfinite(d.log_evidence) &&
+        std::isfinite(d.log_uniform_evidence) && d.log_evidence - d.log_uniform_evidence < params_.collapse_log_ratio) {
       bank_.mix_uniform(params_.collapse_mix);
       d.recovering = true;
     }
@@ -373,6 +377,7 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   d.forward_m = forward_m_;
   d.estimate = update_estimate();
   d.confidence = estimate_mass(d.estimate);
+  last_confidence_ = d.confidence;
   path_.clear();
   // The estimate itself must be the goal: tracking is often one cell off, and the goal area's
   // mass then still vouches for the robot being within one cell of the goal.

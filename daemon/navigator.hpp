@@ -133,7 +133,10 @@ struct NavigatorParams {
   // over the states scored, as if the belief were uniform (ScaleBank::last_log_uniform_evidence),
   // the belief sits where the scan fits worse than at a random place, and collapse_mix of uniform
   // is mixed in. A triggered mix, not uniform_mix's constant one: while tracking holds, nothing is
-  // spent. collapse_mix 0 disables. Decision::recovering reports it.
+  // spent. Only once the belief had settled (the last estimate's mass at least
+  // PolicyParams::explore_below_p): with the scale still open, triggering on the broad belief
+  // halved nav2_depot's success (30 trials at 0.4 m, no scale given: 30% -> 17%).
+  // collapse_mix 0 disables. Decision::recovering reports it.
   // After a kidnapping on aws_small_house the evidence fell only 5-20% below the uniform one
   // (cmn-sim --trace: log_evidence, log_uniform_evidence) before the belief settled on another
   // wrong place, while tracking holds it 40-120% above: hence a threshold just below 0.
@@ -267,6 +270,7 @@ class DiscreteNavigator {
   Hypothesis estimate_;
   bool have_estimate_ = false;
   bool aligned_ = false;  // PolicyParams::align_at_start: a trim has lined the robot up
+  double last_confidence_ = 0.0;  // the last step's Decision::confidence (collapse_mix needs a settled belief)
   double since_measure_m_ = 1e9;  // the first scan is always measured
   int consecutive_turns_ = 0;
   int arrival_votes_ = 0;  // measurements in a row that put the robot at the goal
