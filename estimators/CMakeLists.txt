@@ -2,7 +2,10 @@
 file(GLOB CMN_ESTIMATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(cmn_estimators ${CMN_ESTIMATOR_SOURCES})
 target_include_directories(cmn_estimators PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE cmn_warnings)
+# OpenCV's imgproc only inside (the distance transform of signed_distance_field.cpp): no OpenCV
+# type appears in an estimator's header.
+target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE opencv_core opencv_imgproc cmn_warnings)
+target_include_directories(cmn_estimators SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # cmn_map_io: reading and writing maps (files, images, YAML), kept apart from the pure model.
 file(GLOB CMN_MAP_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/map_io/*.cpp)

@@ -1,0 +1,222 @@
+#pragma once
+// Continuous CMN's localizer (seed §3.3, issue 12): a particle filter over the robot's pose on
+// the coarse map, (x, y, yaw) in cell units, and over the map's scale (metres per cell), which a
+// sketch does not give.
+//
+// Frame: x along columns, y along rows (downwards), so the robot is in cell (floor(y), floor(x));
+// yaw 0 = east (+col), counter-clockwise positive, so north (-row) is yaw pi/2 and the heading
+// vector in (x, y) is (cos yaw, -sin yaw). Each particle carries log(metres per cell).
+//
+// One update: predict(odometry delta) -> measure(scan) -> resample() (the last only when the
+// weights have degenerated; it also sets the particle count, KLD-adaptively, and injects uniform
+// particles when the short-term likelihood falls below the long-term one, Augmented MCL).
+// estimate() clusters the particles and reports the heaviest cluster.
+//
+// Storage is one array per field (SoA), sized for max_particles at construction: after the
+// constructor no call allocates. Not thread-safe: one owner calls everything.
+
+#include <cstddef>
+#include <cstdint>
+#include <random>
+#include <span>
+#include <vector>
+
+#include "estimators/coarse_map.hpp"
+#include "estimators/local_occupancy.hpp"
+#include "estimators/pose.hpp"
+#include "estimators/scan.hpp"
+#include "estimators/signed_distance_field.hpp"
+
+namespace cmn {
+
+enum class ParticleMeasurement : std::uint8_t {
+  // Beam ends against the map's signed distance field (a likelihood field with the coarse map's
+  // wall quantisation as its sigma), and the middle of each ray in free space.
+  kLikelihoodField,
+  // The thesis's measurement: the local occupancy compared with the map, point by point, over a
+  // patch around the particle (mean squared error).
+  kPatchMse,
+};
+
+struct ParticleFilterParams {
+  // Particle counts: the filter starts with initial_particles and KLD sampling keeps the count
+  // in [min_particles, max_particles] afterwards. A start with no pose and no scale needs many:
+  // the right (pose, scale) basin is narrow, and a wrong scale's basin is wider (a scan shrunk
+  // onto a smaller room fits loosely at many poses), so too few particles settle there. On an
+  // 11 x 14 cell room with the scale in 0.2-1.0 m, 20,000 found the truth in 2 of 5 starts,
+  // 100,000 in 4 of 5 (tests/estimators/particle_filter_test.cpp). KLD sampling brings the count
+  // down to hundreds once the particles agree.
+  std::size_t min_particles = 500;
+  std::size_t max_particles = 100000;
+  std::size_t initial_particles = 100000;
+
+  // The map's scale prior, metres per cell: log-uniform over [min, max] (a hint is min = max,
+  // or a narrow range around it). Per-particle log-scale noise per metre driven lets the
+  // estimate drift where a sketch's proportions change.
+  double scale_min_m_per_cell = 0.2;
+  double scale_max_m_per_cell = 1.0;
+  double scale_drift_per_sqrt_m = 0.02;  // std of log scale after 1 m of travel
+
+  // Odometry noise, AMCL's diff model (odom_alpha1..4): the std of the first turn is
+  // sqrt(alpha1 rot1^2 + alpha2 trans^2), of the drive sqrt(alpha3 trans^2 + alpha4 (rot1^2 +
+  // rot2^2)), of the second turn as the first with rot2. Each >= 0.
+  double alpha1 = 0.2;
+  double alpha2 = 0.2;
+  double alpha3 = 0.2;
+  double alpha4 = 0.2;
+
+  ParticleMeasurement measurement = ParticleMeasurement::kLikelihoodField;
+  int max_beams = 60;                 // beams used per scan, evenly spread over the valid ones
+  double hit_sigma_cells = 0.5;       // a coarse wall is anywhere within its cell
+  double z_rand = 0.05;               // floor of one beam's likelihood (a return off the map)
+  double blocked_ray_factor = 0.2;    // a ray whose middle is more than half a cell inside a wall
+  double beams_effective = 12.0;      // what one scan counts as, in independent beams (> 0)
+  double outside_free_factor = 1e-3;  // a particle standing on a cell that is not free
+  int patch_cells = 5;                // kPatchMse: side of the compared patch, cells (odd)
+  int patch_samples_per_cell = 2;     // kPatchMse: points compared per cell side
+  double patch_sigma = 0.25;          // kPatchMse: likelihood exp(-mse / (2 sigma^2))
+
+  // Resampling.
+  double resample_ess_fraction = 0.5;  // resample when the effective sample size falls below
+  double kld_epsilon = 0.05;
+  double kld_z = 2.33;                 // upper 0.99 quantile
+  double kld_bin_cells = 0.5;
+  double kld_bin_yaw_rad = 0.1745;     // 10 degrees
+  double kld_bin_log_scale = 0.1;
+  double alpha_slow = 0.001;           // Augmented MCL's long- and short-term likelihood averages
+  double alpha_fast = 0.1;
+  // Inject 1 - w_fast / (injection_ratio w_slow) of a resample (AMCL's rule is ratio 1): a scan
+  // that fits half as well as usual is where the map says less (a corridor), not a kidnapping.
+  double injection_ratio = 0.5;
+  double max_injection_fraction = 0.5; // at most this share of a resample is injected
+  int injection_candidates = 8;        // an injected particle is the best of this many uniform draws
+  double roughen_cells = 0.02;         // jitter after a resample (std)
+  double roughen_yaw_rad = 0.01;
+  double roughen_log_scale = 0.005;
+
+  // Clustering for estimate(): particles in neighbouring (cell, yaw sector) bins form a cluster.
+  int cluster_yaw_sectors = 12;
+  double confident_mass = 0.8;             // the heaviest cluster's share of the weight
+  double confident_position_std_cells = 0.5;
+  double confident_yaw_std_rad = 0.1745;
+  double confident_second_mass = 0.1;      // no other cluster above this share
+
+  // Throws std::invalid_argument naming the first bad field.
+  void validate() const;
+};
+
+struct ParticleCluster {
+  double mass = 0.0;       // share of the total weight, 0..1
+  double x_cells = 0.0;    // weighted mean
+  double y_cells = 0.0;
+  double yaw_rad = 0.0;    // circular mean
+  double position_std_cells = 0.0;  // sqrt of the largest eigenvalue of the (x, y) covariance
+  double yaw_std_rad = 0.0;         // circular standard deviation
+  double cov_xx = 0.0, cov_xy = 0.0, cov_yy = 0.0;  // cells^2
+  double scale_m_per_cell = 0.0;    // exp of the weighted mean log scale
+  double scale_log_std = 0.0;
+  std::size_t particles = 0;
+};
+
+struct ParticleEstimate {
+  ParticleCluster best;
+  double second_mass = 0.0;  // the next heaviest cluster's share (0 if there is one cluster)
+  int clusters = 0;
+  bool confident = false;    // the best cluster holds the mass, is tight, and has no rival
+  CellIndex cell() const;
+};
+
+struct MeasureResult {
+  int beams_used = 0;
+  double log_mean_likelihood = 0.0;  // log of the weight-averaged likelihood (the evidence)
+  double effective_sample_size = 0.0;
+};
+
+struct ResampleResult {
+  bool resampled = false;
+  std::size_t particles = 0;  // the count afterwards
+  std::size_t injected = 0;   // uniform particles among them (Augmented MCL)
+  std::size_t kld_bins = 0;
+};
+
+class ParticleFilter {
+ public:
+  // Throws std::invalid_argument on bad params or a map with no free cell.
+  ParticleFilter(const CoarseMap& map, const ParticleFilterParams& params, std::uint64_t seed);
+
+  // initial_particles spread uniformly over the free cells, all yaws, the scale prior.
+  void reset_uniform();
+  // Every particle at the pose (cells, rad) and scale, with the given spreads (std).
+  void reset_gaussian(double x_cells, double y_cells, double yaw_rad, double scale_m_per_cell,
+                      double position_std_cells, double yaw_std_rad, double log_scale_std);
+
+  // Moves every particle by an odometry delta (robot frame, metres and radians) with noise.
+  void predict(const Pose2& odom_delta);
+  // Weights the particles by the scan. A scan with no valid return changes nothing (beams_used 0).
+  MeasureResult measure(const Scan& scan);
+  // Resamples when the effective sample size is below resample_ess_fraction (or `force`).
+  ResampleResult resample(bool force = false);
+
+  ParticleEstimate estimate() const;
+
+  std::size_t size() const { return n_; }
+  const ParticleFilterParams& params() const { return params_; }
+  const CoarseMap& map() const { return map_; }
+  std::span<const float> x_cells() const { return {x_.data(), n_}; }
+  std::span<const float> y_cells() const { return {y_.data(), n_}; }
+  std::span<const float> yaw_rad() const { return {yaw_.data(), n_}; }
+  std::span<const float> log_scale() const { return {log_s_.data(), n_}; }
+  std::span<const double> weights() const { return {w_.data(), n_}; }  // normalised
+  double effective_sample_size() const;
+  double w_slow() const { return w_slow_; }
+  double w_fast() const { return w_fast_; }
+
+ private:
+  struct Beam {
+    float x_m, y_m;  // robot frame: x forward, y left
+  };
+  struct Particle {
+    float x, y, yaw, log_s;
+  };
+  Particle uniform_particle();
+  void draw_uniform(std::size_t i);
+  void draw_injected(std::size_t i);
+  double field_log_likelihood(const Particle& q, int beams) const;
+  double clamp_log_scale(double ls) const;
+  int prepare_beams(const Scan& scan);
+  void measure_likelihood_field(int beams);
+  void measure_patch(const Scan& scan);
+  std::size_t kld_bins();
+  std::size_t kld_bound(std::size_t bins) const;
+
+  CoarseMap map_;
+  ParticleFilterParams params_;
+  SignedDistanceField field_;
+  std::vector<float> end_log_lik_;  // per field sample: log likelihood of a beam ending there
+  std::vector<float> ray_log_;      // per field sample: log factor of a ray's middle there
+  float outside_end_log_ = 0.0f, outside_ray_log_ = 0.0f, outside_free_log_ = 0.0f;
+  std::vector<std::int32_t> free_cells_;  // row-major indices of the free cells
+  std::mt19937 rng_;  // 32-bit: the draws are floats
+
+  std::size_t n_ = 0;
+  std::vector<float> x_, y_, yaw_, log_s_;      // capacity max_particles
+  std::vector<double> w_, log_w_;
+  std::vector<std::uint8_t> injected_, ninjected_;  // 1: injected by the last resample
+  int last_beams_ = 0;                              // beams_ holds the last scan's, for injection
+  std::vector<float> nx_, ny_, nyaw_, nlog_s_;  // resampling targets, swapped in
+  std::vector<Beam> beams_;                     // capacity max_beams
+  std::vector<float> patch_offsets_;            // kPatchMse: sample offsets along one side, cells
+  LocalOccupancy patch_grid_;                   // kPatchMse: the scan's local occupancy
+  std::vector<std::uint64_t> kld_keys_;         // open-addressing set, power-of-two size
+  std::vector<double> kld_mass_;
+  double w_slow_ = 0.0;
+  double w_fast_ = 0.0;
+  // estimate()'s scratch, sized at construction (a cache: estimate() stays const).
+  int cluster_block_ = 1;  // cells per cluster bin side (more than 1 only on huge maps)
+  int cluster_rows_ = 0, cluster_cols_ = 0;
+  mutable std::vector<std::int32_t> bin_slot_;  // per bin: its slot, -1 when no particle is in it
+  mutable std::vector<std::int32_t> slot_bin_, slot_cluster_, particle_slot_, queue_;
+  mutable std::vector<double> slot_mass_, cluster_mass_;
+};
+
+}  // namespace cmn

@@ -1,0 +1,73 @@
+// The particle filter (issue 12): one update = predict + measure + resample on a 128 x 128 cell
+// map of rooms, a 360-beam scan, the particles spread over the whole map (the start, when the
+// measurement touches the most memory). Target: 10,000 particles <= 5 ms on one core with the
+// likelihood field. The patch measurement (the thesis's MSE) runs beside it as the baseline.
+// `allocs_per_iter` counts operator new calls on the benchmark thread and must stay 0.
+
+#include <benchmark/benchmark.h>
+
+#include <cstddef>
+#include <cstdint>
+
+#include "estimators/particle_filter.hpp"
+#include "tests/support/coarse_raycast.hpp"
+
+// tests/support/counting_new.hpp is included once per binary (bench_filter.cpp).
+namespace cmn::testing {
+extern constinit thread_local std::size_t g_allocations_on_this_thread;
+}
+
+namespace cmn {
+namespace {
+
+// Rooms of 16 x 16 cells with a 3-cell door in each inner wall, and a pillar in every other room.
+CoarseMap rooms_map(int side) {
+  CoarseMap m(side, side);
+  for (int r = 0; r < side; ++r)
+    for (int c = 0; c < side; ++c) {
+      const bool wall_r = r % 16 == 0 || r == side - 1;
+      const bool wall_c = c % 16 == 0 || c == side - 1;
+      const bool door_r = wall_r && c % 16 >= 7 && c % 16 <= 9 && r != 0 && r != side - 1;
+      const bool door_c = wall_c && r % 16 >= 7 && r % 16 <= 9 && c != 0 && c != side - 1;
+      const bool pillar = (r / 16 + c / 16) % 2 == 0 && r % 16 >= 4 && r % 16 <= 5 && c % 16 >= 4 && c % 16 <= 6;
+      if (((wall_r || wall_c) && !door_r && !door_c) || pillar) m.set({r, c}, Cell::kOccupied);
+    }
+  return m;
+}
+
+// Args: particles, measurement (0 likelihood field, 1 patch MSE).
+void BM_ParticleFilterUpdate(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const CoarseMap map = rooms_map(128);
+  ParticleFilterParams p;
+  p.min_particles = p.max_particles = p.initial_particles = n;
+  p.measurement = state.range(1) == 0 ? ParticleMeasurement::kLikelihoodField : ParticleMeasurement::kPatchMse;
+  ParticleFilter pf(map, p, 1);
+  const Scan scan = testing::raycast_scan(map, 40.5, 41.5, 0.3, 0.3, 360);
+  const Pose2 move(0.05, 0.0, 0.01);
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  for (auto _ : state) {
+    pf.predict(move);
+    benchmark::DoNotOptimize(pf.measure(scan));
+    pf.resample(true);
+  }
+  state.counters["allocs_per_iter"] =
+      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+}
+BENCHMARK(BM_ParticleFilterUpdate)
+    ->ArgsProduct({{1000, 10000, 50000}, {0, 1}})
+    ->Unit(benchmark::kMillisecond);
+
+// estimate() on the same spread-out set: the clustering the navigator runs once per update.
+void BM_ParticleFilterEstimate(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  ParticleFilterParams p;
+  p.min_particles = p.max_particles = p.initial_particles = n;
+  ParticleFilter pf(rooms_map(128), p, 1);
+  for (auto _ : state) benchmark::DoNotOptimize(pf.estimate());
+}
+BENCHMARK(BM_ParticleFilterEstimate)->Arg(10000)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace cmn
