@@ -76,6 +76,14 @@ double remaining_length(std::span<const PathPoint> path, const Closest& c) {
 // The thesis's lookahead: the last point of the path within r of the robot, r growing.
 PathPoint thesis_lookahead(std::span<const PathPoint> path, const TrackerPose& pose, const PathTrackerParams& p,
                            double& r_out) {
+  // The thesis code drops the path's leading points within 0.15 m first: otherwise the point the
+  // robot stands on is the lookahead, its bearing is noise, and the robot spins on the spot.
+  // The thesis plans from the pixel nearest the robot, so its path never starts behind it; ours
+  // starts at a cell centre that can be behind, so the path begins at the closest segment.
+  std::size_t first = closest_on_path(path, pose).segment;
+  if (first + 1 < path.size() && closest_on_path(path, pose).t > 0.0) ++first;
+  while (first + 1 < path.size() && dist(path[first], pose) < p.thesis_drop_within_m) ++first;
+  path = path.subspan(first);
   double r = p.thesis_min_lookahead_m;
   while (true) {
     for (std::size_t i = path.size(); i-- > 0;) {
@@ -137,6 +145,7 @@ void PathTrackerParams::validate() const {
   if (!(thesis_lookahead_growth > 1.0) || !std::isfinite(thesis_lookahead_growth)) {
     throw std::invalid_argument("path tracker: thesis_lookahead_growth must be > 1");
   }
+  require_nonneg(thesis_drop_within_m, "thesis_drop_within_m");
   require_nonneg(k_p, "k_p");
   require_nonneg(k_f, "k_f");
   require_nonneg(k_e, "k_e");

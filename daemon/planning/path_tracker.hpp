@@ -1,7 +1,8 @@
 #pragma once
 // Path tracking for continuous CMN (seed §3.3.2, issue 12): a path in metres and the pose
 // estimate in, a twist out. Two laws:
-//  - kThesis: the thesis's controller. The lookahead point is the last path point closer than r,
+//  - kThesis: the thesis's controller. Leading path points within 0.15 m are dropped (the thesis
+//    code's rule); the lookahead point is then the last path point closer than r,
 //    r starting at 0.2 m and growing by 25% up to 2 m until one is found; beta is the bearing to
 //    it, omega = k_p beta, v = k_f (1 - |beta / pi|)^k_e + k_a, clamped to [0, max_linear].
 //  - kRegulatedPurePursuit: Nav2's RPP (Macenski et al. 2023, research/navigation_anchors.md
@@ -34,6 +35,7 @@ struct PathTrackerParams {
   double thesis_min_lookahead_m = 0.2;
   double thesis_max_lookahead_m = 2.0;
   double thesis_lookahead_growth = 1.25;
+  double thesis_drop_within_m = 0.15;  // leading path points this close are dropped (thesis code)
   double k_p = 0.9;
   double k_f = 1.0;
   double k_e = 5.0;

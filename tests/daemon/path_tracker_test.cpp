@@ -101,8 +101,8 @@ TEST(PathTracker, RppSlowsOnTightCurvesNearObstaclesAndOnTheApproach) {
 TEST(PathTracker, ThesisLookaheadGrowsFromTwentyCentimetres) {
   PathTrackerParams p;
   p.kind = TrackerKind::kThesis;
-  // On the path: the last point within 0.2 m.
-  const TrackerOutput on = track_path(straight_east(3.0), {1.05, 0.0, 0.0}, p);
+  // On the path: 1.1 is dropped (within 0.15 m), 1.2 is the last point within 0.2 m.
+  const TrackerOutput on = track_path(straight_east(3.0), {1.02, 0.0, 0.0}, p);
   EXPECT_NEAR(on.lookahead.x_m, 1.2, 1e-9);
   EXPECT_NEAR(on.linear_mps, p.max_linear_mps, 1e-9);  // aligned: full speed (clamped)
   // 0.5 m off the path: the radius grows until it reaches it (0.2 x 1.25^5 = 0.61 m).

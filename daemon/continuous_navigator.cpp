@@ -1,0 +1,191 @@
+#include "daemon/continuous_navigator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace cmn {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+void require_pos(double v, const char* name) {
+  if (!(v > 0.0) || !std::isfinite(v)) {
+    throw std::invalid_argument(std::string("continuous navigator: ") + name + " must be > 0, got " + std::to_string(v));
+  }
+}
+
+bool valid_return(const Scan& scan, std::size_t k) {
+  const float r = scan.ranges_m[k];
+  return std::isfinite(r) && std::isfinite(scan.angles_rad[k]) && r > 0.0f && r >= scan.range_min_m &&
+         r <= scan.range_max_m;
+}
+
+// The nearest valid return within `half_angle` of straight ahead (infinity when none).
+double clearance_ahead(const Scan& scan, double half_angle) {
+  double best = std::numeric_limits<double>::infinity();
+  const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!valid_return(scan, k) || std::abs(wrap_angle_rad(scan.angles_rad[k])) > half_angle) continue;
+    best = std::min(best, static_cast<double>(scan.ranges_m[k]));
+  }
+  return best;
+}
+
+}  // namespace
+
+const char* continuous_mode_name(ContinuousMode m) {
+  switch (m) {
+    case ContinuousMode::kLocalizing: return "localizing";
+    case ContinuousMode::kNavigating: return "navigating";
+    case ContinuousMode::kArrived: return "arrived";
+    case ContinuousMode::kNoPath: return "no_path";
+  }
+  return "?";
+}
+
+void ContinuousNavigatorParams::validate() const {
+  filter.validate();
+  tracker.validate();
+  if (!(update_min_d_m >= 0.0) || !std::isfinite(update_min_d_m)) {
+    throw std::invalid_argument("continuous navigator: update_min_d_m must be >= 0");
+  }
+  if (!(update_min_a_rad >= 0.0) || !std::isfinite(update_min_a_rad)) {
+    throw std::invalid_argument("continuous navigator: update_min_a_rad must be >= 0");
+  }
+  if (goal_radius_cells < 0 || goal_radius_cells > 10) {
+    throw std::invalid_argument("continuous navigator: goal_radius_cells must be 0..10");
+  }
+  require_pos(explore_linear_mps, "explore_linear_mps");
+  require_pos(explore_angular_radps, "explore_angular_radps");
+  require_pos(explore_clearance_m, "explore_clearance_m");
+  if (!(front_half_angle_rad > 0.0 && front_half_angle_rad <= kPi)) {
+    throw std::invalid_argument("continuous navigator: front_half_angle_rad must be in (0, pi]");
+  }
+}
+
+ContinuousNavigator::ContinuousNavigator(const CoarseMap& map, const ContinuousNavigatorParams& params,
+                                         CellIndex goal, std::uint64_t seed)
+    : map_(map), params_(params), goal_(goal), filter_(map, params.filter, seed), astar_(map) {
+  params_.validate();
+  if (!map_.is_free(goal_)) {
+    throw std::invalid_argument("continuous navigator: the goal (" + std::to_string(goal.row) + ", " +
+                                std::to_string(goal.col) + ") is not a free cell of the map");
+  }
+}
+
+void ContinuousNavigator::relocalize() {
+  filter_.reset_uniform();
+  started_ = false;
+}
+
+ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& scan) {
+  ContinuousDecision d;
+  if (!started_) {
+    filter_.measure(scan);
+    filter_.resample();
+    last_update_odom_ = odometry;
+    started_ = true;
+    d.filter_updated = true;
+    estimate_ = filter_.estimate();
+  } else {
+    const Pose2 delta = last_update_odom_.between(odometry);
+    if (delta.position_m.norm() >= params_.update_min_d_m || std::abs(delta.yaw_rad) >= params_.update_min_a_rad) {
+      filter_.predict(delta);
+      filter_.measure(scan);
+      filter_.resample();
+      last_update_odom_ = odometry;
+      d.filter_updated = true;
+      estimate_ = filter_.estimate();
+    }
+  }
+  d.estimate = estimate_;
+  d.particles = filter_.size();
+  const double s = estimate_.best.scale_m_per_cell > 0.0 ? estimate_.best.scale_m_per_cell : 1.0;
+  d.scale_m_per_cell = s;
+  // The estimate (map metres: x east, y north) carried forward by what odometry saw since.
+  const Pose2 since = last_update_odom_.between(odometry);
+  const Pose2 at_update(estimate_.best.x_cells * s, -estimate_.best.y_cells * s, estimate_.best.yaw_rad);
+  const Pose2 now = at_update * since;
+  d.pose = {now.x(), now.y(), now.yaw_rad};
+  d.cell = {static_cast<int>(std::floor(-now.y() / s)), static_cast<int>(std::floor(now.x() / s))};
+  d.clearance_m = clearance_ahead(scan, params_.front_half_angle_rad);
+  const bool tight = estimate_.best.mass >= params_.filter.confident_mass &&
+                     estimate_.best.position_std_cells <= params_.filter.confident_position_std_cells &&
+                     estimate_.best.yaw_std_rad <= params_.filter.confident_yaw_std_rad;
+  d.ambiguous = tight && !estimate_.confident;
+
+  if (!estimate_.confident) {
+    d.mode = ContinuousMode::kLocalizing;
+    explore(scan, d);
+    return d;
+  }
+  if (chebyshev(d.cell, goal_) <= params_.goal_radius_cells) {
+    d.mode = ContinuousMode::kArrived;
+    return d;
+  }
+  if (!plan_from(d.cell, s)) {
+    d.mode = ContinuousMode::kNoPath;
+    explore(scan, d);
+    return d;
+  }
+  d.mode = ContinuousMode::kNavigating;
+  const TrackerOutput t = track_path(path_m_, d.pose, params_.tracker, 0.0, d.clearance_m);
+  d.linear_mps = t.linear_mps;
+  d.angular_radps = t.angular_radps;
+  return d;
+}
+
+// A* from the estimate's cell, or from the free neighbour nearest to it when the estimate sits in
+// a wall cell (a sketch's walls are drawn where they roughly are), to the goal; then cell centres
+// in metres at the current scale.
+bool ContinuousNavigator::plan_from(CellIndex from, double scale) {
+  CellIndex start = from;
+  if (!map_.is_free(start)) {
+    bool found = false;
+    for (int dr = -1; dr <= 1 && !found; ++dr)
+      for (int dc = -1; dc <= 1 && !found; ++dc) {
+        const CellIndex c{from.row + dr, from.col + dc};
+        if (map_.is_free(c)) {
+          start = c;
+          found = true;
+        }
+      }
+    if (!found) return false;
+  }
+  if (!astar_.plan(start, goal_, path_cells_)) return false;
+  path_m_.clear();
+  for (const CellIndex& c : path_cells_) path_m_.push_back({(c.col + 0.5) * scale, -(c.row + 0.5) * scale});
+  return true;
+}
+
+// Towards open space: steer at the longest return within a quarter turn either side, slower the
+// more it turns; turn in place, to the more open side, when something is close ahead.
+void ContinuousNavigator::explore(const Scan& scan, ContinuousDecision& d) const {
+  const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
+  double left = 0.0, right = 0.0, best_range = -1.0, best_angle = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double a = wrap_angle_rad(scan.angles_rad[k]);
+    if (!std::isfinite(a) || std::abs(a) > kPi / 2.0) continue;
+    // Beyond the sensor's reach (+inf) is open as far as it sees; NaN, 0 and the like say nothing.
+    const float raw = scan.ranges_m[k];
+    const double r = valid_return(scan, k) ? raw : (std::isinf(raw) && raw > 0.0f ? scan.range_max_m : 0.0);
+    (a > 0.0 ? left : right) += r;
+    if (r > best_range) {
+      best_range = r;
+      best_angle = a;
+    }
+  }
+  if (n == 0 || best_range <= 0.0) return;  // nothing seen: stand still
+  if (d.clearance_m < params_.explore_clearance_m) {
+    d.angular_radps = left >= right ? params_.explore_angular_radps : -params_.explore_angular_radps;
+    return;
+  }
+  d.angular_radps = std::clamp(1.5 * best_angle, -params_.explore_angular_radps, params_.explore_angular_radps);
+  d.linear_mps = params_.explore_linear_mps * std::pow(1.0 - std::abs(best_angle) / kPi, 2.0);
+}
+
+}  // namespace cmn

@@ -1,0 +1,95 @@
+#pragma once
+// Continuous CMN (seed §3.3, issue 12), one worker iteration at a time, as pure code: the
+// particle filter over (x, y, yaw, scale) on the coarse map, A* from the estimate to the goal,
+// and a path-tracking law that turns the path into a twist. The caller sends the twist as a
+// timed twist and calls step() again with the odometry and scan of the next iteration.
+//
+//   ContinuousDecision d = nav.step(odometry_pose, scan);
+//   ... send Command::twist(d.linear_mps, d.angular_radps, period) ...
+//
+// The filter updates only once the robot has moved update_min_d_m or turned update_min_a_rad
+// since the last update (AMCL's gate); between updates the estimate is carried forward by
+// odometry. Until the filter is confident the robot wanders towards open space (what it sees,
+// not the map), which is what the filter needs: views from several places.
+//
+// Arrival: the estimate's cell within goal_radius_cells of the goal while the filter is
+// confident, which also means no second cluster holds more than confident_second_mass (the same
+// honesty rule as the discrete mode: no arrival while two places explain the data).
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "daemon/planning/astar.hpp"
+#include "daemon/planning/path_tracker.hpp"
+#include "estimators/coarse_map.hpp"
+#include "estimators/particle_filter.hpp"
+#include "estimators/pose.hpp"
+#include "estimators/scan.hpp"
+
+namespace cmn {
+
+struct ContinuousNavigatorParams {
+  ParticleFilterParams filter;
+  PathTrackerParams tracker;
+  double update_min_d_m = 0.05;    // AMCL's update_min_d (0.25 m there; coarse cells are small)
+  double update_min_a_rad = 0.1;   // AMCL's update_min_a (0.2 rad there)
+  int goal_radius_cells = 0;       // arrival: the estimate's cell this close (Chebyshev) to the goal
+  double explore_linear_mps = 0.2;
+  double explore_angular_radps = 0.8;
+  double explore_clearance_m = 0.45;  // a return nearer than this ahead: turn in place
+  double front_half_angle_rad = 0.5;  // "ahead": the beams within this of straight on
+
+  // Throws std::invalid_argument naming the first bad field (also the filter's and tracker's).
+  void validate() const;
+};
+
+enum class ContinuousMode : std::uint8_t { kLocalizing, kNavigating, kArrived, kNoPath };
+const char* continuous_mode_name(ContinuousMode m);
+
+struct ContinuousDecision {
+  ContinuousMode mode = ContinuousMode::kLocalizing;
+  double linear_mps = 0.0;
+  double angular_radps = 0.0;
+  ParticleEstimate estimate;       // as of the last filter update
+  TrackerPose pose;                // the estimate carried to now by odometry, map metres
+  CellIndex cell;                  // the coarse cell of `pose`
+  double scale_m_per_cell = 0.0;
+  bool filter_updated = false;     // this step measured
+  bool ambiguous = false;          // tight, but a rival cluster holds mass: no arrival
+  std::size_t particles = 0;
+  double clearance_m = 0.0;        // nearest return ahead
+};
+
+class ContinuousNavigator {
+ public:
+  // Throws std::invalid_argument on bad params or a goal that is not a free cell.
+  ContinuousNavigator(const CoarseMap& map, const ContinuousNavigatorParams& params, CellIndex goal,
+                      std::uint64_t seed);
+
+  // `odometry` is the base's pose in its odometry frame (metres), `scan` taken there.
+  ContinuousDecision step(const Pose2& odometry, const Scan& scan);
+  // Forget the pose: particles uniform again (cmnctl relocalize, or after being carried).
+  void relocalize();
+
+  const ParticleFilter& filter() const { return filter_; }
+  std::span<const PathPoint> path() const { return path_m_; }
+  CellIndex goal() const { return goal_; }
+
+ private:
+  void explore(const Scan& scan, ContinuousDecision& d) const;
+  bool plan_from(CellIndex from, double scale);
+
+  CoarseMap map_;
+  ContinuousNavigatorParams params_;
+  CellIndex goal_;
+  ParticleFilter filter_;
+  AStar astar_;
+  std::vector<CellIndex> path_cells_;
+  std::vector<PathPoint> path_m_;
+  bool started_ = false;
+  Pose2 last_update_odom_;
+  ParticleEstimate estimate_;
+};
+
+}  // namespace cmn
