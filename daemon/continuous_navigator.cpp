@@ -56,6 +56,10 @@ void ContinuousNavigatorParams::validate() const {
   if (!(update_min_a_rad >= 0.0) || !std::isfinite(update_min_a_rad)) {
     throw std::invalid_argument("continuous navigator: update_min_a_rad must be >= 0");
   }
+  if (stuck_steps < 1 || blocked_memory_steps < 0 || turn_away_steps < 0) {
+    throw std::invalid_argument("continuous navigator: stuck_steps must be >= 1, blocked_memory_steps and "
+                                "turn_away_steps >= 0");
+  }
   if (goal_radius_cells < 0 || goal_radius_cells > 10) {
     throw std::invalid_argument("continuous navigator: goal_radius_cells must be 0..10");
   }
@@ -80,6 +84,34 @@ ContinuousNavigator::ContinuousNavigator(const CoarseMap& map, const ContinuousN
 void ContinuousNavigator::relocalize() {
   filter_.reset_uniform();
   started_ = false;
+  stuck_count_ = turning_away_ = 0;
+}
+
+// Counts steps that commanded forward and did not move; on the stuck_steps-th the next cell of
+// the path is blocked for a while and the planner is rebuilt without it.
+void ContinuousNavigator::note_progress(const Pose2& odometry, const Scan& scan, ContinuousDecision& d) {
+  ++step_;
+  const double moved = (odometry.position_m - last_odom_.position_m).norm();
+  last_odom_ = odometry;
+  stuck_count_ = commanded_forward_ && moved < 0.01 ? stuck_count_ + 1 : 0;
+  const std::size_t before = blocked_.size();
+  std::erase_if(blocked_, [&](const Blocked& b) { return b.until_step <= step_; });
+  bool rebuild = blocked_.size() != before;
+  if (stuck_count_ >= params_.stuck_steps) {
+    stuck_count_ = 0;
+    d.stuck = true;
+    turning_away_ = params_.turn_away_steps;
+    if (planned_ && path_cells_.size() >= 2 && path_cells_[1] != goal_) {
+      blocked_.push_back({path_cells_[1], step_ + params_.blocked_memory_steps});
+      rebuild = true;
+    }
+  }
+  if (rebuild) {
+    CoarseMap m = map_;
+    for (const Blocked& b : blocked_) m.set(b.cell, Cell::kOccupied);
+    astar_ = AStar(m);
+  }
+  (void)scan;
 }
 
 ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& scan) {
@@ -117,26 +149,60 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
                      estimate_.best.position_std_cells <= params_.filter.confident_position_std_cells &&
                      estimate_.best.yaw_std_rad <= params_.filter.confident_yaw_std_rad;
   d.ambiguous = tight && !estimate_.confident;
+  note_progress(odometry, scan, d);
+  commanded_forward_ = false;
 
+  // Held by something in the world right beside the goal: as the discrete mode's
+  // arrive_when_goal_blocked, next to it is there.
+  if (d.stuck && estimate_.confident && chebyshev(d.cell, goal_) <= params_.goal_radius_cells + 1) {
+    d.mode = ContinuousMode::kArrived;
+    turning_away_ = 0;
+    return d;
+  }
+  if (turning_away_ > 0) {
+    --turning_away_;
+    d.mode = estimate_.confident ? ContinuousMode::kNavigating : ContinuousMode::kLocalizing;
+    turn_away(scan, d);
+    return d;
+  }
   if (!estimate_.confident) {
     d.mode = ContinuousMode::kLocalizing;
     explore(scan, d);
+    commanded_forward_ = d.linear_mps > 0.02;
+    planned_ = false;
     return d;
   }
   if (chebyshev(d.cell, goal_) <= params_.goal_radius_cells) {
     d.mode = ContinuousMode::kArrived;
+    planned_ = false;
     return d;
   }
   if (!plan_from(d.cell, s)) {
     d.mode = ContinuousMode::kNoPath;
     explore(scan, d);
+    commanded_forward_ = d.linear_mps > 0.02;
+    planned_ = false;
     return d;
   }
   d.mode = ContinuousMode::kNavigating;
+  planned_ = true;
   const TrackerOutput t = track_path(path_m_, d.pose, params_.tracker, 0.0, d.clearance_m);
   d.linear_mps = t.linear_mps;
   d.angular_radps = t.angular_radps;
+  commanded_forward_ = d.linear_mps > 0.02;
   return d;
+}
+
+void ContinuousNavigator::turn_away(const Scan& scan, ContinuousDecision& d) const {
+  double left = 0.0, right = 0.0;
+  const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!valid_return(scan, k)) continue;
+    const double a = wrap_angle_rad(scan.angles_rad[k]);
+    if (std::abs(a) <= kPi / 2.0) (a > 0.0 ? left : right) += scan.ranges_m[k];
+  }
+  d.linear_mps = 0.0;
+  d.angular_radps = left >= right ? params_.explore_angular_radps : -params_.explore_angular_radps;
 }
 
 // A* from the estimate's cell, or from the free neighbour nearest to it when the estimate sits in

@@ -39,6 +39,13 @@ struct ContinuousNavigatorParams {
   double explore_angular_radps = 0.8;
   double explore_clearance_m = 0.45;  // a return nearer than this ahead: turn in place
   double front_half_angle_rad = 0.5;  // "ahead": the beams within this of straight on
+  // Stuck: this many steps in a row commanding forward while odometry moved less than 1 cm per
+  // step (the obstacle stop holds the robot: the world is narrower than the coarse cell says).
+  // Then the next cell of the path counts as blocked for blocked_memory_steps, the plan goes
+  // round it, and the robot turns away for turn_away_steps.
+  int stuck_steps = 10;
+  int blocked_memory_steps = 300;
+  int turn_away_steps = 5;
 
   // Throws std::invalid_argument naming the first bad field (also the filter's and tracker's).
   void validate() const;
@@ -57,6 +64,7 @@ struct ContinuousDecision {
   double scale_m_per_cell = 0.0;
   bool filter_updated = false;     // this step measured
   bool ambiguous = false;          // tight, but a rival cluster holds mass: no arrival
+  bool stuck = false;              // this step found the robot stuck and blocked a cell
   std::size_t particles = 0;
   double clearance_m = 0.0;        // nearest return ahead
 };
@@ -79,6 +87,8 @@ class ContinuousNavigator {
  private:
   void explore(const Scan& scan, ContinuousDecision& d) const;
   bool plan_from(CellIndex from, double scale);
+  void turn_away(const Scan& scan, ContinuousDecision& d) const;
+  void note_progress(const Pose2& odometry, const Scan& scan, ContinuousDecision& d);
 
   CoarseMap map_;
   ContinuousNavigatorParams params_;
@@ -90,6 +100,18 @@ class ContinuousNavigator {
   bool started_ = false;
   Pose2 last_update_odom_;
   ParticleEstimate estimate_;
+  // Stuck detection and the cells it blocked (expiring at step_ + blocked_memory_steps).
+  int step_ = 0;
+  Pose2 last_odom_;
+  bool commanded_forward_ = false;
+  bool planned_ = false;  // the last step tracked path_cells_
+  int stuck_count_ = 0;
+  int turning_away_ = 0;
+  struct Blocked {
+    CellIndex cell;
+    int until_step;
+  };
+  std::vector<Blocked> blocked_;
 };
 
 }  // namespace cmn

@@ -280,6 +280,42 @@ TEST_F(CmnSimCli, KidnapAtStepMovesTheRobotAndSaysWhen) {
   EXPECT_NE(bad.err.find("kidnap"), std::string::npos) << bad.err;
 }
 
+TEST_F(CmnSimCli, TheContinuousNavigatorDrivesOnTwistsAndReportsItsPoseError) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --scale-hint --trials 3 --seed 4 "
+                                 "--navigator continuous --particles 20000 --jobs 1 --quiet --json " +
+                                 (tmp_ / "c.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "c.json"));
+  EXPECT_EQ(j["config"]["navigator"], "continuous");
+  EXPECT_EQ(j["config"]["tracker"], "rpp");
+  EXPECT_EQ(j["config"]["max_particles"], 20000);
+  int arrived_right = 0;
+  for (const auto& t : j["trials"]) {
+    ASSERT_TRUE(t.contains("median_position_error_cells")) << t.dump();
+    EXPECT_LT(t["median_position_error_cells"].get<double>(), 1.0) << t.dump();
+    EXPECT_GT(t["sim_seconds"].get<double>(), 0.0);
+    arrived_right += t["success"].get<bool>() ? 1 : 0;
+  }
+  EXPECT_GE(arrived_right, 2);
+  EXPECT_TRUE(j["summary"].contains("median_position_error_cells"));
+}
+
+TEST_F(CmnSimCli, TheContinuousNavigatorRefusesWhatItCannotDo) {
+  const std::string base = "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --navigator continuous ";
+  struct Case {
+    std::string args, says;
+  };
+  for (const Case& c : {Case{"--motion discrete", "physics"}, Case{"--particles 0", "particles"},
+                        Case{"--particles 100 --min-particles 500", "min-particles"},
+                        Case{"--render x.png", "render"}, Case{"--tracker pid", "tracker"},
+                        Case{"--budget 20 --kidnap-at-step 50", "past the --budget"},
+                        Case{"--scale-range 0.5 0.2", "MIN"}}) {
+    const Result bad = run(kSim, base + c.args);
+    EXPECT_EQ(bad.code, 2) << c.args << ": " << bad.err;
+    EXPECT_NE(bad.err.find(c.says), std::string::npos) << c.args << ": " << bad.err;
+  }
+}
+
 TEST_F(CmnSimCli, TraceHasOneRowPerStepAndTheJsonTheFinalCells) {
   const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 3 --budget 30 --quiet --json " +
                                  (tmp_ / "t.json").string() + " --trace " + (tmp_ / "t.csv").string());

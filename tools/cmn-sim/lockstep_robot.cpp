@@ -1,5 +1,6 @@
 #include "tools/cmn-sim/lockstep_robot.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -120,6 +121,26 @@ CommandOutcome LockstepRobot::run(rt::Command cmd) {
   settle();
   res.collided = res.collided || bumper_;
   clear_latched_fault();
+  return res;
+}
+
+CommandOutcome LockstepRobot::drive_for(rt::Command cmd, double duration_s) {
+  cmd.id = next_id();
+  CommandOutcome res;
+  const auto ticks = static_cast<std::uint64_t>(std::max(1.0, std::ceil(duration_s * params_.control_rate_hz)));
+  if (now_ns_ - latest_scan_.stamp_ns >= lidar_period_ns_) take_scan();
+  std::optional<rt::Command> pending = cmd;
+  for (std::uint64_t t = 0; t < ticks; ++t) {
+    const rt::StepOutput out = tick(pending, true);
+    pending.reset();
+    res.collided = res.collided || bumper_;
+    if (const rt::Event* e = terminal_event(out, cmd.id)) {
+      res.kind = e->kind;
+      res.flags = e->flags;
+      res.travelled_m = e->travelled_m;
+    }
+  }
+  if (control_.state().latched_faults != rt::fault::kNone) clear_latched_fault();
   return res;
 }
 

@@ -62,6 +62,13 @@ class LockstepRobot {
   // lets the wheels settle and clears a latched bumper fault once the bumper is released, so
   // the next command is not refused.
   CommandOutcome run(rt::Command cmd);
+  // Continuous mode: sends `cmd` (a twist whose deadline outlasts `duration_s`, so that the next
+  // twist replaces it as the worker's would) and steps duration_s of sim time with the LiDAR on,
+  // without waiting for it to end or for the wheels to settle. A bumper latch is cleared once the
+  // bumper releases, as run() does. The outcome's kind is kDone unless the command ended early.
+  CommandOutcome drive_for(rt::Command cmd, double duration_s);
+  // The LiDAR's latest scan (drive_for keeps it fresh at lidar_rate_hz).
+  const Scan& latest_scan() const { return scan_; }
   // The robot at rest took `scan` now (e.g. the navigator's measurement): it becomes the latest
   // scan, and the next one is due a LiDAR period later.
   void use_scan(const Scan& scan);

@@ -46,6 +46,8 @@ struct Options {
   double odom_distance_noise = 0.02;
   double heading_trim_max_deg = 16.0;  // PolicyParams::heading_trim_max_rad
   MotionMode motion = MotionMode::kPhysics;
+  NavigatorKind navigator = NavigatorKind::kDiscrete;
+  double continuous_period_s = 0.2;
   double control_rate_hz = 100.0;
   bool quiet = false;
   bool scale_hint = false;
@@ -61,7 +63,34 @@ bool same_file(const fs::path& a, const fs::path& b) {
   return !ea && !eb && ca == cb;
 }
 
-Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorParams& nav) {
+// The continuous navigator's scale prior follows the discrete one's options: the hint exactly,
+// the range as a log-uniform prior, or else the assumed cell size.
+void set_continuous(Scenario& sc, const Options& o, const ContinuousNavigatorParams& cnav) {
+  sc.navigator = o.navigator;
+  sc.cnav = cnav;
+  sc.continuous_period_s = o.continuous_period_s;
+  if (o.navigator != NavigatorKind::kContinuous) return;
+  if (o.motion != MotionMode::kPhysics)
+    throw UsageError("--navigator continuous: needs --motion physics (a twist has no discrete motion model)");
+  if (!o.render.empty() || !o.trace.empty())
+    throw UsageError("--render and --trace draw the discrete navigator only, not --navigator continuous yet");
+  double lo = sc.nav.assumed_cell_m, hi = sc.nav.assumed_cell_m;
+  if (o.scale_hint) lo = hi = *sc.coarse.metadata().nominal_cell_size_m;
+  if (!o.scale_range.empty()) {
+    lo = o.scale_range[0];
+    hi = o.scale_range[1];
+  }
+  sc.cnav.filter.scale_min_m_per_cell = lo;
+  sc.cnav.filter.scale_max_m_per_cell = hi;
+  try {
+    sc.cnav.validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--navigator continuous: ") + e.what());
+  }
+}
+
+Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorParams& nav,
+                       const ContinuousNavigatorParams& cnav) {
   Scenario sc;
   sc.world = load_world_map(o.world);
   sc.sim = sim;
@@ -134,6 +163,10 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   sc.lockstep.control.obstacle.robot_radius_m = sc.sim.robot_radius_m;
   sc.lockstep.control.obstacle.decel_mps2 = sc.lockstep.control.controllers.linear_accel_mps2;
   sc.lockstep.validate();
+  set_continuous(sc, o, cnav);
+  if (o.kidnap_at_step > 0 && o.budget > 0 && o.kidnap_at_step > o.budget)
+    throw UsageError("--kidnap-at-step " + std::to_string(o.kidnap_at_step) + " is past the --budget of " +
+                     std::to_string(o.budget) + " steps: the robot would never be carried");
   return sc;
 }
 
@@ -189,6 +222,16 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["trials"] = o.trials;
   j["seed"] = o.seed;
   j["motion"] = motion_mode_name(sc.motion);
+  j["navigator"] = navigator_kind_name(sc.navigator);
+  if (sc.navigator == NavigatorKind::kContinuous) {
+    j["continuous_period_s"] = sc.continuous_period_s;
+    j["tracker"] = tracker_kind_name(sc.cnav.tracker.kind);
+    j["measurement"] = sc.cnav.filter.measurement == ParticleMeasurement::kLikelihoodField ? "field" : "patch";
+    j["initial_particles"] = sc.cnav.filter.initial_particles;
+    j["min_particles"] = sc.cnav.filter.min_particles;
+    j["max_particles"] = sc.cnav.filter.max_particles;
+    j["particle_scale_range_m_per_cell"] = {sc.cnav.filter.scale_min_m_per_cell, sc.cnav.filter.scale_max_m_per_cell};
+  }
   j["control_rate_hz"] = sc.motion == MotionMode::kPhysics ? nlohmann::json(sc.lockstep.control_rate_hz)
                                                            : nlohmann::json();
   j["kidnap_at_step"] = o.kidnap_at_step;
@@ -311,6 +354,9 @@ int run(int argc, char** argv) {
   Options o;
   SimParams sim;
   NavigatorParams nav;
+  ContinuousNavigatorParams cnav;
+  std::string navigator = "discrete", tracker = "rpp", measurement = "field";
+  std::size_t particles = 0;
   app.add_option("--world", o.world, "ground-truth world, ROS map_server YAML")->required();
   auto* coarse = app.add_option("--coarse", o.coarse, "coarse map (.cmap/.png/...); default: the registration's");
   auto* reg = app.add_option("--registration", o.registration, "where the coarse map lies on the world (.reg.yaml)");
@@ -345,6 +391,26 @@ int run(int argc, char** argv) {
   app.add_option("--render", o.render, "draw the first trial (frames over time) into this PNG");
   app.add_option("--trace", o.trace, "write the first trial step by step into this CSV");
   app.add_flag("--quiet", o.quiet, "no progress bar");
+  app.add_option("--navigator", navigator,
+                 "discrete: stop, measure, one action (seed 3.2); continuous: particle filter and path tracking, "
+                 "a twist every --continuous-period-s (seed 3.3; physics motion only)")
+      ->check(CLI::IsMember({"discrete", "continuous"}))
+      ->capture_default_str();
+  app.add_option("--continuous-period-s", o.continuous_period_s, "continuous: sim seconds per iteration (one twist)")
+      ->check(CLI::Range(0.02, 2.0))
+      ->capture_default_str();
+  app.add_option("--tracker", tracker, "continuous: path tracking, thesis (seed 3.3.2) or rpp (regulated pure pursuit)")
+      ->check(CLI::IsMember({"thesis", "rpp"}))
+      ->capture_default_str();
+  app.add_option("--measurement", measurement,
+                 "continuous: the particles' measurement, field (likelihood field) or patch (the thesis's MSE)")
+      ->check(CLI::IsMember({"field", "patch"}))
+      ->capture_default_str();
+  app.add_option("--particles", particles, "continuous: initial and largest particle count (default 100000)")
+      ->check(CLI::Range(1, 10000000));
+  app.add_option("--min-particles", cnav.filter.min_particles, "continuous: fewest particles KLD sampling keeps")
+      ->check(CLI::Range(1, 10000000))
+      ->capture_default_str();
   std::string motion = "physics";
   app.add_option("--motion", motion,
                  "physics: the real controllers drive a unicycle with slip at the control rate; "
@@ -461,6 +527,13 @@ int run(int argc, char** argv) {
   if (!o.cell_size_m && o.registration.empty())
     throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
   o.motion = motion == "discrete" ? MotionMode::kDiscrete : MotionMode::kPhysics;
+  o.navigator = navigator == "continuous" ? NavigatorKind::kContinuous : NavigatorKind::kDiscrete;
+  cnav.tracker.kind = tracker == "thesis" ? TrackerKind::kThesis : TrackerKind::kRegulatedPurePursuit;
+  cnav.filter.measurement = measurement == "patch" ? ParticleMeasurement::kPatchMse : ParticleMeasurement::kLikelihoodField;
+  if (particles > 0) cnav.filter.initial_particles = cnav.filter.max_particles = particles;
+  if (cnav.filter.min_particles > cnav.filter.max_particles)
+    throw UsageError("--min-particles " + std::to_string(cnav.filter.min_particles) + " exceeds the particle count " +
+                     std::to_string(cnav.filter.max_particles));
   sim.noise.pivot_sigma_rad = o.pivot_noise_deg * std::numbers::pi / 180.0;
   // The continuous model's slow slip is the error of one action-sized motion (PhysicsParams).
   sim.physics.linear_slip_sigma = sim.noise.forward_fraction_sigma;
@@ -469,10 +542,11 @@ int run(int argc, char** argv) {
   if (grid_res->count() == 0) nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;
   nav.policy.heading_trim_max_rad = o.heading_trim_max_deg * std::numbers::pi / 180.0;
 
-  const Scenario sc = load_scenario(o, sim, nav);
+  const Scenario sc = load_scenario(o, sim, nav, cnav);
   std::cerr << "cmn-sim: " << o.world.filename().string() << ": coarse map " << sc.coarse.rows() << "x"
             << sc.coarse.cols() << " cells of " << sc.cell_size_m << " m, " << o.trials << " trials, "
-            << o.jobs << " jobs, " << motion_mode_name(sc.motion) << " motion\n";
+            << o.jobs << " jobs, " << motion_mode_name(sc.motion) << " motion, " << navigator_kind_name(sc.navigator)
+            << " navigator\n";
   const std::vector<TrialResult> results = run_all(sc, o);
   const Summary s = summarize(results);
   std::cout << o.world.filename().string() << ": " << summary_line(s) << "\n";

@@ -50,6 +50,26 @@ Summary summarize(const std::vector<TrialResult>& results) {
       s.median_scale_error[a] = err[a][err[a].size() / 2];
     }
   }
+  std::vector<double> pos, yaw, recovery;
+  int kidnapped = 0, recovered = 0;
+  for (const TrialResult& r : results) {
+    if (r.median_position_error_cells) pos.push_back(*r.median_position_error_cells);
+    if (r.median_yaw_error_deg) yaw.push_back(*r.median_yaw_error_deg);
+    if (r.kidnapped_at_step) {
+      ++kidnapped;
+      if (r.recovered_after_steps) recovery.push_back(*r.recovered_after_steps);
+      recovered += r.recovered_after_steps && *r.recovered_after_steps <= 100 ? 1 : 0;
+    }
+  }
+  const auto median_of = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const std::size_t m = v.size();
+    return m % 2 ? v[m / 2] : 0.5 * (v[m / 2 - 1] + v[m / 2]);
+  };
+  if (!pos.empty()) s.median_position_error_cells = median_of(pos);
+  if (!yaw.empty()) s.median_yaw_error_deg = median_of(yaw);
+  if (kidnapped > 0) s.recovered_within_100_rate = static_cast<double>(recovered) / kidnapped;
+  if (!recovery.empty()) s.median_recovery_steps = median_of(recovery);
   s.success_rate = succ / n;
   s.success_ci95 = wilson_ci95(succ, s.trials);
   s.localization_rate = loc / n;
@@ -92,6 +112,12 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["final_cell"] = {r.final_cell.row, r.final_cell.col};
   j["final_estimate"] = {r.final_estimate.row, r.final_estimate.col};
   j["spl"] = r.spl;
+  const auto opt = [](const auto& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
+  if (r.median_position_error_cells) {  // continuous navigator
+    j["median_position_error_cells"] = *r.median_position_error_cells;
+    j["median_yaw_error_deg"] = opt(r.median_yaw_error_deg);
+  }
+  if (r.kidnapped_at_step) j["recovered_after_steps"] = opt(r.recovered_after_steps);
   if (r.scale_estimated) {
     j["scale_estimate_m_per_cell"] = {r.scale_estimate_m_per_cell[0], r.scale_estimate_m_per_cell[1]};
     j["scale_within_10pct"] = r.scale_within_10pct();
@@ -131,6 +157,13 @@ TrialResult trial_from_json(const nlohmann::json& j) {
   const nlohmann::json& c = need("steps_to_converge");
   if (!c.is_null()) r.steps_to_converge = static_cast<int>(number("steps_to_converge"));
   r.spl = number("spl");
+  const nlohmann::json& k = j.contains("kidnapped_at_step") ? j["kidnapped_at_step"] : nlohmann::json();
+  if (k.is_number()) r.kidnapped_at_step = k.get<int>();
+  if (j.contains("recovered_after_steps") && !j["recovered_after_steps"].is_null())
+    r.recovered_after_steps = static_cast<int>(number("recovered_after_steps"));
+  if (j.contains("median_position_error_cells")) r.median_position_error_cells = number("median_position_error_cells");
+  if (j.contains("median_yaw_error_deg") && !j["median_yaw_error_deg"].is_null())
+    r.median_yaw_error_deg = number("median_yaw_error_deg");
   if (j.contains("scale_truth_m_per_cell")) r.scale_truth_m_per_cell = pair("scale_truth_m_per_cell");
   if (j.contains("scale_estimate_m_per_cell")) {
     r.scale_estimated = true;
@@ -151,6 +184,15 @@ nlohmann::json summary_json(const Summary& s) {
       s.median_steps_to_converge ? nlohmann::json(*s.median_steps_to_converge) : nlohmann::json();
   j["mean_spl"] = s.mean_spl;
   j["mean_steps"] = s.mean_steps;
+  const auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
+  if (s.median_position_error_cells) {
+    j["median_position_error_cells"] = *s.median_position_error_cells;
+    j["median_yaw_error_deg"] = opt(s.median_yaw_error_deg);
+  }
+  if (s.recovered_within_100_rate) {
+    j["recovered_within_100_rate"] = *s.recovered_within_100_rate;
+    j["median_recovery_steps"] = opt(s.median_recovery_steps);
+  }
   if (s.scale_estimated) {
     j["scale_within_10pct_rate"] = s.scale_within_10pct_rate ? nlohmann::json(*s.scale_within_10pct_rate) : nlohmann::json();
     j["median_scale_error"] = {s.median_scale_error[0], s.median_scale_error[1]};
@@ -171,6 +213,16 @@ std::string summary_line(const Summary& s) {
   std::string out = buf;
   if (s.ambiguous_rate > 0.0) {
     std::snprintf(buf, sizeof buf, "  ambiguous %.1f%%", 100 * s.ambiguous_rate);
+    out += buf;
+  }
+  if (s.median_position_error_cells) {
+    std::snprintf(buf, sizeof buf, "  pose error while confident %.2f cells %.1f deg", *s.median_position_error_cells,
+                  s.median_yaw_error_deg.value_or(0.0));
+    out += buf;
+  }
+  if (s.recovered_within_100_rate) {
+    std::snprintf(buf, sizeof buf, "  recovered within 100 steps %.1f%% (median %s)", 100 * *s.recovered_within_100_rate,
+                  s.median_recovery_steps ? std::to_string(static_cast<int>(*s.median_recovery_steps)).c_str() : "-");
     out += buf;
   }
   if (s.scale_estimated) {

@@ -26,6 +26,13 @@ struct Summary {
   // Of the successful trials, the share whose final scale estimate is within 10% on both axes.
   std::optional<double> scale_within_10pct_rate;
   std::array<double, 2> median_scale_error{0.0, 0.0};  // |estimate / truth - 1| per axis, all trials
+  // Continuous navigator: the median over trials of each trial's median pose error while the
+  // filter was confident; and of the kidnapped trials, the share back within one cell and 15
+  // degrees within 100 steps, and the median steps that took.
+  std::optional<double> median_position_error_cells;
+  std::optional<double> median_yaw_error_deg;
+  std::optional<double> recovered_within_100_rate;
+  std::optional<double> median_recovery_steps;
 };
 
 // Wilson score interval for k successes in n trials at z = 1.96.

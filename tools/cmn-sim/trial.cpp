@@ -338,7 +338,103 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
   res.scale_estimated = sc.scale_estimated;
 }
 
+// The truth in the continuous navigator's frame: (col, row) on the coarse map and the yaw there
+// (the affine's linear part applied to the heading; north = -row is yaw pi/2).
+struct MapPose {
+  double x_cells, y_cells, yaw_rad;
+};
+MapPose map_pose_of(const Registration& reg, const Pose2& world) {
+  const Eigen::Vector2d c = reg.cell_coords(world.position_m);
+  const Eigen::Vector2d h = reg.affine.block<2, 2>(0, 0) * Eigen::Vector2d(std::cos(world.yaw_rad), std::sin(world.yaw_rad));
+  return {c.x(), c.y(), std::atan2(-h.y(), h.x())};
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Continuous CMN in physics mode: every continuous_period_s the navigator gets the odometry and
+// the LiDAR's latest scan and answers a twist, which the real control law runs (LockstepRobot::
+// drive_for) with a deadline of two periods. A step is one such iteration.
+void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim, TrialResult& res,
+                         std::mt19937_64& rng) {
+  LockstepRobot robot(sim, sc.lockstep);
+  ContinuousNavigator nav(sc.coarse, sc.cnav, sg.goal, rng());
+  Scan scan;
+  ContinuousDecision d;
+  int converged_since = -1;
+  std::vector<double> pos_err, yaw_err;
+  auto errors = [&](const ContinuousDecision& dec, const Pose2& truth) {
+    const MapPose t = map_pose_of(sc.reg, truth);
+    const double s = dec.scale_m_per_cell;
+    const double ex = dec.pose.x_m / s, ey = -dec.pose.y_m / s;
+    return std::pair{std::hypot(ex - t.x_cells, ey - t.y_cells),
+                     std::abs(wrap_angle_rad(dec.pose.yaw_rad - t.yaw_rad)) * 180.0 / std::numbers::pi};
+  };
+  for (int step = 0;; ++step) {
+    if (step == sc.kidnap_at_step && step > 0) {
+      const Pose2 was = sim.pose();
+      const Pose2 to = draw_kidnap_pose(sc, sg, was, rng);
+      sim.set_pose(to);
+      if (to.position_m != was.position_m) res.kidnapped_at_step = step;
+      converged_since = -1;
+    }
+    sim.scan(scan);
+    robot.use_scan(scan);
+    const rt::PlanarPose& o = robot.odometry_pose();
+    d = nav.step(Pose2(o.x_m, o.y_m, o.yaw_rad), scan);
+    const auto [pe, ye] = errors(d, sim.pose());
+    const CellIndex truth_cell = sc.reg.cell_of(sim.pose().position_m);
+    const bool loc = chebyshev(truth_cell, d.cell) <= 1 && ye < 45.0;
+    converged_since = loc ? (converged_since < 0 ? step : converged_since) : -1;
+    if (d.estimate.confident) {
+      pos_err.push_back(pe);
+      yaw_err.push_back(ye);
+    }
+    if (res.kidnapped_at_step && !res.recovered_after_steps && pe <= 1.0 && ye <= 15.0) {
+      res.recovered_after_steps = step - *res.kidnapped_at_step;
+    }
+    res.steps_off_map += sc.coarse.is_free(truth_cell) ? 0 : 1;
+    if (d.mode == ContinuousMode::kArrived) {
+      res.declared_arrival = true;
+      break;
+    }
+    if (step >= res.budget) break;
+    const CommandOutcome c = robot.drive_for(
+        rt::Command::twist(0, d.linear_mps, d.angular_radps, 2.0 * sc.continuous_period_s), sc.continuous_period_s);
+    res.collisions += c.collided ? 1 : 0;
+    res.timeouts += c.kind == rt::EventKind::kTimeout ? 1 : 0;
+    res.steps = step + 1;
+  }
+  robot.run(rt::Command::stop(0));
+  res.distance_m = robot.true_distance_m();
+  res.sim_seconds = robot.sim_seconds();
+  res.control_ticks = robot.ticks();
+  const auto [pe, ye] = errors(d, sim.pose());
+  res.localized = chebyshev(sc.reg.cell_of(sim.pose().position_m), d.cell) <= 1 && ye < 45.0;
+  if (res.localized) res.steps_to_converge = converged_since;
+  res.ambiguous = !res.declared_arrival && d.ambiguous;
+  res.final_estimate = d.cell;
+  if (!pos_err.empty()) {
+    res.median_position_error_cells = median(pos_err);
+    res.median_yaw_error_deg = median(yaw_err);
+  }
+  res.scale_estimate_m_per_cell = {d.scale_m_per_cell, d.scale_m_per_cell};
+  res.scale_truth_m_per_cell = sc.scale_truth_m_per_cell;
+  res.scale_estimated = sc.scale_estimated;
+}
+
 }  // namespace
+
+const char* navigator_kind_name(NavigatorKind k) {
+  switch (k) {
+    case NavigatorKind::kDiscrete: return "discrete";
+    case NavigatorKind::kContinuous: return "continuous";
+  }
+  return "?";
+}
 
 const char* motion_mode_name(MotionMode m) {
   switch (m) {
@@ -362,7 +458,11 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
 
   WorldSim sim(sc.world, sc.sim, rng());
   sim.set_pose(sg.start);
-  if (sc.motion == MotionMode::kPhysics) {
+  if (sc.navigator == NavigatorKind::kContinuous) {
+    // A step is one twist of continuous_period_s: the discrete budget's actions take several.
+    if (sc.budget <= 0) res.budget *= 5;
+    navigate_continuous(sc, sg, sim, res, rng);
+  } else if (sc.motion == MotionMode::kPhysics) {
     PhysicsExecutor exec(sc, sim);
     navigate(sc, sg, sim, exec, res, rng, frames);
   } else {

@@ -17,6 +17,7 @@
 #include <optional>
 #include <vector>
 
+#include "daemon/continuous_navigator.hpp"
 #include "daemon/navigator.hpp"
 #include "estimators/map_io/registration.hpp"
 #include "estimators/map_io/world_map.hpp"
@@ -27,6 +28,11 @@ namespace cmn::sim {
 
 enum class MotionMode : std::uint8_t { kPhysics, kDiscrete };
 const char* motion_mode_name(MotionMode m);
+
+// Which CMN loop drives: the discrete one (stop, measure, one action) or the continuous one
+// (particle filter and path tracking, a timed twist every continuous_period_s; physics only).
+enum class NavigatorKind : std::uint8_t { kDiscrete, kContinuous };
+const char* navigator_kind_name(NavigatorKind k);
 
 // Everything trials share; built once, read by every worker thread.
 struct Scenario {
@@ -50,6 +56,9 @@ struct Scenario {
   std::vector<int> room_point_region;
   std::vector<int> component;                 // free-space component of each coarse cell, -1 if none
   MotionMode motion = MotionMode::kPhysics;
+  NavigatorKind navigator = NavigatorKind::kDiscrete;
+  ContinuousNavigatorParams cnav;    // the continuous navigator's (its scale prior set by the caller)
+  double continuous_period_s = 0.2;  // sim seconds per continuous iteration (one twist)
   LockstepParams lockstep;  // physics mode: control law, odometry noise, rates
   // Discrete mode only (physics mode has WheelOdometry's errors, lockstep.odometry):
   double odom_yaw_drift_sigma_rad = 0.0087;  // per pivot (0.5 degrees), odometry's own error
@@ -93,6 +102,12 @@ struct TrialResult {
   // hold it there): a measure of how well the coarse map fits the world.
   int steps_off_map = 0;
   std::optional<int> kidnapped_at_step;  // Scenario::kidnap_at_step, when it happened
+  // Continuous navigator: the estimate's error against the truth over the iterations at which
+  // the filter was confident (medians; none when it never was), and how long after a kidnapping
+  // the estimate was back within one cell and 15 degrees.
+  std::optional<double> median_position_error_cells;
+  std::optional<double> median_yaw_error_deg;
+  std::optional<int> recovered_after_steps;
   // Physics mode (0 in discrete mode): simulated time and control periods of the whole trial,
   // and commands that ended in a timeout (the controller's own or the safety cap).
   double sim_seconds = 0.0;
