@@ -118,6 +118,12 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
   std::string scale_note;
   wp.navigation = navigation_for_map(cfg, *map, &scale_note);
   say(scale_note);
+  if (cfg.continuous.mode == "continuous") {
+    wp.continuous = continuous_for(cfg, wp.navigation);
+    wp.continuous_period_s = cfg.continuous.period_s;
+    say("navigation: continuous (particle filter, " + cfg.continuous.tracker + " path tracking, a twist every " +
+        std::to_string(cfg.continuous.period_s) + " s)");
+  }
   wp.pivot_tolerance_rad = cfg.control.pivot_tolerance_rad;
   const auto devices_alive = [&] { return devices.watchdog_ok(); };
   daemon::WorkerContext context{[&] { return loop_clock.now_ns(); },

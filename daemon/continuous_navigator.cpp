@@ -37,6 +37,15 @@ double clearance_ahead(const Scan& scan, double half_angle) {
 
 }  // namespace
 
+ContinuousNavigatorParams with_scale_of(const NavigatorParams& navigation) {
+  ContinuousNavigatorParams p;
+  const ScaleBankParams& s = navigation.scale;
+  const bool range = s.min_m_per_cell != ScaleBankParams::kUnsetScale && s.max_m_per_cell != ScaleBankParams::kUnsetScale;
+  p.filter.scale_min_m_per_cell = range ? s.min_m_per_cell : navigation.assumed_cell_m;
+  p.filter.scale_max_m_per_cell = range ? s.max_m_per_cell : navigation.assumed_cell_m;
+  return p;
+}
+
 const char* continuous_mode_name(ContinuousMode m) {
   switch (m) {
     case ContinuousMode::kLocalizing: return "localizing";
@@ -75,10 +84,18 @@ ContinuousNavigator::ContinuousNavigator(const CoarseMap& map, const ContinuousN
                                          CellIndex goal, std::uint64_t seed)
     : map_(map), params_(params), goal_(goal), filter_(map, params.filter, seed), astar_(map) {
   params_.validate();
-  if (!map_.is_free(goal_)) {
+  set_goal(goal);
+}
+
+void ContinuousNavigator::set_goal(CellIndex goal) {
+  if (!map_.is_free(goal)) {
     throw std::invalid_argument("continuous navigator: the goal (" + std::to_string(goal.row) + ", " +
                                 std::to_string(goal.col) + ") is not a free cell of the map");
   }
+  goal_ = goal;
+  path_cells_.clear();
+  path_m_.clear();
+  planned_ = false;
 }
 
 void ContinuousNavigator::relocalize() {

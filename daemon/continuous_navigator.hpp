@@ -20,6 +20,7 @@
 #include <span>
 #include <vector>
 
+#include "daemon/navigator.hpp"
 #include "daemon/planning/astar.hpp"
 #include "daemon/planning/path_tracker.hpp"
 #include "estimators/coarse_map.hpp"
@@ -51,6 +52,10 @@ struct ContinuousNavigatorParams {
   void validate() const;
 };
 
+// Defaults with the particle filter's scale prior taken from the discrete navigator's settings:
+// the scale range it searches (with_unknown_scale), or its one known cell size (scaled_to_cell).
+ContinuousNavigatorParams with_scale_of(const NavigatorParams& navigation);
+
 enum class ContinuousMode : std::uint8_t { kLocalizing, kNavigating, kArrived, kNoPath };
 const char* continuous_mode_name(ContinuousMode m);
 
@@ -79,9 +84,12 @@ class ContinuousNavigator {
   ContinuousDecision step(const Pose2& odometry, const Scan& scan);
   // Forget the pose: particles uniform again (cmnctl relocalize, or after being carried).
   void relocalize();
+  // A new goal; the belief is kept. Throws std::invalid_argument when it is not a free cell.
+  void set_goal(CellIndex goal);
 
   const ParticleFilter& filter() const { return filter_; }
   std::span<const PathPoint> path() const { return path_m_; }
+  const std::vector<CellIndex>& path_cells() const { return path_cells_; }
   CellIndex goal() const { return goal_; }
 
  private:

@@ -191,6 +191,19 @@ struct SupervisorConfig {
   double worker_timeout_s = 5.0;
 };
 
+// Which CMN loop the worker runs (navigation.mode) and the continuous one's settings.
+struct ContinuousConfig {
+  std::string mode = "discrete";    // discrete: stop, measure, one action; continuous: particles and twists
+  double period_s = 0.2;            // one iteration: a measurement and a timed twist
+  std::string tracker = "rpp";      // rpp (regulated pure pursuit) or thesis
+  std::string measurement = "field";  // field (likelihood field) or patch (the thesis's MSE)
+  int max_particles = 100000;       // the start's count, and the most KLD sampling keeps
+  int min_particles = 500;
+  double max_linear_mps = 0.3;      // the path tracker's cruise speed
+  double update_min_d_m = 0.05;     // the filter updates after this much travel...
+  double update_min_a_rad = 0.1;    // ...or this much turn
+};
+
 struct DaemonConfig {
   std::filesystem::path source;  // the file it was loaded from
   HalConfig hal;
@@ -201,6 +214,7 @@ struct DaemonConfig {
   // What the navigator is built with, final: the local grid spans filter.patch_cells cells of
   // assumed_cell_m, the scale hint and the robot radius already applied.
   NavigatorParams navigation;
+  ContinuousConfig continuous;
   StatusConfig status;
   SupervisorConfig supervisor;
 };

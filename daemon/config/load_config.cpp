@@ -249,6 +249,11 @@ class Loader {
     if (c.map.cell_size_hint_m && (given("navigation.step_m") || given("navigation.assumed_cell_m")))
       fail("map.cell_size_hint_m", "sets navigation.step_m and navigation.assumed_cell_m: give one or the others");
     one_of("map.scale", c.map.scale, {"estimate", "known"});
+    one_of("navigation.mode", c.continuous.mode, {"discrete", "continuous"});
+    one_of("navigation.continuous.tracker", c.continuous.tracker, {"rpp", "thesis"});
+    one_of("navigation.continuous.measurement", c.continuous.measurement, {"field", "patch"});
+    if (c.continuous.min_particles > c.continuous.max_particles)
+      fail("navigation.continuous.min_particles", "must not exceed navigation.continuous.max_particles");
     if (c.map.scale == "known" && !c.map.cell_size_hint_m && !given("navigation.assumed_cell_m"))
       fail("map.scale", "is known, but map.cell_size_hint_m (the known cell size) is not given");
     if (c.map.scale == "estimate" && !(c.map.scale_min_m_per_cell < c.map.scale_max_m_per_cell))
@@ -329,6 +334,19 @@ DaemonConfig load_config(const std::filesystem::path& file) {
   text << in.rdbuf();
   if (in.bad()) throw ConfigError(file.string(), "", "cannot read: I/O error");
   return parse_config(text.str(), file);
+}
+
+ContinuousNavigatorParams continuous_for(const DaemonConfig& cfg, const NavigatorParams& navigation) {
+  ContinuousNavigatorParams p = with_scale_of(navigation);
+  const ContinuousConfig& c = cfg.continuous;
+  p.tracker.kind = c.tracker == "thesis" ? TrackerKind::kThesis : TrackerKind::kRegulatedPurePursuit;
+  p.tracker.max_linear_mps = c.max_linear_mps;
+  p.filter.measurement = c.measurement == "patch" ? ParticleMeasurement::kPatchMse : ParticleMeasurement::kLikelihoodField;
+  p.filter.initial_particles = p.filter.max_particles = static_cast<std::size_t>(c.max_particles);
+  p.filter.min_particles = static_cast<std::size_t>(c.min_particles);
+  p.update_min_d_m = c.update_min_d_m;
+  p.update_min_a_rad = c.update_min_a_rad;
+  return p;
 }
 
 NavigatorParams navigation_for_map(const DaemonConfig& cfg, const CoarseMap& map, std::string* why) {

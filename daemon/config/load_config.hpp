@@ -13,6 +13,7 @@
 
 #include "daemon/config/config_error.hpp"
 #include "daemon/config/daemon_config.hpp"
+#include "daemon/continuous_navigator.hpp"
 
 namespace cmn {
 
@@ -28,5 +29,9 @@ DaemonConfig parse_config(std::string_view yaml_text, const std::filesystem::pat
 // [size / map.scale_hint_spread, size x map.scale_hint_spread]. Otherwise cfg.navigation as is.
 // `why` (if given) is set to a line saying which prior was used.
 NavigatorParams navigation_for_map(const DaemonConfig& cfg, const CoarseMap& map, std::string* why = nullptr);
+
+// The continuous navigator's parameters (navigation.continuous.*), its scale prior the one
+// `navigation` (navigation_for_map's result) settled on.
+ContinuousNavigatorParams continuous_for(const DaemonConfig& cfg, const NavigatorParams& navigation);
 
 }  // namespace cmn

@@ -65,6 +65,7 @@ Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params,
     for (int c = 0; c < map_->cols(); ++c)
       if (map_->is_free({r, c})) {
         DiscreteNavigator probe(*map_, params_.navigation, {r, c});
+        if (params_.continuous) params_.continuous->validate();
         publish(nullptr, nullptr);
         return;
       }
@@ -85,8 +86,17 @@ void Worker::run(const std::atomic<bool>& stop) {
       continue;
     }
     if (!should_move()) {
-      publish(last_decision_ ? &*last_decision_ : nullptr, nullptr);
+      if (twisting_) {  // paused, stopped or arrived: end the twist now, not at its deadline
+        send_now(rt::Command::stop(next_id_++));
+        twisting_ = false;
+      }
+      if (cnav_ && last_cdecision_) publish_continuous(*last_cdecision_, nullptr);
+      else publish(last_decision_ ? &*last_decision_ : nullptr, nullptr);
       idle_wait();
+      continue;
+    }
+    if (cnav_) {
+      iterate_continuous();
       continue;
     }
     const std::optional<Scan> scan = scan_after(rest_since_ns_);
@@ -106,7 +116,7 @@ bool Worker::hold_for_devices() {
   return !device_wait_.empty();
 }
 
-bool Worker::should_move() const { return nav_ && !paused_ && !stopped_ && !arrived_; }
+bool Worker::should_move() const { return (nav_ || cnav_) && !paused_ && !stopped_ && !arrived_; }
 
 void Worker::idle_wait() {
   beat();
@@ -121,13 +131,23 @@ void Worker::apply_requests() {
     requests_ = Requests{};
   }
   if (r.goal) {
-    if (!nav_) nav_.emplace(*map_, params_.navigation, *r.goal);
-    else nav_->set_goal(*r.goal);
+    if (params_.continuous) {
+      if (!cnav_) cnav_.emplace(*map_, *params_.continuous, *r.goal, params_.continuous_seed);
+      else cnav_->set_goal(*r.goal);
+    } else if (!nav_) {
+      nav_.emplace(*map_, params_.navigation, *r.goal);
+    } else {
+      nav_->set_goal(*r.goal);
+    }
     arrived_ = false;
   }
   if (r.relocalize && nav_) {
     nav_->relocalize();
     aligned_ = false;
+    arrived_ = false;
+  }
+  if (r.relocalize && cnav_) {
+    cnav_->relocalize();
     arrived_ = false;
   }
   if (r.stop) stopped_ = true;  // the control loop holds the robot already (stop())
@@ -175,6 +195,107 @@ void Worker::iterate(const Scan& scan) {
   }
   publish(&d, &scan);
   act(d);
+}
+
+// One continuous iteration, paced to continuous_period_s on the daemon's clock: the latest scan
+// (too old, or none: stop and try again next period), the odometry pose the control loop last
+// reported, the navigator's twist, sent as a timed twist with a deadline of two periods.
+void Worker::iterate_continuous() {
+  const double period = params_.continuous_period_s;
+  while (ctx_.now_ns() < next_tick_ns_ && !shutting_down()) {
+    beat();
+    drain_events();
+    std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));
+  }
+  const hal::TimeNs now = ctx_.now_ns();
+  next_tick_ns_ = std::max(next_tick_ns_ + static_cast<hal::TimeNs>(period * 1e9), now);
+  drain_events();
+  if (!should_move()) return;
+  auto sample = std::make_unique<hal::ScanSample>();
+  ControlReport report;
+  std::uint64_t version = 0;
+  const bool have_scan = ctx_.lidar.rt_latest_scan(*sample) &&
+                         static_cast<double>(now - sample->stamp_ns) * 1e-9 <= params_.continuous_scan_max_age_s;
+  const bool have_pose = ctx_.channels.report.read(report, version) == rt::SlotRead::kNew;
+  if (!have_scan || !have_pose) {  // fail closed: nothing to steer by
+    if (twisting_) send_now(rt::Command::stop(next_id_++));
+    twisting_ = false;
+    last_command_ = {"stop", have_scan ? "no odometry from the control loop" : "no fresh scan"};
+    if (last_cdecision_) publish_continuous(*last_cdecision_, nullptr);
+    return;
+  }
+  const Scan scan = hal::to_scan(*sample);
+  const rt::PlanarPose& p = report.controller.pose;
+  const ContinuousDecision d = cnav_->step(Pose2(p.x_m, p.y_m, p.yaw_rad), scan);
+  ++iterations_;
+  if (d.mode == ContinuousMode::kArrived) {
+    send_now(rt::Command::stop(next_id_++));
+    twisting_ = false;
+    arrived_ = true;
+    last_command_ = {"stop", "arrived"};
+  } else {
+    send_now(rt::Command::twist(next_id_++, d.linear_mps, d.angular_radps, 2.0 * period));
+    twisting_ = true;
+    last_command_ = {"twist", continuous_mode_name(d.mode)};
+  }
+  last_cdecision_ = d;
+  publish_continuous(d, &scan);
+}
+
+// Continuous mode sends without waiting: the events still come, and a latched fault or an
+// operator stop among them must hold the worker as in the discrete mode.
+void Worker::drain_events() {
+  rt::Event e;
+  while (ctx_.channels.events.try_pop(e)) {
+    if (e.flags & rt::fault::kOperatorStop) stopped_ = true;
+    if ((e.kind == rt::EventKind::kFault || e.kind == rt::EventKind::kFaultLatched) && (e.flags & rt::fault::kLatchedMask))
+      on_fault(e.flags & rt::fault::kLatchedMask);
+  }
+}
+
+void Worker::publish_continuous(const ContinuousDecision& d, const Scan* scan) {
+  status::StatusSnapshot s;
+  s.map = map_;
+  const ParticleFilter& f = cnav_->filter();
+  s.goal = cnav_->goal();
+  switch (d.mode) {
+    case ContinuousMode::kLocalizing: s.mode = status::Mode::kExploring; break;
+    case ContinuousMode::kNavigating: s.mode = status::Mode::kPlanning; break;
+    case ContinuousMode::kArrived: s.mode = status::Mode::kArrived; break;
+    case ContinuousMode::kNoPath: s.mode = status::Mode::kUnreachable; break;
+  }
+  if (d.ambiguous && d.mode != ContinuousMode::kArrived) s.mode = status::Mode::kAmbiguous;
+  const int quarter = static_cast<int>(std::lround(d.pose.yaw_rad / (std::numbers::pi / 2.0)));
+  const auto heading = static_cast<Heading>(((quarter % 4) + 4) % 4);
+  s.estimate = {d.cell, heading};
+  s.confidence = d.estimate.best.mass;
+  s.hypotheses.push_back({s.estimate, d.estimate.best.mass});
+  s.path = cnav_->path_cells();
+  const ParticleCluster& b = d.estimate.best;
+  s.scale = {b.scale_m_per_cell, b.scale_m_per_cell, b.scale_log_std, b.scale_log_std,
+             f.params().scale_min_m_per_cell < f.params().scale_max_m_per_cell, 1, 1};
+  s.pose = status::StatusSnapshot::ContinuousPose{d.pose.x_m / d.scale_m_per_cell, -d.pose.y_m / d.scale_m_per_cell,
+                                                  d.pose.yaw_rad, b.cov_xx, b.cov_xy, b.cov_yy, b.yaw_std_rad,
+                                                  d.particles, d.estimate.second_mass};
+  // The particles' mass per cell, as one belief layer: the snapshot PNG draws it.
+  std::vector<double> mass(static_cast<std::size_t>(map_->rows()) * static_cast<std::size_t>(map_->cols()), 0.0);
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const CellIndex c{static_cast<int>(std::floor(f.y_cells()[i])), static_cast<int>(std::floor(f.x_cells()[i]))};
+    if (map_->in_bounds(c)) mass[map_->index(c)] += f.weights()[i];
+  }
+  s.belief.push_back(std::move(mass));
+  if (paused_) s.mode = status::Mode::kPaused;
+  if (stopped_) s.mode = status::Mode::kStopped;
+  if (arrived_) s.mode = status::Mode::kArrived;
+  if (scan) s.obstacle.scan_age_s = static_cast<double>(ctx_.now_ns()) * 1e-9 - scan->stamp_s;
+  s.last_command = last_command_;
+  s.faults.latched = latched_flags_ != 0;
+  if (latched_flags_) s.faults.active.push_back(fault_text(latched_flags_));
+  if (!device_wait_.empty()) s.faults.active.push_back("waiting for devices: " + device_wait_);
+  s.iteration = iterations_;
+  published_mode_.store(s.mode, std::memory_order_release);
+  std::lock_guard lock(snapshot_mutex_);
+  published_ = std::move(s);
 }
 
 // The robot may start at any heading: before the first iteration it turns so its axes line up

@@ -28,6 +28,7 @@
 #include <string>
 
 #include "daemon/action_executor.hpp"
+#include "daemon/continuous_navigator.hpp"
 #include "daemon/navigator.hpp"
 #include "daemon/runtime/queues.hpp"
 #include "daemon/status/backend.hpp"
@@ -45,6 +46,14 @@ struct WorkerParams {
   double scan_timeout_s = 2.0;
   // Real (wall-clock) poll period while waiting for events or scans.
   double poll_s = 0.002;
+  // navigation.mode continuous: the continuous navigator instead of the discrete one, one
+  // iteration per continuous_period_s of the daemon's clock, each sending a timed twist with a
+  // deadline of two periods (a stalled worker stops the robot); a scan older than
+  // continuous_scan_max_age_s stops it too.
+  std::optional<ContinuousNavigatorParams> continuous;
+  double continuous_period_s = 0.2;
+  double continuous_scan_max_age_s = 0.5;
+  std::uint64_t continuous_seed = 1;
 };
 
 // What the worker needs from the rest of the daemon, injected.
@@ -101,6 +110,9 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   bool hold_for_devices();
   std::optional<Scan> scan_after(hal::TimeNs rest_ns);
   void iterate(const Scan& scan);
+  void iterate_continuous();
+  void publish_continuous(const ContinuousDecision& d, const Scan* scan);
+  void drain_events();
   bool align_with_walls(const Scan& scan);
   void act(const Decision& d);
   // CommandChannel (worker thread): the executor's commands go through the queues.
@@ -120,6 +132,10 @@ class Worker final : public status::StatusBackend, private CommandChannel {
 
   // Worker thread only.
   std::optional<DiscreteNavigator> nav_;
+  std::optional<ContinuousNavigator> cnav_;  // navigation.mode continuous
+  hal::TimeNs next_tick_ns_ = 0;             // continuous: when the next iteration is due
+  bool twisting_ = false;                    // continuous: a twist may be running
+  std::optional<ContinuousDecision> last_cdecision_;
   ActionExecutor executor_;
   bool aligned_ = false;         // the cardinal frame has been lined up with the walls
   std::uint32_t next_id_ = 1;

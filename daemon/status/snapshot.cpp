@@ -101,6 +101,16 @@ json to_json(const StatusSnapshot& s, bool include_belief) {
                 {"log_spread", {number(s.scale.x_log_spread), number(s.scale.y_log_spread)}},
                 {"layers", s.scale.layers},
                 {"active_layers", s.scale.active_layers}};
+  if (s.pose) {
+    const StatusSnapshot::ContinuousPose& p = *s.pose;
+    j["pose"] = {{"x_cells", number(p.x_cells)},
+                 {"y_cells", number(p.y_cells)},
+                 {"yaw_rad", number(p.yaw_rad)},
+                 {"covariance_cells2", {number(p.cov_xx), number(p.cov_xy), number(p.cov_yy)}},
+                 {"yaw_std_rad", number(p.yaw_std_rad)},
+                 {"particles", p.particles},
+                 {"rival_mass", number(p.rival_mass)}};
+  }
   j["goal"] = s.goal ? cell_json(*s.goal) : json(nullptr);
   j["path"] = path_json(s.path);
   j["last_command"] = {{"name", s.last_command.name}, {"result", s.last_command.result}};

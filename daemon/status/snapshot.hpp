@@ -104,6 +104,18 @@ struct StatusSnapshot {
     int layers = 0, active_layers = 0;
   } scale;
 
+  // navigation.mode continuous: the particle filter's pose estimate on the map in cells (x along
+  // the columns, y down the rows, yaw counter-clockwise from east), its covariance (cells^2),
+  // yaw spread, the particle count and the mass of the strongest rival cluster. Absent in the
+  // discrete mode.
+  struct ContinuousPose {
+    double x_cells = 0.0, y_cells = 0.0, yaw_rad = 0.0;
+    double cov_xx = 0.0, cov_xy = 0.0, cov_yy = 0.0, yaw_std_rad = 0.0;
+    std::size_t particles = 0;
+    double rival_mass = 0.0;
+  };
+  std::optional<ContinuousPose> pose;
+
   // For the snapshot PNG and `status` with belief. The map is immutable for the daemon's life, so
   // it is shared, not copied with each snapshot; null before the daemon has one.
   std::shared_ptr<const CoarseMap> map;

@@ -180,6 +180,44 @@ TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   EXPECT_TRUE(notify.wait_for("STATUS=exploring")) << notify.all();  // progress lines for systemctl status
 }
 
+// navigation.mode continuous: the particle filter and path tracking drive the same simulated
+// robot with timed twists; status carries the pose with its covariance.
+TEST(CmndIntegration, ContinuousModeReachesAGoalOnTwists) {
+  testing::TempDir dir("cmnd-cont");
+  write(dir / "sim.yaml", sim_config(dir.path(), kTimeScale, 7, true) +
+                              "navigation:\n  mode: continuous\n  continuous:\n    max_particles: 20000\n");
+  NotifyLog notify((dir / "notify").string());
+  Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
+  ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
+  testing::LineClient client(dir / "cmnd.sock");
+  ASSERT_TRUE(client.connected());
+  ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
+  std::string mode;
+  nlohmann::json status;
+  bool twisted = false, had_pose = false;
+  for (int i = 0; i < 1500 && mode != "arrived" && mode != "stopped"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    status = client.call({{"cmd", "status"}});
+    ASSERT_TRUE(status["ok"].get<bool>()) << status.dump();
+    mode = status["status"]["mode"].get<std::string>();
+    twisted = twisted || status["status"]["last_command"]["name"] == "twist";
+    if (status["status"].contains("pose")) {
+      had_pose = true;
+      EXPECT_GT(status["status"]["pose"]["particles"].get<int>(), 0);
+    }
+  }
+  ASSERT_EQ(mode, "arrived") << status.dump() << "\n" << testing::slurp(dir / "cmnd.log");
+  EXPECT_TRUE(twisted);
+  EXPECT_TRUE(had_pose);
+  const nlohmann::json metrics = client.call({{"cmd", "metrics"}});
+  const auto& cell = metrics["metrics"]["sim_truth"]["cell"];
+  EXPECT_LE(std::abs(cell[0].get<int>() - 10), 1) << metrics.dump();
+  EXPECT_LE(std::abs(cell[1].get<int>() - 20), 1) << metrics.dump();
+  EXPECT_THAT(testing::slurp(dir / "cmnd.log"), ::testing::HasSubstr("navigation: continuous"));
+  client.close();
+  EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
+}
+
 // Polls status until `pred` holds (guard: 30 s); returns the last status.
 template <class Pred>
 nlohmann::json poll_until(testing::LineClient& client, Pred pred) {

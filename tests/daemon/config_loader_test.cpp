@@ -252,6 +252,30 @@ TEST_F(ConfigLoader, WrongTypes) {
   EXPECT_THAT(error_of("- a\n- b\n"), HasSubstr(": the file must be a YAML mapping"));
 }
 
+TEST_F(ConfigLoader, ContinuousModeKeysLoadAndBadOnesAreNamed) {
+  const DaemonConfig c = load_text(minimal("navigation:\n  mode: continuous\n  continuous:\n    period_s: 0.1\n"
+                                      "    tracker: thesis\n    max_particles: 30000\n    update_min_a_deg: 10\n"));
+  EXPECT_EQ(c.continuous.mode, "continuous");
+  EXPECT_EQ(c.continuous.tracker, "thesis");
+  EXPECT_EQ(c.continuous.max_particles, 30000);
+  EXPECT_NEAR(c.continuous.update_min_a_rad, 10.0 * std::numbers::pi / 180.0, 1e-12);
+  const ContinuousNavigatorParams p = continuous_for(c, c.navigation);
+  EXPECT_EQ(p.tracker.kind, TrackerKind::kThesis);
+  EXPECT_EQ(p.filter.max_particles, 30000u);
+  EXPECT_EQ(p.filter.initial_particles, 30000u);
+  // The scale prior is the discrete navigator's: estimated over 0.2-1.0 m by default.
+  EXPECT_DOUBLE_EQ(p.filter.scale_min_m_per_cell, 0.2);
+  EXPECT_DOUBLE_EQ(p.filter.scale_max_m_per_cell, 1.0);
+  EXPECT_THAT(error_of(minimal("navigation:\n  mode: warp\n")),
+              HasSubstr("navigation.mode: 'warp' is not one of discrete, continuous"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    tracker: pid\n")),
+              HasSubstr("navigation.continuous.tracker: 'pid' is not one of rpp, thesis"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    period_s: 5\n")),
+              HasSubstr("navigation.continuous.period_s"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    min_particles: 2000\n    max_particles: 1000\n")),
+              HasSubstr("navigation.continuous.min_particles: must not exceed navigation.continuous.max_particles"));
+}
+
 TEST_F(ConfigLoader, RepeatedKeyNamesBothLines) {
   EXPECT_THAT(error_of(minimal("control:\n  rate_hz: 100\n  rate_hz: 200\n")),
               HasSubstr("control.rate_hz: given twice (first on line 8) (line 9)"));

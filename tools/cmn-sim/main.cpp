@@ -63,8 +63,8 @@ bool same_file(const fs::path& a, const fs::path& b) {
   return !ea && !eb && ca == cb;
 }
 
-// The continuous navigator's scale prior follows the discrete one's options: the hint exactly,
-// the range as a log-uniform prior, or else the assumed cell size.
+// The continuous navigator's scale prior follows the discrete one's options (with_scale_of): the
+// hint exactly, the range as a log-uniform prior, or else the assumed cell size.
 void set_continuous(Scenario& sc, const Options& o, const ContinuousNavigatorParams& cnav) {
   sc.navigator = o.navigator;
   sc.cnav = cnav;
@@ -74,14 +74,9 @@ void set_continuous(Scenario& sc, const Options& o, const ContinuousNavigatorPar
     throw UsageError("--navigator continuous: needs --motion physics (a twist has no discrete motion model)");
   if (!o.render.empty() || !o.trace.empty())
     throw UsageError("--render and --trace draw the discrete navigator only, not --navigator continuous yet");
-  double lo = sc.nav.assumed_cell_m, hi = sc.nav.assumed_cell_m;
-  if (o.scale_hint) lo = hi = *sc.coarse.metadata().nominal_cell_size_m;
-  if (!o.scale_range.empty()) {
-    lo = o.scale_range[0];
-    hi = o.scale_range[1];
-  }
-  sc.cnav.filter.scale_min_m_per_cell = lo;
-  sc.cnav.filter.scale_max_m_per_cell = hi;
+  const ContinuousNavigatorParams scaled = with_scale_of(sc.nav);  // as the daemon does
+  sc.cnav.filter.scale_min_m_per_cell = scaled.filter.scale_min_m_per_cell;
+  sc.cnav.filter.scale_max_m_per_cell = scaled.filter.scale_max_m_per_cell;
   try {
     sc.cnav.validate();
   } catch (const std::invalid_argument& e) {
