@@ -77,6 +77,21 @@ TEST_F(CmnctlCli, StatusPrintsAlignedLinesForPeople) {
   EXPECT_EQ(r.err, "");
 }
 
+TEST_F(CmnctlCli, StatusShowsTheContinuousPoseWithItsSpread) {
+  status::StatusSnapshot snap = cmn::testing::sample_snapshot();
+  snap.pose = status::StatusSnapshot::ContinuousPose{12.345, 5.672, 1.5708, 0.04, 0.0, 0.01, 0.05, 1234, 0.02};
+  backend_.set_snapshot(snap);
+  const auto r = run("status");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("pose        x 12.35 y 5.67 cells, yaw 90.0 deg, std 0.20 cells 2.9 deg, 1234 particles, "
+                               "rival 0.02\n"));
+  EXPECT_EQ(lines_in(r.out), 12);
+  const auto j = run("status --json");
+  ASSERT_EQ(j.code, 0) << j.err;
+  const auto parsed = nlohmann::json::parse(j.out);
+  EXPECT_EQ(parsed["pose"]["particles"], 1234) << j.out;
+}
+
 TEST_F(CmnctlCli, StatusShowsALatchedFaultAndNoGoal) {
   status::StatusSnapshot s = cmn::testing::sample_snapshot();
   s.mode = status::Mode::kStopped;

@@ -1,8 +1,10 @@
 #include "tools/cmnctl/status_text.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <numbers>
 #include <sstream>
 
 namespace cmn::ctl {
@@ -81,6 +83,22 @@ std::string scale_line(const json& s) {
   return fixed(m[0], 3) + " x " + fixed(m[1], 3) + " m per cell (" + (two ? percent(spread[0]) : "-") + ", " +
          (two ? percent(spread[1]) : "-") + "), " + text(field(sc, "active_layers")) + " of " +
          text(field(sc, "layers")) + " scale layers active";
+}
+
+// Continuous mode: "x 12.34 y 5.67 cells, yaw 87.1 deg, std 0.21 cells 3.2 deg, 1234 particles,
+// rival 0.02" (the position std is the larger axis of the covariance).
+std::string pose_line(const json& p) {
+  const json& cov = field(p, "covariance_cells2");
+  std::string spread = "-";
+  if (cov.is_array() && cov.size() == 3 && cov[0].is_number() && cov[1].is_number() && cov[2].is_number()) {
+    const double xx = cov[0].get<double>(), xy = cov[1].get<double>(), yy = cov[2].get<double>();
+    const double tr = xx + yy, det = xx * yy - xy * xy;
+    spread = fixed(json(std::sqrt(std::max(0.0, 0.5 * tr + std::sqrt(std::max(0.0, 0.25 * tr * tr - det))))), 2);
+  }
+  const auto deg = [](const json& v) { return v.is_number() ? fixed(json(v.get<double>() * 180.0 / std::numbers::pi), 1) : std::string("-"); };
+  return "x " + fixed(field(p, "x_cells"), 2) + " y " + fixed(field(p, "y_cells"), 2) + " cells, yaw " +
+         deg(field(p, "yaw_rad")) + " deg, std " + spread + " cells " + deg(field(p, "yaw_std_rad")) + " deg, " +
+         text(field(p, "particles")) + " particles, rival " + fixed(field(p, "rival_mass"), 2);
 }
 
 std::string goal_line(const json& s) {
@@ -183,6 +201,7 @@ std::string format_status(const json& s) {
   std::ostringstream out;
   line(out, "mode", mode_line(s));
   line(out, "estimate", estimate_line(s));
+  if (s.is_object() && s.contains("pose")) line(out, "pose", pose_line(s["pose"]));
   line(out, "scale", scale_line(s));
   line(out, "goal", goal_line(s));
   line(out, "hypotheses", hypotheses_line(s));
