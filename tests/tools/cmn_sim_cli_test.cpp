@@ -300,6 +300,31 @@ TEST_F(CmnSimCli, TheContinuousNavigatorDrivesOnTwistsAndReportsItsPoseError) {
   EXPECT_TRUE(j["summary"].contains("median_position_error_cells"));
 }
 
+TEST_F(CmnSimCli, GoalsInARowCountWhatWasCompleted) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --scale-hint --trials 2 --seed 1 "
+                                 "--navigator continuous --particles 20000 --goals 3 --jobs 1 --quiet --json " +
+                                 (tmp_ / "g.json").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "g.json"));
+  EXPECT_EQ(j["config"]["goals"], 3);
+  int complete = 0;
+  for (const auto& t : j["trials"]) {
+    EXPECT_EQ(t["goals_requested"], 3);
+    const int done = t["goals_completed"].get<int>();
+    EXPECT_GE(done, 0);
+    EXPECT_LE(done, 3);
+    complete += done == 3 ? 1 : 0;
+    if (done == 3) {
+      EXPECT_TRUE(t["success"].get<bool>()) << t.dump();
+    }
+  }
+  EXPECT_NEAR(j["summary"]["goal_sequences_complete_rate"].get<double>(), complete / 2.0, 1e-12);
+  EXPECT_GE(complete, 1);
+  const Result bad = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --goals 3");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--navigator continuous"), std::string::npos) << bad.err;
+}
+
 TEST_F(CmnSimCli, TheContinuousNavigatorRefusesWhatItCannotDo) {
   const std::string base = "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --navigator continuous ";
   struct Case {

@@ -48,6 +48,7 @@ struct Options {
   MotionMode motion = MotionMode::kPhysics;
   NavigatorKind navigator = NavigatorKind::kDiscrete;
   double continuous_period_s = 0.2;
+  int goals = 1;
   double control_rate_hz = 100.0;
   bool quiet = false;
   bool scale_hint = false;
@@ -69,6 +70,10 @@ void set_continuous(Scenario& sc, const Options& o, const ContinuousNavigatorPar
   sc.navigator = o.navigator;
   sc.cnav = cnav;
   sc.continuous_period_s = o.continuous_period_s;
+  sc.goals = o.goals;
+  if (o.goals > 1 && o.navigator != NavigatorKind::kContinuous)
+    throw UsageError("--goals: goals in a row are for --navigator continuous");
+  if (o.goals > 1 && o.kidnap_at_step > 0) throw UsageError("--goals: give it or --kidnap-at-step, not both");
   if (o.navigator != NavigatorKind::kContinuous) return;
   if (o.motion != MotionMode::kPhysics)
     throw UsageError("--navigator continuous: needs --motion physics (a twist has no discrete motion model)");
@@ -220,6 +225,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["navigator"] = navigator_kind_name(sc.navigator);
   if (sc.navigator == NavigatorKind::kContinuous) {
     j["continuous_period_s"] = sc.continuous_period_s;
+    j["goals"] = sc.goals;
     j["tracker"] = tracker_kind_name(sc.cnav.tracker.kind);
     j["measurement"] = sc.cnav.filter.measurement == ParticleMeasurement::kLikelihoodField ? "field" : "patch";
     j["initial_particles"] = sc.cnav.filter.initial_particles;
@@ -393,6 +399,10 @@ int run(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--continuous-period-s", o.continuous_period_s, "continuous: sim seconds per iteration (one twist)")
       ->check(CLI::Range(0.02, 2.0))
+      ->capture_default_str();
+  app.add_option("--goals", o.goals,
+                 "continuous: goals in a row in one trial, each drawn after the last arrival (its own step budget)")
+      ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   app.add_option("--tracker", tracker, "continuous: path tracking, thesis (seed 3.3.2) or rpp (regulated pure pursuit)")
       ->check(CLI::IsMember({"thesis", "rpp"}))

@@ -70,6 +70,16 @@ Summary summarize(const std::vector<TrialResult>& results) {
   if (!yaw.empty()) s.median_yaw_error_deg = median_of(yaw);
   if (kidnapped > 0) s.recovered_within_100_rate = static_cast<double>(recovered) / kidnapped;
   if (!recovery.empty()) s.median_recovery_steps = median_of(recovery);
+  if (results.front().goals_requested > 1) {
+    int complete = 0;
+    double completed = 0.0;
+    for (const TrialResult& r : results) {
+      complete += r.goals_completed >= r.goals_requested ? 1 : 0;
+      completed += r.goals_completed;
+    }
+    s.goal_sequences_complete_rate = complete / static_cast<double>(results.size());
+    s.mean_goals_completed = completed / static_cast<double>(results.size());
+  }
   s.success_rate = succ / n;
   s.success_ci95 = wilson_ci95(succ, s.trials);
   s.localization_rate = loc / n;
@@ -118,6 +128,11 @@ nlohmann::json trial_json(const TrialResult& r) {
     j["median_yaw_error_deg"] = opt(r.median_yaw_error_deg);
   }
   if (r.kidnapped_at_step) j["recovered_after_steps"] = opt(r.recovered_after_steps);
+  if (r.goals_requested > 1) {
+    j["goals_requested"] = r.goals_requested;
+    j["goals_completed"] = r.goals_completed;
+    j["final_goal"] = {r.final_goal.row, r.final_goal.col};
+  }
   if (r.scale_estimated) {
     j["scale_estimate_m_per_cell"] = {r.scale_estimate_m_per_cell[0], r.scale_estimate_m_per_cell[1]};
     j["scale_within_10pct"] = r.scale_within_10pct();
@@ -161,6 +176,10 @@ TrialResult trial_from_json(const nlohmann::json& j) {
   if (k.is_number()) r.kidnapped_at_step = k.get<int>();
   if (j.contains("recovered_after_steps") && !j["recovered_after_steps"].is_null())
     r.recovered_after_steps = static_cast<int>(number("recovered_after_steps"));
+  if (j.contains("goals_requested")) {
+    r.goals_requested = static_cast<int>(number("goals_requested"));
+    r.goals_completed = static_cast<int>(number("goals_completed"));
+  }
   if (j.contains("median_position_error_cells")) r.median_position_error_cells = number("median_position_error_cells");
   if (j.contains("median_yaw_error_deg") && !j["median_yaw_error_deg"].is_null())
     r.median_yaw_error_deg = number("median_yaw_error_deg");
@@ -188,6 +207,10 @@ nlohmann::json summary_json(const Summary& s) {
   if (s.median_position_error_cells) {
     j["median_position_error_cells"] = *s.median_position_error_cells;
     j["median_yaw_error_deg"] = opt(s.median_yaw_error_deg);
+  }
+  if (s.goal_sequences_complete_rate) {
+    j["goal_sequences_complete_rate"] = *s.goal_sequences_complete_rate;
+    j["mean_goals_completed"] = s.mean_goals_completed;
   }
   if (s.recovered_within_100_rate) {
     j["recovered_within_100_rate"] = *s.recovered_within_100_rate;
@@ -218,6 +241,11 @@ std::string summary_line(const Summary& s) {
   if (s.median_position_error_cells) {
     std::snprintf(buf, sizeof buf, "  pose error while confident %.2f cells %.1f deg", *s.median_position_error_cells,
                   s.median_yaw_error_deg.value_or(0.0));
+    out += buf;
+  }
+  if (s.goal_sequences_complete_rate) {
+    std::snprintf(buf, sizeof buf, "  goal sequences complete %.1f%% (mean %.1f goals)", 100 * *s.goal_sequences_complete_rate,
+                  s.mean_goals_completed);
     out += buf;
   }
   if (s.recovered_within_100_rate) {

@@ -33,6 +33,9 @@ struct Summary {
   std::optional<double> median_yaw_error_deg;
   std::optional<double> recovered_within_100_rate;
   std::optional<double> median_recovery_steps;
+  // Scenario::goals > 1: the share of trials that completed every goal, and the mean completed.
+  std::optional<double> goal_sequences_complete_rate;
+  double mean_goals_completed = 0.0;
 };
 
 // Wilson score interval for k successes in n trials at z = 1.96.

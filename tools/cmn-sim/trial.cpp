@@ -355,6 +355,22 @@ double median(std::vector<double> v) {
   return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+// Scenario::goals: the next goal, a room point of the trial's world region at least
+// kMinStartGoalCells from `from` on the coarse map, and its distance; none after many tries.
+std::optional<std::pair<CellIndex, int>> draw_next_goal(const Scenario& sc, const StartGoal& sg, CellIndex from,
+                                                        std::mt19937_64& rng) {
+  if (!sc.coarse.is_free(from)) return std::nullopt;
+  const std::vector<int> dist = bfs_distances(sc.coarse, from);
+  std::uniform_int_distribution<std::size_t> pick(0, sc.room_points.size() - 1);
+  for (int attempt = 0; attempt < kMaxDrawAttempts; ++attempt) {
+    const std::size_t g = pick(rng);
+    if (sc.room_point_region[g] != sg.region) continue;
+    const int d = dist[sc.coarse.index(sc.room_point_cells[g])];
+    if (d >= kMinStartGoalCells) return std::pair{sc.room_point_cells[g], d};
+  }
+  return std::nullopt;
+}
+
 // Continuous CMN in physics mode: every continuous_period_s the navigator gets the odometry and
 // the LiDAR's latest scan and answers a twist, which the real control law runs (LockstepRobot::
 // drive_for) with a deadline of two periods. A step is one such iteration.
@@ -373,6 +389,8 @@ void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim,
     return std::pair{std::hypot(ex - t.x_cells, ey - t.y_cells),
                      std::abs(wrap_angle_rad(dec.pose.yaw_rad - t.yaw_rad)) * 180.0 / std::numbers::pi};
   };
+  CellIndex goal = sg.goal;
+  int budget_end = res.budget;
   for (int step = 0;; ++step) {
     if (step == sc.kidnap_at_step && step > 0) {
       const Pose2 was = sim.pose();
@@ -398,10 +416,20 @@ void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim,
     }
     res.steps_off_map += sc.coarse.is_free(truth_cell) ? 0 : 1;
     if (d.mode == ContinuousMode::kArrived) {
-      res.declared_arrival = true;
-      break;
+      const bool there = chebyshev(truth_cell, goal) <= 1;
+      if (!there || res.goals_completed + 1 >= sc.goals) {
+        res.declared_arrival = true;
+        break;
+      }
+      ++res.goals_completed;  // on to the next goal, from here
+      const std::optional<std::pair<CellIndex, int>> next = draw_next_goal(sc, sg, truth_cell, rng);
+      if (!next) break;
+      goal = next->first;
+      nav.set_goal(goal);
+      res.final_goal = goal;
+      budget_end = step + 5 * std::max(500, 4 * next->second + 200);
     }
-    if (step >= res.budget) break;
+    if (step >= budget_end) break;
     const CommandOutcome c = robot.drive_for(
         rt::Command::twist(0, d.linear_mps, d.angular_radps, 2.0 * sc.continuous_period_s), sc.continuous_period_s);
     res.collisions += c.collided ? 1 : 0;
@@ -455,6 +483,8 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
   res.start_heading = sc.reg.heading_of(sg.start.yaw_rad);
   res.shortest_path_cells = sg.shortest;
   res.budget = sc.budget > 0 ? sc.budget : std::max(500, 4 * sg.shortest + 200);
+  res.final_goal = sg.goal;
+  res.goals_requested = sc.goals;
 
   WorldSim sim(sc.world, sc.sim, rng());
   sim.set_pose(sg.start);
@@ -470,8 +500,9 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
     navigate(sc, sg, sim, exec, res, rng, frames);
   }
   res.final_cell = sc.reg.cell_of(sim.pose().position_m);
-  res.reached_goal = chebyshev(res.final_cell, sg.goal) <= 1;
-  if (res.success()) {
+  res.reached_goal = chebyshev(res.final_cell, res.final_goal) <= 1;
+  if (res.success()) ++res.goals_completed;
+  if (res.success() && sc.goals == 1) {
     const double taken_cells = res.distance_m / sc.cell_size_m;
     res.spl = sg.shortest / std::max<double>(sg.shortest, taken_cells);
   }

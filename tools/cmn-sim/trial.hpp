@@ -59,6 +59,10 @@ struct Scenario {
   NavigatorKind navigator = NavigatorKind::kDiscrete;
   ContinuousNavigatorParams cnav;    // the continuous navigator's (its scale prior set by the caller)
   double continuous_period_s = 0.2;  // sim seconds per continuous iteration (one twist)
+  // Continuous: goals in a row in one trial (the thesis's reason for the mode: run for ever).
+  // After each arrival the next goal is drawn in the same world region; each goal gets its own
+  // step budget. The trial succeeds when the last one is reached.
+  int goals = 1;
   LockstepParams lockstep;  // physics mode: control law, odometry noise, rates
   // Discrete mode only (physics mode has WheelOdometry's errors, lockstep.odometry):
   double odom_yaw_drift_sigma_rad = 0.0087;  // per pivot (0.5 degrees), odometry's own error
@@ -108,6 +112,9 @@ struct TrialResult {
   std::optional<double> median_position_error_cells;
   std::optional<double> median_yaw_error_deg;
   std::optional<int> recovered_after_steps;
+  CellIndex final_goal;     // the goal the trial ended on (the first, unless Scenario::goals > 1)
+  int goals_requested = 1;
+  int goals_completed = 0;  // reached and declared, in a row
   // Physics mode (0 in discrete mode): simulated time and control periods of the whole trial,
   // and commands that ended in a timeout (the controller's own or the safety cap).
   double sim_seconds = 0.0;
