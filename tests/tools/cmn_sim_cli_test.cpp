@@ -3,6 +3,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -298,6 +299,13 @@ TEST_F(CmnSimCli, TheContinuousNavigatorDrivesOnTwistsAndReportsItsPoseError) {
   }
   EXPECT_GE(arrived_right, 2);
   EXPECT_TRUE(j["summary"].contains("median_position_error_cells"));
+  // --render draws the particles' mass per cell as the belief panel.
+  const Result drawn = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --scale-hint --trials 1 --seed 4 "
+                                      "--navigator continuous --particles 20000 --budget 40 --quiet --render " +
+                                      (tmp_ / "c.png").string());
+  ASSERT_EQ(drawn.code, 0) << drawn.err;
+  const cv::Mat img = cv::imread((tmp_ / "c.png").string());
+  EXPECT_FALSE(img.empty());
 }
 
 TEST_F(CmnSimCli, GoalsInARowCountWhatWasCompleted) {
@@ -332,7 +340,7 @@ TEST_F(CmnSimCli, TheContinuousNavigatorRefusesWhatItCannotDo) {
   };
   for (const Case& c : {Case{"--motion discrete", "physics"}, Case{"--particles 0", "particles"},
                         Case{"--particles 100 --min-particles 500", "min-particles"},
-                        Case{"--render x.png", "render"}, Case{"--tracker pid", "tracker"},
+                        Case{"--trace x.csv", "trace"}, Case{"--tracker pid", "tracker"},
                         Case{"--budget 20 --kidnap-at-step 50", "past the --budget"},
                         Case{"--scale-range 0.5 0.2", "MIN"}}) {
     const Result bad = run(kSim, base + c.args);

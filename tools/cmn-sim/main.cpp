@@ -77,8 +77,8 @@ void set_continuous(Scenario& sc, const Options& o, const ContinuousNavigatorPar
   if (o.navigator != NavigatorKind::kContinuous) return;
   if (o.motion != MotionMode::kPhysics)
     throw UsageError("--navigator continuous: needs --motion physics (a twist has no discrete motion model)");
-  if (!o.render.empty() || !o.trace.empty())
-    throw UsageError("--render and --trace draw the discrete navigator only, not --navigator continuous yet");
+  if (!o.trace.empty())
+    throw UsageError("--trace writes the discrete navigator's steps only, not --navigator continuous yet (--render draws both)");
   const ContinuousNavigatorParams scaled = with_scale_of(sc.nav);  // as the daemon does
   sc.cnav.filter.scale_min_m_per_cell = scaled.filter.scale_min_m_per_cell;
   sc.cnav.filter.scale_max_m_per_cell = scaled.filter.scale_max_m_per_cell;

@@ -374,8 +374,35 @@ std::optional<std::pair<CellIndex, int>> draw_next_goal(const Scenario& sc, cons
 // Continuous CMN in physics mode: every continuous_period_s the navigator gets the odometry and
 // the LiDAR's latest scan and answers a twist, which the real control law runs (LockstepRobot::
 // drive_for) with a deadline of two periods. A step is one such iteration.
+// What --render draws of a continuous step: the estimate (its heading rounded to the nearest
+// cardinal), the path, and the particles' mass per cell as the one belief layer.
+TrialFrame continuous_frame(int step, const WorldSim& sim, const Scenario& sc, const ContinuousDecision& d,
+                            const ContinuousNavigator& nav) {
+  TrialFrame f;
+  f.step = step;
+  f.true_pose = sim.pose();
+  f.true_cell = sc.reg.cell_of(sim.pose().position_m);
+  f.decision.mode = d.mode == ContinuousMode::kArrived      ? NavMode::kArrived
+                    : d.mode == ContinuousMode::kNavigating ? NavMode::kPlanning
+                    : d.mode == ContinuousMode::kNoPath     ? NavMode::kUnreachable
+                                                            : NavMode::kExploring;
+  const int quarter = static_cast<int>(std::lround(d.pose.yaw_rad / (std::numbers::pi / 2.0)));
+  f.decision.estimate = {static_cast<Heading>(((quarter % 4) + 4) % 4), d.cell, d.estimate.best.mass};
+  f.decision.confidence = d.estimate.best.mass;
+  f.path = nav.path_cells();
+  std::vector<double> mass(sc.coarse.cells().size(), 0.0);
+  const ParticleFilter& pf = nav.filter();
+  for (std::size_t i = 0; i < pf.size(); ++i) {
+    const CellIndex c{static_cast<int>(std::floor(pf.y_cells()[i])), static_cast<int>(std::floor(pf.x_cells()[i]))};
+    if (sc.coarse.in_bounds(c)) mass[sc.coarse.index(c)] += pf.weights()[i];
+  }
+  f.belief.push_back(std::move(mass));
+  f.layer_headings.push_back(Heading::kEast);
+  return f;
+}
+
 void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim, TrialResult& res,
-                         std::mt19937_64& rng) {
+                         std::mt19937_64& rng, std::vector<TrialFrame>* frames) {
   LockstepRobot robot(sim, sc.lockstep);
   ContinuousNavigator nav(sc.coarse, sc.cnav, sg.goal, rng());
   Scan scan;
@@ -415,6 +442,7 @@ void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim,
       res.recovered_after_steps = step - *res.kidnapped_at_step;
     }
     res.steps_off_map += sc.coarse.is_free(truth_cell) ? 0 : 1;
+    if (frames) frames->push_back(continuous_frame(step, sim, sc, d, nav));
     if (d.mode == ContinuousMode::kArrived) {
       const bool there = chebyshev(truth_cell, goal) <= 1;
       if (!there || res.goals_completed + 1 >= sc.goals) {
@@ -491,7 +519,7 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
   if (sc.navigator == NavigatorKind::kContinuous) {
     // A step is one twist of continuous_period_s: the discrete budget's actions take several.
     if (sc.budget <= 0) res.budget *= 5;
-    navigate_continuous(sc, sg, sim, res, rng);
+    navigate_continuous(sc, sg, sim, res, rng, frames);
   } else if (sc.motion == MotionMode::kPhysics) {
     PhysicsExecutor exec(sc, sim);
     navigate(sc, sg, sim, exec, res, rng, frames);
