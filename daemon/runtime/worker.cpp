@@ -284,6 +284,12 @@ void Worker::publish_continuous(const ContinuousDecision& d, const Scan* scan) {
     if (map_->in_bounds(c)) mass[map_->index(c)] += f.weights()[i];
   }
   s.belief.push_back(std::move(mass));
+  publish_common(s, scan);
+}
+
+// What both modes' snapshots say alike: the worker's own state over the navigator's mode, the
+// last command, the faults; then the snapshot is published.
+void Worker::publish_common(status::StatusSnapshot& s, const Scan* scan) {
   if (paused_) s.mode = status::Mode::kPaused;
   if (stopped_) s.mode = status::Mode::kStopped;
   if (arrived_) s.mode = status::Mode::kArrived;
@@ -291,6 +297,7 @@ void Worker::publish_continuous(const ContinuousDecision& d, const Scan* scan) {
   s.last_command = last_command_;
   s.faults.latched = latched_flags_ != 0;
   if (latched_flags_) s.faults.active.push_back(fault_text(latched_flags_));
+  if (no_answer_) s.faults.active.push_back("the control loop did not answer a command");
   if (!device_wait_.empty()) s.faults.active.push_back("waiting for devices: " + device_wait_);
   s.iteration = iterations_;
   published_mode_.store(s.mode, std::memory_order_release);
@@ -420,19 +427,7 @@ void Worker::publish(const Decision* d, const Scan* scan) {
     s.obstacle.blocked = d->wall_ahead;
   }
   if (!nav_) s.mode = status::Mode::kIdle;
-  if (paused_) s.mode = status::Mode::kPaused;
-  if (stopped_) s.mode = status::Mode::kStopped;
-  if (arrived_) s.mode = status::Mode::kArrived;
-  if (scan) s.obstacle.scan_age_s = static_cast<double>(ctx_.now_ns()) * 1e-9 - scan->stamp_s;
-  s.last_command = last_command_;
-  s.faults.latched = latched_flags_ != 0;
-  if (latched_flags_) s.faults.active.push_back(fault_text(latched_flags_));
-  if (no_answer_) s.faults.active.push_back("the control loop did not answer a command");
-  if (!device_wait_.empty()) s.faults.active.push_back("waiting for devices: " + device_wait_);
-  s.iteration = iterations_;
-  published_mode_.store(s.mode, std::memory_order_release);
-  std::lock_guard lock(snapshot_mutex_);
-  published_ = std::move(s);
+  publish_common(s, scan);
 }
 
 // ---- the status thread ----

@@ -112,6 +112,7 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   void iterate(const Scan& scan);
   void iterate_continuous();
   void publish_continuous(const ContinuousDecision& d, const Scan* scan);
+  void publish_common(status::StatusSnapshot& s, const Scan* scan);
   void drain_events();
   bool align_with_walls(const Scan& scan);
   void act(const Decision& d);

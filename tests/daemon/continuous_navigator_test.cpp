@@ -10,6 +10,7 @@
 
 #include "tests/support/coarse_raycast.hpp"
 #include "tests/support/map_text.hpp"
+#include "tests/support/test_room.hpp"
 
 namespace cmn {
 namespace {
@@ -18,21 +19,7 @@ using cmn::testing::from_rows;
 using cmn::testing::raycast_scan;
 constexpr double kPi = std::numbers::pi;
 
-CoarseMap room() {
-  return from_rows({
-      "##############",
-      "#............#",
-      "#............#",
-      "#...##.......#",
-      "#...##.......#",
-      "#............#",
-      "#.......######",
-      "#.......#.....",
-      "#...........##",
-      "#.......######",
-      "#########.....",
-  });
-}
+CoarseMap room() { return cmn::testing::l_room(); }
 
 // A unicycle on the coarse map at `m_per_cell`, driven by the navigator at 5 Hz; odometry with
 // 2% and 1 degree per metre of error. Returns the step at which arrival was declared (-1 if

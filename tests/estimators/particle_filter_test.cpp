@@ -12,6 +12,7 @@
 #include "estimators/signed_distance_field.hpp"
 #include "tests/support/coarse_raycast.hpp"
 #include "tests/support/map_text.hpp"
+#include "tests/support/test_room.hpp"
 
 // tests/support/counting_new.hpp is included once per binary (by another test).
 namespace cmn::testing {
@@ -26,21 +27,7 @@ using cmn::testing::raycast_scan;
 constexpr double kPi = std::numbers::pi;
 
 // An L-shaped room with a pillar and a nook: no two places look alike.
-CoarseMap room() {
-  return from_rows({
-      "##############",
-      "#............#",
-      "#............#",
-      "#...##.......#",
-      "#...##.......#",
-      "#............#",
-      "#.......######",
-      "#.......#.....",
-      "#...........##",
-      "#.......######",
-      "#########.....",
-  });
-}
+CoarseMap room() { return cmn::testing::l_room(); }
 
 // The truth: a robot in the room that drives forward and turns left at walls.
 struct Truth {
