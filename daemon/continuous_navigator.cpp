@@ -169,9 +169,10 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   note_progress(odometry, scan, d);
   commanded_forward_ = false;
 
-  // Held by something in the world right beside the goal: as the discrete mode's
-  // arrive_when_goal_blocked, next to it is there.
-  if (d.stuck && estimate_.confident && chebyshev(d.cell, goal_) <= params_.goal_radius_cells + 1) {
+  // Held by something in the world right at the goal's edge, facing it: as the discrete mode's
+  // arrive_when_goal_blocked, that is there. "At the edge" is within a third of a cell of the
+  // goal cell: a neighbouring cell is not enough, as the estimate itself may be half a cell off.
+  if (d.stuck && estimate_.confident && near_goal_facing_it(d)) {
     d.mode = ContinuousMode::kArrived;
     turning_away_ = 0;
     return d;
@@ -208,6 +209,16 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   d.angular_radps = t.angular_radps;
   commanded_forward_ = d.linear_mps > 0.02;
   return d;
+}
+
+bool ContinuousNavigator::near_goal_facing_it(const ContinuousDecision& d) const {
+  const double s = d.scale_m_per_cell;
+  const double x = d.pose.x_m / s, y = -d.pose.y_m / s;  // cells
+  const double dx = std::max({goal_.col - x, 0.0, x - (goal_.col + 1.0)});
+  const double dy = std::max({goal_.row - y, 0.0, y - (goal_.row + 1.0)});
+  if (std::hypot(dx, dy) > 1.0 / 3.0) return false;
+  const double bearing = std::atan2(-(goal_.row + 0.5 - y), goal_.col + 0.5 - x);
+  return std::abs(wrap_angle_rad(bearing - d.pose.yaw_rad)) <= kPi / 3.0;
 }
 
 void ContinuousNavigator::turn_away(const Scan& scan, ContinuousDecision& d) const {

@@ -96,6 +96,7 @@ class ContinuousNavigator {
   void explore(const Scan& scan, ContinuousDecision& d) const;
   bool plan_from(CellIndex from, double scale);
   void turn_away(const Scan& scan, ContinuousDecision& d) const;
+  bool near_goal_facing_it(const ContinuousDecision& d) const;
   void note_progress(const Pose2& odometry, const Scan& scan, ContinuousDecision& d);
 
   CoarseMap map_;
