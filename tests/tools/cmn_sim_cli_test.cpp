@@ -270,6 +270,10 @@ TEST_F(CmnSimCli, KidnapAtStepMovesTheRobotAndSaysWhen) {
   for (const auto& t : j["trials"]) {
     if (t["steps"].get<int>() >= 10) {
       ASSERT_EQ(t["kidnapped_at_step"], 10) << t.dump();
+      ASSERT_TRUE(t.contains("recovered_after_steps")) << t.dump();  // a number, or null if never
+      if (!t["recovered_after_steps"].is_null()) {
+        EXPECT_GE(t["recovered_after_steps"].get<int>(), 0);
+      }
       ++kidnapped;
     } else {
       EXPECT_TRUE(t["kidnapped_at_step"].is_null()) << t.dump();

@@ -314,6 +314,8 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
     const bool loc = localized_at(sc, d, sim.pose());
     res.steps_off_map += sc.coarse.is_free(sc.reg.cell_of(sim.pose().position_m)) ? 0 : 1;
     converged_since = loc ? (converged_since < 0 ? step : converged_since) : -1;
+    // After a kidnapping: back within one cell and on the right cardinal heading.
+    if (res.kidnapped_at_step && !res.recovered_after_steps && loc) res.recovered_after_steps = step - *res.kidnapped_at_step;
     if (frames) frames->push_back(frame_of(step, sim, sc, d, nav));
     if (d.mode == NavMode::kArrived) {
       res.declared_arrival = true;
