@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "tests/support/validate_message.hpp"
+
 namespace cmn {
 namespace {
 
@@ -131,16 +133,7 @@ TEST(PathTracker, AnEmptyPathOrANonFiniteInputStops) {
 }
 
 TEST(PathTracker, ValidateNamesTheBadField) {
-  auto msg = [](auto change) {
-    PathTrackerParams p;
-    change(p);
-    try {
-      p.validate();
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("accepted");
-  };
+  const auto msg = [](auto change) { return cmn::testing::validate_message<PathTrackerParams>(change); };
   EXPECT_NE(msg([](auto& p) { p.max_linear_mps = 0.0; }).find("max_linear_mps"), std::string::npos);
   EXPECT_NE(msg([](auto& p) { p.thesis_lookahead_growth = 1.0; }).find("growth"), std::string::npos);
   EXPECT_NE(msg([](auto& p) { p.max_lookahead_m = 0.1; }).find("max_lookahead_m"), std::string::npos);

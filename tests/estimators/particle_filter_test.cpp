@@ -13,6 +13,7 @@
 #include "tests/support/coarse_raycast.hpp"
 #include "tests/support/map_text.hpp"
 #include "tests/support/test_room.hpp"
+#include "tests/support/validate_message.hpp"
 
 // tests/support/counting_new.hpp is included once per binary (by another test).
 namespace cmn::testing {
@@ -89,16 +90,7 @@ TEST(SignedDistanceField, RefusesAnEmptyMapAndABadSampleCount) {
 }
 
 TEST(ParticleFilterParams, NamesTheFieldThatIsOutOfRange) {
-  auto message = [](auto change) {
-    ParticleFilterParams p;
-    change(p);
-    try {
-      p.validate();
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("accepted");
-  };
+  const auto message = [](auto change) { return cmn::testing::validate_message<ParticleFilterParams>(change); };
   EXPECT_NE(message([](auto& p) { p.min_particles = 0; }).find("min_particles"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.max_particles = 10; }).find("max_particles"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.initial_particles = 1; }).find("initial_particles"), std::string::npos);
