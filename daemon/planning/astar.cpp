@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdlib>
+#include <functional>
+#include <queue>
 #include <tuple>
+#include <utility>
 
 namespace cmn {
 namespace {
@@ -120,6 +124,36 @@ std::vector<int> bfs_distances(const CoarseMap& map, CellIndex from) {
       if (map.at(n) != Cell::kFree || dist[map.index(n)] >= 0) continue;
       dist[map.index(n)] = d;
       queue.push_back(n);
+    }
+  }
+  return dist;
+}
+
+std::vector<double> octile_distances(const CoarseMap& map, CellIndex from) {
+  std::vector<double> dist(map.cells().size(), -1.0);
+  if (!map.is_free(from)) return dist;
+  using Entry = std::pair<double, int>;  // distance, cell index
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> open;
+  dist[map.index(from)] = 0.0;
+  open.push({0.0, static_cast<int>(map.index(from))});
+  const double diagonal = std::sqrt(2.0);
+  while (!open.empty()) {
+    const auto [d, i] = open.top();
+    open.pop();
+    if (d > dist[static_cast<std::size_t>(i)]) continue;  // a stale entry
+    const CellIndex c{i / map.cols(), i % map.cols()};
+    for (int dr = -1; dr <= 1; ++dr) {
+      for (int dc = -1; dc <= 1; ++dc) {
+        if (dr == 0 && dc == 0) continue;
+        const CellIndex n{c.row + dr, c.col + dc};
+        if (!map.is_free(n)) continue;
+        if (dr != 0 && dc != 0 && (!map.is_free({c.row + dr, c.col}) || !map.is_free({c.row, c.col + dc}))) continue;
+        const double nd = d + (dr != 0 && dc != 0 ? diagonal : 1.0);
+        double& best = dist[map.index(n)];
+        if (best >= 0.0 && best <= nd) continue;
+        best = nd;
+        open.push({nd, static_cast<int>(map.index(n))});
+      }
     }
   }
   return dist;

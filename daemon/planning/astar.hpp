@@ -54,4 +54,10 @@ class AStar {
 // or not free (all -1 when `from` is not a free cell). The reference A* is tested against.
 std::vector<int> bfs_distances(const CoarseMap& map, CellIndex from);
 
+// Shortest distances (in cells) from `from` to every cell when diagonal steps are allowed too
+// (length sqrt 2, and only where both cells beside the diagonal are free: no corner cutting);
+// -1 where unreachable or not free. Dijkstra. A robot that drives rather than steps can take such
+// a path; cmn-sim measures SPL against it.
+std::vector<double> octile_distances(const CoarseMap& map, CellIndex from);
+
 }  // namespace cmn

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <random>
 #include <string>
@@ -146,6 +147,31 @@ TEST(AStar, BfsFromAWallIsAllUnreachable) {
   const std::vector<int> d = bfs_distances(m, {0, 0});
   EXPECT_EQ(d[m.index({2, 2})], 4);
   EXPECT_EQ(d[m.index({1, 1})], -1);
+}
+
+TEST(AStar, OctileDistancesTakeDiagonalsButCutNoCorner) {
+  CoarseMap m(5, 5);
+  EXPECT_NEAR(octile_distances(m, {0, 0})[m.index({4, 4})], 4.0 * std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(octile_distances(m, {0, 0})[m.index({1, 4})], 3.0 + std::sqrt(2.0), 1e-12);
+  // A wall cell beside the diagonal (1, 0) -> (0, 1): the way round is two straight steps.
+  m.set({0, 0}, Cell::kOccupied);
+  const std::vector<double> d = octile_distances(m, {1, 0});
+  EXPECT_NEAR(d[m.index({0, 1})], 2.0, 1e-12);
+  EXPECT_EQ(d[m.index({0, 0})], -1.0);
+  for (double v : octile_distances(m, {0, 0})) EXPECT_EQ(v, -1.0);
+  // Never longer than the 4-connected path, never shorter than the straight line.
+  std::mt19937 rng(3);
+  const CoarseMap r = random_map(rng, 20, 30, 25);
+  for (int k = 0; k < 20; ++k) {
+    const CellIndex a = random_cell(rng, r), b = random_cell(rng, r);
+    const std::vector<int> bfs = bfs_distances(r, a);
+    const std::vector<double> oct = octile_distances(r, a);
+    const std::size_t i = r.index(b);
+    EXPECT_EQ(bfs[i] < 0, oct[i] < 0);
+    if (bfs[i] < 0) continue;
+    EXPECT_LE(oct[i], bfs[i] + 1e-9);
+    EXPECT_GE(oct[i], std::hypot(a.row - b.row, a.col - b.col) - 1e-9);
+  }
 }
 
 TEST(Actions, HeadingBetweenNeighbours) {
