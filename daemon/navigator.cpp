@@ -46,6 +46,8 @@ void validate(const NavigatorParams& p) {
   if (!(p.collapse_mix >= 0.0 && p.collapse_mix < 1.0)) throw std::invalid_argument("collapse_mix must be in [0, 1)");
   if (!(p.collapse_log_ratio < 0.0) || !std::isfinite(p.collapse_log_ratio))
     throw std::invalid_argument("collapse_log_ratio must be finite and < 0");
+  if (!(p.fit_drop_nats >= 0.0) || !std::isfinite(p.fit_drop_nats)) throw std::invalid_argument("fit_drop_nats must be >= 0");
+  if (!(p.fit_alpha > 0.0 && p.fit_alpha <= 1.0)) throw std::invalid_argument("fit_alpha must be in (0, 1]");
   if (!(p.robot_radius_m > 0.0)) throw std::invalid_argument("robot_radius_m must be > 0");
   if (!(p.clearance_margin_m >= 0.0)) throw std::invalid_argument("clearance_margin_m must be >= 0");
   if (!(p.blocked_below_fraction >= 0.0 && p.blocked_below_fraction <= 1.0))
@@ -148,6 +150,19 @@ void DiscreteNavigator::rescale_grid(double cell_m) {
   if (grid_.m_per_px() != m_per_px) grid_ = LocalOccupancy({params_.grid.size_px, m_per_px});
 }
 
+// The settled belief's scan fits worse than a random place would, or far worse than it has been
+// fitting. Also keeps the running average of the fit (measurements that do not trigger).
+bool DiscreteNavigator::lost_the_truth(const Decision& d) {
+  if (!std::isfinite(d.log_evidence)) return false;
+  const bool worse_than_uniform =
+      std::isfinite(d.log_uniform_evidence) && d.log_evidence - d.log_uniform_evidence < params_.collapse_log_ratio;
+  const bool fell = params_.fit_drop_nats > 0.0 && fit_started_ && d.log_evidence < fit_average_ - params_.fit_drop_nats;
+  if (worse_than_uniform || fell) return true;
+  fit_average_ = fit_started_ ? fit_average_ + params_.fit_alpha * (d.log_evidence - fit_average_) : d.log_evidence;
+  fit_started_ = true;
+  return false;
+}
+
 void DiscreteNavigator::relocalize() {
   bank_.reset();
   arrival_votes_ = 0;
@@ -155,6 +170,7 @@ void DiscreteNavigator::relocalize() {
   have_estimate_ = false;
   aligned_ = false;
   last_confidence_ = 0.0;
+  fit_started_ = false;
   since_measure_m_ = 1e9;
 }
 
@@ -366,11 +382,12 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     // Only a belief that had settled can have lost the truth: while it is still broad (the
     // scale's search, or the first steps) the evidence sits near the uniform one by construction.
     const bool settled = last_confidence_ >= params_.policy.explore_below_p;
-    if (params_.collapse_mix > 0.0 && settled && std::isfinite(d.log_evidence) &&
-        std::isfinite(d.log_uniform_evidence) && d.log_evidence - d.log_uniform_evidence < params_.collapse_log_ratio) {
+    if (params_.collapse_mix > 0.0 && settled && lost_the_truth(d)) {
       bank_.mix_uniform(params_.collapse_mix);
       d.recovering = true;
+      arrival_votes_ = 0;
     }
+    if (!settled) fit_started_ = false;
     if (params_.uniform_mix > 0.0) bank_.mix_uniform(params_.uniform_mix);
     d.scale = bank_.estimate();
   }

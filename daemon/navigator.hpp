@@ -142,6 +142,20 @@ struct NavigatorParams {
   // wrong place, while tracking holds it 40-120% above: hence a threshold just below 0.
   double collapse_log_ratio = -0.05;  // < 0
   double collapse_mix = 0.3;          // in [0, 1)
+  // The same mix when a measurement's log evidence falls more than fit_drop_nats below its own
+  // running average (weight fit_alpha per measurement, over the measurements while the belief is
+  // settled and not triggered; restarted when it settles again). After a kidnapping on
+  // aws_small_house at step 50 the uniform evidence fell with the belief's (the new place fits
+  // badly anywhere: log_evidence -1.05 / -0.62 against log_uniform_evidence -1.20 / -0.93, seeds 14
+  // and 16), so the collapse rule never fired, while the evidence fell 0.4-1.0 nats below the
+  // -0.0 to -0.27 it had held while tracking. 0.2 against 0 (cmn-sim, 0.4 m, seed 1, discrete
+  // motion), kidnapped at step 50, 50 trials, recovered within 100 steps: aws_small_house 78% ->
+  // 95.5%, tb3_office 82% -> 91%; not kidnapped, 100 trials, the cost of mixing on a scan that only
+  // fits worse: scale given aws_small_house 100 -> 99%, tb3_office 99 -> 99%, nav2_depot 94 -> 93%;
+  // scale unknown 100 -> 98%, 95 -> 94%, 30 -> 26% (each within the other's interval). Waiting for
+  // two low scans in a row recovered less (93%, 86%) and cost about as much. 0 disables.
+  double fit_drop_nats = 0.2;   // >= 0
+  double fit_alpha = 0.1;       // in (0, 1]
   // The robot's footprint radius: a forward action is only taken when the scan shows the corridor
   // it would sweep (one step plus the radius ahead, the radius plus this margin to each side) clear.
   double robot_radius_m = 0.18;
@@ -230,6 +244,7 @@ class DiscreteNavigator {
 
  private:
   Hypothesis update_estimate();
+  bool lost_the_truth(const Decision& d);
   void rescale_grid(double cell_m);
   double goal_area_mass() const;
   bool goal_has_twin(bool confident_at_goal) const;
@@ -271,6 +286,8 @@ class DiscreteNavigator {
   bool have_estimate_ = false;
   bool aligned_ = false;  // PolicyParams::align_at_start: a trim has lined the robot up
   double last_confidence_ = 0.0;  // the last step's Decision::confidence (collapse_mix needs a settled belief)
+  bool fit_started_ = false;      // fit_average_ holds the settled belief's log evidence
+  double fit_average_ = 0.0;
   double since_measure_m_ = 1e9;  // the first scan is always measured
   int consecutive_turns_ = 0;
   int arrival_votes_ = 0;  // measurements in a row that put the robot at the goal

@@ -243,6 +243,43 @@ TEST(Navigator, MixesUniformBackInWhenTheScanFitsTheBeliefWorseThanARandomPlace)
   }
 }
 
+// After a kidnapping the new place can fit badly everywhere, the belief's place included: the
+// uniform evidence falls with the belief's and the collapse rule above stays quiet. The fall of
+// the evidence below what it had been while tracking (NavigatorParams::fit_drop_nats) still says
+// the truth is lost.
+TEST(Navigator, MixesUniformBackInWhenTheFitFallsFarBelowWhatItHasBeen) {
+  const CoarseMap room_and_corridor = from_rows({
+      "############",
+      "#....#######",
+      "#..........#",
+      "#....#######",
+      "############",
+  });
+  const double half = kDefaultCellM / 2;
+  const Scan dead_end = box_scan(half, half, 9 * half, half);
+  const Scan wider = box_scan(half, 3 * half, 9 * half, 3 * half);  // the walls beside it stepped back
+  for (const double drop : {0.2, 0.0}) {
+    NavigatorParams p = facing_east_known();
+    p.fit_drop_nats = drop;
+    DiscreteNavigator nav(room_and_corridor, p, {2, 1});
+    nav.step(dead_end);
+    for (int i = 0; i < 20; ++i) {
+      nav.executed(Action::kForward, 0.06, false);
+      const Decision d = nav.step(dead_end);
+      ASSERT_TRUE(d.measured);
+      EXPECT_FALSE(d.recovering) << "tracking: the fit holds";
+    }
+    ASSERT_GT(nav.filter().mass_of({2, 10}), 0.9);
+    nav.executed(Action::kForward, 0.06, false);
+    const Decision d = nav.step(wider);
+    ASSERT_TRUE(d.measured);
+    EXPECT_GT(d.log_evidence - d.log_uniform_evidence, p.collapse_log_ratio) << "the collapse rule does not fire";
+    EXPECT_EQ(d.recovering, drop > 0.0) << "drop " << drop;
+    const double kept = nav.filter().mass_of({2, 10});
+    if (drop > 0.0) EXPECT_LT(kept, 0.8); else EXPECT_GT(kept, 0.8);
+  }
+}
+
 TEST(Navigator, ArrivesNextToAGoalItCannotEnter) {
   // Two free cells; the goal is the east one. The robot stands in the west one facing the goal
   // (walls half a cell away north, south and west, the east wall a cell and a half away) and
