@@ -134,8 +134,8 @@ void ContinuousNavigator::note_progress(const Pose2& odometry, const Scan& scan,
 ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& scan) {
   ContinuousDecision d;
   if (!started_) {
-    filter_.measure(scan);
-    filter_.resample();
+    log_evidence_ = filter_.measure(scan).log_mean_likelihood;
+    injected_ = filter_.resample().injected;
     last_update_odom_ = odometry;
     started_ = true;
     d.filter_updated = true;
@@ -144,8 +144,8 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
     const Pose2 delta = last_update_odom_.between(odometry);
     if (delta.position_m.norm() >= params_.update_min_d_m || std::abs(delta.yaw_rad) >= params_.update_min_a_rad) {
       filter_.predict(delta);
-      filter_.measure(scan);
-      filter_.resample();
+      log_evidence_ = filter_.measure(scan).log_mean_likelihood;
+      injected_ = filter_.resample().injected;
       last_update_odom_ = odometry;
       d.filter_updated = true;
       estimate_ = filter_.estimate();
@@ -153,6 +153,8 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   }
   d.estimate = estimate_;
   d.particles = filter_.size();
+  d.log_evidence = log_evidence_;
+  d.injected = injected_;
   const double s = estimate_.best.scale_m_per_cell > 0.0 ? estimate_.best.scale_m_per_cell : 1.0;
   d.scale_m_per_cell = s;
   // The estimate (map metres: x east, y north) carried forward by what odometry saw since.
@@ -165,7 +167,7 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   const bool tight = estimate_.best.mass >= params_.filter.confident_mass &&
                      estimate_.best.position_std_cells <= params_.filter.confident_position_std_cells &&
                      estimate_.best.yaw_std_rad <= params_.filter.confident_yaw_std_rad;
-  d.ambiguous = tight && !estimate_.confident;
+  d.ambiguous = tight && estimate_.second_mass > params_.filter.confident_second_mass;
   note_progress(odometry, scan, d);
   commanded_forward_ = false;
 

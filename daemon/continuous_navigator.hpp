@@ -72,6 +72,10 @@ struct ContinuousDecision {
   bool stuck = false;              // this step found the robot stuck and blocked a cell
   std::size_t particles = 0;
   double clearance_m = 0.0;        // nearest return ahead
+  // The last filter update's scan evidence (MeasureResult::log_mean_likelihood) and the uniform
+  // particles its resample injected: what a trace needs to see a kidnapping recovered.
+  double log_evidence = 0.0;
+  std::size_t injected = 0;
 };
 
 class ContinuousNavigator {
@@ -109,6 +113,8 @@ class ContinuousNavigator {
   bool started_ = false;
   Pose2 last_update_odom_;
   ParticleEstimate estimate_;
+  double log_evidence_ = 0.0;
+  std::size_t injected_ = 0;
   // Stuck detection and the cells it blocked (expiring at step_ + blocked_memory_steps).
   int step_ = 0;
   Pose2 last_odom_;

@@ -103,6 +103,7 @@ void ParticleFilterParams::validate() const {
   require_nonneg(roughen_yaw_rad, "roughen_yaw_rad");
   require_nonneg(roughen_log_scale, "roughen_log_scale");
   if (!(injection_ratio > 0.0 && injection_ratio <= 1.0)) fail("injection_ratio must be in (0, 1]");
+  require_pos(lost_fit_nats, "lost_fit_nats");
   if (injection_candidates < 1 || injection_candidates > 1000) fail("injection_candidates must be 1..1000");
   if (!(max_injection_fraction >= 0.0 && max_injection_fraction <= 1.0)) fail("max_injection_fraction must be in [0, 1]");
   if (cluster_yaw_sectors < 1 || cluster_yaw_sectors > 360) fail("cluster_yaw_sectors must be 1..360");
@@ -230,7 +231,8 @@ void ParticleFilter::reset_uniform() {
   for (std::size_t i = 0; i < n_; ++i) draw_uniform(i);
   std::fill_n(w_.begin(), n_, 1.0 / static_cast<double>(n_));
   std::fill_n(injected_.begin(), n_, std::uint8_t{0});
-  w_slow_ = w_fast_ = 0.0;
+  fit_started_ = false;
+  fit_slow_ = fit_fast_ = 0.0;
 }
 
 void ParticleFilter::reset_gaussian(double x_cells, double y_cells, double yaw_rad, double scale_m_per_cell,
@@ -251,7 +253,8 @@ void ParticleFilter::reset_gaussian(double x_cells, double y_cells, double yaw_r
   }
   std::fill_n(w_.begin(), n_, 1.0 / static_cast<double>(n_));
   std::fill_n(injected_.begin(), n_, std::uint8_t{0});
-  w_slow_ = w_fast_ = 0.0;
+  fit_started_ = false;
+  fit_slow_ = fit_fast_ = 0.0;
 }
 
 double ParticleFilter::clamp_log_scale(double ls) const {
@@ -350,17 +353,24 @@ MeasureResult ParticleFilter::measure(const Scan& scan) {
   }
   for (std::size_t i = 0; i < n_; ++i) w_[i] /= sum;
   out.log_mean_likelihood = max_log + std::log(sum);  // the prior weights summed to one
-  const double w_avg = established_prior > 0.0 ? std::exp(max_log) * established / established_prior
-                                               : std::exp(out.log_mean_likelihood);
+  const double fit = established_prior > 0.0 && established > 0.0
+                        ? max_log + std::log(established / established_prior)
+                        : out.log_mean_likelihood;
   last_beams_ = out.beams_used;
-  if (w_slow_ == 0.0) {
-    w_slow_ = w_fast_ = w_avg;
+  if (!fit_started_) {
+    fit_slow_ = fit_fast_ = fit;
+    fit_started_ = true;
   } else {
-    w_slow_ += params_.alpha_slow * (w_avg - w_slow_);
-    w_fast_ += params_.alpha_fast * (w_avg - w_fast_);
+    fit_slow_ += params_.alpha_slow * (fit - fit_slow_);
+    fit_fast_ += params_.alpha_fast * (fit - fit_fast_);
   }
   out.effective_sample_size = effective_sample_size();
   return out;
+}
+
+double ParticleFilter::injection_share() const {
+  if (!fit_started_) return 0.0;
+  return std::max(0.0, 1.0 - std::exp(fit_fast_ - fit_slow_) / params_.injection_ratio);
 }
 
 double ParticleFilter::effective_sample_size() const {
@@ -469,8 +479,7 @@ ResampleResult ParticleFilter::resample(bool force) {
   // Augmented MCL: as many uniform particles as the short-term likelihood has fallen below the
   // long-term one (Probabilistic Robotics table 8.3). A kidnapped robot's particles all fit
   // badly, and alike, so their effective sample size stays high: a due injection resamples too.
-  const double p_inject =
-      w_slow_ > 0.0 ? std::max(0.0, 1.0 - w_fast_ / (params_.injection_ratio * w_slow_)) : 0.0;
+  const double p_inject = injection_share();
   const bool degenerate = effective_sample_size() < params_.resample_ess_fraction * static_cast<double>(n_);
   if (!force && !degenerate && p_inject * static_cast<double>(n_) < 1.0) return out;
   out.resampled = true;
@@ -650,7 +659,8 @@ ParticleEstimate ParticleFilter::estimate() const {
   cl.scale_log_std = std::sqrt(std::max(0.0, sll / m - ml * ml));
   out.confident = cl.mass >= params_.confident_mass &&
                   cl.position_std_cells <= params_.confident_position_std_cells &&
-                  cl.yaw_std_rad <= params_.confident_yaw_std_rad && out.second_mass <= params_.confident_second_mass;
+                  cl.yaw_std_rad <= params_.confident_yaw_std_rad && out.second_mass <= params_.confident_second_mass &&
+                  !(fit_started_ && fit_fast_ < fit_slow_ - params_.lost_fit_nats);
   return out;
 }
 

@@ -83,12 +83,27 @@ struct ParticleFilterParams {
   double kld_bin_cells = 0.5;
   double kld_bin_yaw_rad = 0.1745;     // 10 degrees
   double kld_bin_log_scale = 0.1;
-  double alpha_slow = 0.001;           // Augmented MCL's long- and short-term likelihood averages
-  double alpha_fast = 0.1;
-  // Inject 1 - w_fast / (injection_ratio w_slow) of a resample (AMCL's rule is ratio 1): a scan
-  // that fits half as well as usual is where the map says less (a corridor), not a kidnapping.
+  // Augmented MCL's long- and short-term averages of the scan's fit, here of its log evidence
+  // (MeasureResult::log_mean_likelihood), not of the evidence itself. AMCL's averages of the
+  // evidence are ruled by the best scans and remember the first, poor ones: on wrs20_arena
+  // w_fast / w_slow stood at 30-40 while tracking, and a kidnapping that cut the evidence by
+  // e^15-e^30 injected nothing for 40 updates (cmn-sim --trace, seed 1 and 3, kidnap at 50).
+  // In log space one such scan moves the short-term average by alpha_fast x 15-30 nats.
+  double alpha_slow = 0.05;
+  double alpha_fast = 0.3;
+  // Inject 1 - exp(fit_fast - fit_slow) / injection_ratio of a resample (AMCL's rule is ratio
+  // 1): a scan that fits half as well as usual is where the map says less, not a kidnapping.
   double injection_ratio = 0.5;
-  double max_injection_fraction = 0.5; // at most this share of a resample is injected
+  // While the short-term fit is more than this below the long-term one the estimate is not
+  // confident: a tight cluster where the scans stopped fitting is a lost pose. Injection starts
+  // at a drop of ln 2; the fit wanders by up to 0.7 nats while tracking on an 11 x 14 cell room.
+  double lost_fit_nats = 2.0;
+  // At most this share of a resample is injected: the prior a fall in the fit gives a kidnapping.
+  // At 0.5 an injected place that fitted a little better than the truth won on aws_small_house
+  // (cmn-sim --goals 5 --seed 4: the fit fell from -6 to -8.6 nats at the truth, and the rival
+  // injected there took the mass 13 steps later); 10 trials x 5 goals completed 8 / 9 / 8 of 10 at
+  // 0.5 / 0.2 / 0.1, kidnap recovery the same at all three (50 trials, wrs20_arena, the house).
+  double max_injection_fraction = 0.2;
   int injection_candidates = 8;        // an injected particle is the best of this many uniform draws
   double roughen_cells = 0.02;         // jitter after a resample (std)
   double roughen_yaw_rad = 0.01;
@@ -122,7 +137,9 @@ struct ParticleEstimate {
   ParticleCluster best;
   double second_mass = 0.0;  // the next heaviest cluster's share (0 if there is one cluster)
   int clusters = 0;
-  bool confident = false;    // the best cluster holds the mass, is tight, and has no rival
+  // The best cluster holds the mass, is tight, has no rival, and the scans fit about as well as
+  // they have been fitting (ParticleFilterParams::lost_fit_nats).
+  bool confident = false;
   CellIndex cell() const;
 };
 
@@ -168,8 +185,11 @@ class ParticleFilter {
   std::span<const float> log_scale() const { return {log_s_.data(), n_}; }
   std::span<const double> weights() const { return {w_.data(), n_}; }  // normalised
   double effective_sample_size() const;
-  double w_slow() const { return w_slow_; }
-  double w_fast() const { return w_fast_; }
+  // The long- and short-term averages of the log evidence (nats; 0 before the first scan).
+  double log_fit_slow() const { return fit_slow_; }
+  double log_fit_fast() const { return fit_fast_; }
+  // The share of the next resample Augmented MCL would inject (0 while the fit holds).
+  double injection_share() const;
 
  private:
   struct Beam {
@@ -209,8 +229,9 @@ class ParticleFilter {
   LocalOccupancy patch_grid_;                   // kPatchMse: the scan's local occupancy
   std::vector<std::uint64_t> kld_keys_;         // open-addressing set, power-of-two size
   std::vector<double> kld_mass_;
-  double w_slow_ = 0.0;
-  double w_fast_ = 0.0;
+  bool fit_started_ = false;
+  double fit_slow_ = 0.0;
+  double fit_fast_ = 0.0;
   // estimate()'s scratch, sized at construction (a cache: estimate() stays const).
   int cluster_block_ = 1;  // cells per cluster bin side (more than 1 only on huge maps)
   int cluster_rows_ = 0, cluster_cols_ = 0;

@@ -257,6 +257,28 @@ TEST(ParticleFilter, InjectsParticlesAndRelocalizesAfterAKidnapping) {
   EXPECT_GE(recovered, 2);
 }
 
+TEST(ParticleFilter, AKidnappingEndsConfidenceAtTheFirstScanAfterIt) {
+  const CoarseMap map = room();
+  ParticleFilterParams p;
+  p.initial_particles = p.max_particles = 20000;
+  ParticleFilter pf(map, p, 5);
+  std::mt19937 rng(5);
+  Truth t{4.5, 1.5, 0.0};
+  pf.reset_gaussian(t.x, t.y, t.yaw, 0.4, 0.1, 0.05, 0.02);
+  run(pf, map, t, 0.4, 40, rng);
+  // Tracking: the fit holds, nothing is due for injection, and the estimate is confident.
+  EXPECT_EQ(pf.injection_share(), 0.0);
+  ASSERT_TRUE(pf.estimate().confident);
+  t = Truth{10.5, 8.5, kPi};  // carried off; the particles still agree with each other
+  const Pose2 d = drive(map, t, 0.4);
+  pf.predict(d);
+  pf.measure(raycast_scan(map, t.x, t.y, t.yaw, 0.4, 180, 12.0, 0.02, &rng));
+  EXPECT_LT(pf.log_fit_fast(), pf.log_fit_slow() - 2.0);
+  EXPECT_GT(pf.injection_share(), 0.5);
+  EXPECT_FALSE(pf.estimate().confident) << "a tight cluster where the scan no longer fits is not a pose";
+  EXPECT_GT(pf.resample().injected, 0u);
+}
+
 TEST(ParticleFilter, KldSamplingShrinksAConcentratedSetAndKeepsABroadOne) {
   const CoarseMap map = room();
   ParticleFilterParams p;

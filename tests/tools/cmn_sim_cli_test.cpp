@@ -69,6 +69,16 @@ TEST_F(CmnSimCli, JsonFollowsTheContractAndJobsDoNotChangeResults) {
     EXPECT_LE(t["steps"].get<int>(), 120);
     EXPECT_GE(t["spl"].get<double>(), 0.0);
     EXPECT_LE(t["spl"].get<double>(), 1.0);
+    // SPL's reference is the path with diagonal steps: no longer than the 4-connected one.
+    const double octile = t["shortest_path_octile_cells"].get<double>();
+    EXPECT_LE(octile, t["shortest_path_cells"].get<double>() + 1e-9);
+    EXPECT_GE(octile, 0.5 * t["shortest_path_cells"].get<double>());
+    if (t["success"].get<bool>()) {
+      const double taken = t["distance_m"].get<double>() / a["config"]["cell_size_m"].get<double>();
+      EXPECT_NEAR(t["spl"].get<double>(), octile / std::max(octile, taken), 1e-9) << t.dump();
+    } else {
+      EXPECT_EQ(t["spl"].get<double>(), 0.0);
+    }
   }
   for (const char* key : {"trials", "success_rate", "success_ci95", "localization_rate", "false_arrival_rate",
                           "median_steps_to_converge", "mean_spl"})
@@ -163,9 +173,10 @@ TEST_F(CmnSimCli, ControlRateSetsTheTickLength) {
 
 TEST_F(CmnSimCli, DiscreteMotionGivesTheResultsOfTheDiscreteModel) {
   // The first four trials of seed 1 on the house as the discrete-only cmn-sim (before the physics
-  // mode) reported them: --motion discrete must not have changed.
+  // mode) reported them: --motion discrete must not have changed. (With the navigator of then:
+  // the fit-drop recovery, added since, off.)
   const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 4 --seed 1 --jobs 2 --quiet "
-                                 "--motion discrete --json " + (tmp_ / "d.json").string());
+                                 "--motion discrete --fit-drop-nats 0 --json " + (tmp_ / "d.json").string());
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(slurp(tmp_ / "d.json"));
   EXPECT_EQ(j["config"]["motion"], "discrete");
@@ -344,7 +355,7 @@ TEST_F(CmnSimCli, TheContinuousNavigatorRefusesWhatItCannotDo) {
   };
   for (const Case& c : {Case{"--motion discrete", "physics"}, Case{"--particles 0", "particles"},
                         Case{"--particles 100 --min-particles 500", "min-particles"},
-                        Case{"--trace x.csv", "trace"}, Case{"--tracker pid", "tracker"},
+                        Case{"--tracker pid", "tracker"},
                         Case{"--budget 20 --kidnap-at-step 50", "past the --budget"},
                         Case{"--scale-range 0.5 0.2", "MIN"}}) {
     const Result bad = run(kSim, base + c.args);
@@ -383,6 +394,49 @@ TEST_F(CmnSimCli, TraceHasOneRowPerStepAndTheJsonTheFinalCells) {
   std::getline(fields, col, ',');
   EXPECT_EQ(std::stoi(row), t["final_cell"][0].get<int>());
   EXPECT_EQ(std::stoi(col), t["final_cell"][1].get<int>());
+}
+
+TEST_F(CmnSimCli, ContinuousTraceHasTheFilterStateOfEveryStep) {
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 3 --budget 40 --quiet " +
+                                 "--navigator continuous --particles 5000 --scale-hint --kidnap-at-step 20 --json " +
+                                 (tmp_ / "t.json").string() + " --trace " + (tmp_ / "t.csv").string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream csv(slurp(tmp_ / "t.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "step,true_row,true_col,mode,true_x_cells,true_y_cells,true_yaw_deg,est_x_cells,est_y_cells,est_yaw_deg,"
+                  "position_error_cells,yaw_error_deg,updated,confident,mass,second_mass,position_std_cells,particles,"
+                  "injected,log_evidence,fit_fast,fit_slow,scale_m_per_cell,linear_mps,angular_radps");
+  std::vector<std::vector<double>> rows;
+  std::vector<std::string> modes;
+  while (std::getline(csv, line)) {
+    std::istringstream fields(line);
+    std::string f;
+    std::vector<double> v;
+    for (int k = 0; std::getline(fields, f, ','); ++k) {
+      if (k == 3) modes.push_back(f);
+      v.push_back(k == 3 ? 0.0 : std::stod(f));
+    }
+    ASSERT_EQ(v.size(), 25u) << line;
+    EXPECT_EQ(v[0], static_cast<double>(rows.size())) << "steps are numbered from 0";
+    // The error columns are the estimate against the truth.
+    EXPECT_NEAR(v[10], std::hypot(v[7] - v[4], v[8] - v[5]), 1e-3 + 1e-4 * v[10]) << line;
+    EXPECT_GT(v[17], 0.0) << "particles";
+    EXPECT_GT(v[22], 0.0) << "scale";
+    rows.push_back(v);
+  }
+  const auto j = nlohmann::json::parse(slurp(tmp_ / "t.json"));
+  const auto& t = j["trials"][0];
+  ASSERT_EQ(rows.size(), static_cast<std::size_t>(t["steps"].get<int>() + 1));
+  EXPECT_EQ(rows.front()[12], 1.0) << "the first step measures";
+  for (const std::string& m : modes) EXPECT_TRUE(m == "localizing" || m == "navigating" || m == "arrived" || m == "no_path") << m;
+  // The robot is carried before step 20: the true pose jumps there, and only there by more than
+  // a drive of one period could move it.
+  ASSERT_GT(rows.size(), 21u);
+  const double jump = std::hypot(rows[20][4] - rows[19][4], rows[20][5] - rows[19][5]);
+  EXPECT_GT(jump, 1.0);
+  EXPECT_EQ(rows.back()[1], t["final_cell"][0].get<double>());
+  EXPECT_EQ(rows.back()[2], t["final_cell"][1].get<double>());
 }
 
 TEST_F(CmnSimCli, StartAndGoalAreJoinedInTheWorldNotOnlyOnTheCoarseMap) {

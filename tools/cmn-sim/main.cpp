@@ -77,8 +77,6 @@ void set_continuous(Scenario& sc, const Options& o, const ContinuousNavigatorPar
   if (o.navigator != NavigatorKind::kContinuous) return;
   if (o.motion != MotionMode::kPhysics)
     throw UsageError("--navigator continuous: needs --motion physics (a twist has no discrete motion model)");
-  if (!o.trace.empty())
-    throw UsageError("--trace writes the discrete navigator's steps only, not --navigator continuous yet (--render draws both)");
   const ContinuousNavigatorParams scaled = with_scale_of(sc.nav);  // as the daemon does
   sc.cnav.filter.scale_min_m_per_cell = scaled.filter.scale_min_m_per_cell;
   sc.cnav.filter.scale_max_m_per_cell = scaled.filter.scale_max_m_per_cell;
@@ -239,6 +237,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["blocked_memory_steps"] = sc.nav.blocked_memory_steps;
   j["collapse_mix"] = sc.nav.collapse_mix;
   j["collapse_log_ratio"] = sc.nav.collapse_log_ratio;
+  j["fit_drop_nats"] = sc.nav.fit_drop_nats;
   j["budget"] = o.budget == 0 ? nlohmann::json("max(500, 4*shortest+200)") : nlohmann::json(o.budget);
   j["robot_radius_m"] = sc.sim.robot_radius_m;
   j["lidar_beams"] = sc.sim.lidar.beams;
@@ -379,6 +378,9 @@ int run(int argc, char** argv) {
   app.add_option("--collapse-log-ratio", nav.collapse_log_ratio,
                  "log of evidence over uniform evidence below which the truth counts as lost")
       ->check(CLI::Range(-50.0, -0.001))->capture_default_str();
+  app.add_option("--fit-drop-nats", nav.fit_drop_nats,
+                 "also mix when a scan's log evidence falls this far below its running average (0: never)")
+      ->check(CLI::Range(0.0, 50.0))->capture_default_str();
   app.add_option("--blocked-memory-steps", nav.blocked_memory_steps,
                  "iterations a cell the robot could not enter stays blocked for the planner")
       ->check(CLI::Range(0, 100000))->capture_default_str();

@@ -104,6 +104,7 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["start_yaw_rad"] = r.start_yaw_rad;
   j["start_heading"] = heading_name(r.start_heading);
   j["shortest_path_cells"] = r.shortest_path_cells;
+  j["shortest_path_octile_cells"] = r.shortest_path_octile_cells;
   j["budget"] = r.budget;
   j["reached_goal"] = r.reached_goal;
   j["declared_arrival"] = r.declared_arrival;

@@ -43,10 +43,34 @@ double mass_within_one(const CoarseMap& map, const TrialFrame& f, CellIndex cent
   return m;
 }
 
+
+void write_continuous_rows(std::ostringstream& out, const std::vector<TrialFrame>& frames) {
+  out << "step,true_row,true_col,mode,true_x_cells,true_y_cells,true_yaw_deg,est_x_cells,est_y_cells,est_yaw_deg,"
+         "position_error_cells,yaw_error_deg,updated,confident,mass,second_mass,position_std_cells,particles,"
+         "injected,log_evidence,fit_fast,fit_slow,scale_m_per_cell,linear_mps,angular_radps\n";
+  for (const TrialFrame& f : frames) {
+    if (!f.continuous) continue;
+    const ContinuousFrame& c = *f.continuous;
+    out << f.step << ',' << f.true_cell.row << ',' << f.true_cell.col << ',' << c.mode << ','
+        << c.true_x_cells << ',' << c.true_y_cells << ',' << c.true_yaw_deg << ',' << c.est_x_cells << ','
+        << c.est_y_cells << ',' << c.est_yaw_deg << ',' << c.position_error_cells << ',' << c.yaw_error_deg << ','
+        << (c.updated ? 1 : 0) << ',' << (c.confident ? 1 : 0) << ',' << c.mass << ',' << c.second_mass << ','
+        << c.position_std_cells << ',' << c.particles << ',' << c.injected << ',' << c.log_evidence << ','
+        << c.fit_fast << ',' << c.fit_slow << ',' << c.scale_m_per_cell << ',' << c.linear_mps << ','
+        << c.angular_radps << '\n';
+  }
+}
+
 }  // namespace
 
 void write_trace(const std::filesystem::path& csv, const Scenario& sc, const std::vector<TrialFrame>& frames) {
   std::ostringstream out;
+  if (!frames.empty() && frames.front().continuous) {
+    write_continuous_rows(out, frames);
+    const std::string text = out.str();
+    write_file_atomically(csv, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+    return;
+  }
   out << "step,true_row,true_col,true_heading,mode,action,est_row,est_col,est_heading,confidence,measured,"
          "wall_ahead,truth_area_mass,rival_row,rival_col,rival_heading,rival_mass,log_evidence,true_yaw_deg,trim_deg,scale_x_m_per_cell,scale_x_log_spread,log_uniform_evidence,recovering\n";
   for (const TrialFrame& f : frames) {

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "daemon/action_executor.hpp"
+#include "daemon/planning/astar.hpp"
 #include "estimators/wall_direction.hpp"
 
 namespace cmn::sim {
@@ -400,6 +401,32 @@ TrialFrame continuous_frame(int step, const WorldSim& sim, const Scenario& sc, c
   }
   f.belief.push_back(std::move(mass));
   f.layer_headings.push_back(Heading::kEast);
+  ContinuousFrame cf;
+  cf.mode = continuous_mode_name(d.mode);
+  const double s = d.scale_m_per_cell;
+  cf.est_x_cells = d.pose.x_m / s;
+  cf.est_y_cells = -d.pose.y_m / s;
+  cf.est_yaw_deg = d.pose.yaw_rad * 180.0 / std::numbers::pi;
+  const MapPose t = map_pose_of(sc.reg, sim.pose());
+  cf.true_x_cells = t.x_cells;
+  cf.true_y_cells = t.y_cells;
+  cf.true_yaw_deg = t.yaw_rad * 180.0 / std::numbers::pi;
+  cf.position_error_cells = std::hypot(cf.est_x_cells - t.x_cells, cf.est_y_cells - t.y_cells);
+  cf.yaw_error_deg = std::abs(wrap_angle_rad(d.pose.yaw_rad - t.yaw_rad)) * 180.0 / std::numbers::pi;
+  cf.updated = d.filter_updated;
+  cf.confident = d.estimate.confident;
+  cf.mass = d.estimate.best.mass;
+  cf.second_mass = d.estimate.second_mass;
+  cf.position_std_cells = d.estimate.best.position_std_cells;
+  cf.particles = d.particles;
+  cf.injected = d.injected;
+  cf.log_evidence = d.log_evidence;
+  cf.fit_fast = pf.log_fit_fast();
+  cf.fit_slow = pf.log_fit_slow();
+  cf.scale_m_per_cell = s;
+  cf.linear_mps = d.linear_mps;
+  cf.angular_radps = d.angular_radps;
+  f.continuous = cf;
   return f;
 }
 
@@ -512,6 +539,7 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
   res.start_yaw_rad = sg.start.yaw_rad;
   res.start_heading = sc.reg.heading_of(sg.start.yaw_rad);
   res.shortest_path_cells = sg.shortest;
+  res.shortest_path_octile_cells = octile_distances(sc.coarse, sg.start_cell)[sc.coarse.index(sg.goal)];
   res.budget = sc.budget > 0 ? sc.budget : std::max(500, 4 * sg.shortest + 200);
   res.final_goal = sg.goal;
   res.goals_requested = sc.goals;
@@ -533,8 +561,11 @@ TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialF
   res.reached_goal = chebyshev(res.final_cell, res.final_goal) <= 1;
   if (res.success()) ++res.goals_completed;
   if (res.success() && sc.goals == 1) {
+    // Against the path with diagonal steps, which a driving robot can take and a stepping one
+    // cannot: the measure of how direct it was, whichever navigator.
     const double taken_cells = res.distance_m / sc.cell_size_m;
-    res.spl = sg.shortest / std::max<double>(sg.shortest, taken_cells);
+    const double shortest = res.shortest_path_octile_cells;
+    res.spl = shortest > 0.0 ? shortest / std::max(shortest, taken_cells) : 0.0;
   }
   return res;
 }

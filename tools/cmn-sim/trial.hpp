@@ -75,7 +75,22 @@ struct Scenario {
   std::vector<int> fixed_goal_regions;  // the world regions with room inside the fixed goal cell
 };
 
-struct TrialFrame {  // what --render draws
+// A continuous step's filter state, for --trace: the estimate against the truth in cells of the
+// coarse map (x along columns, y down rows), and the recovery's averages.
+struct ContinuousFrame {
+  const char* mode = "";  // continuous_mode_name
+  double est_x_cells = 0.0, est_y_cells = 0.0, est_yaw_deg = 0.0;
+  double true_x_cells = 0.0, true_y_cells = 0.0, true_yaw_deg = 0.0;
+  double position_error_cells = 0.0, yaw_error_deg = 0.0;
+  bool updated = false, confident = false;
+  double mass = 0.0, second_mass = 0.0, position_std_cells = 0.0;
+  std::size_t particles = 0, injected = 0;
+  double log_evidence = 0.0, fit_fast = 0.0, fit_slow = 0.0;  // nats
+  double scale_m_per_cell = 0.0;
+  double linear_mps = 0.0, angular_radps = 0.0;
+};
+
+struct TrialFrame {  // what --render and --trace draw
   int step = 0;
   Pose2 true_pose;
   CellIndex true_cell;
@@ -83,6 +98,7 @@ struct TrialFrame {  // what --render draws
   std::vector<CellIndex> path;
   std::vector<std::vector<double>> belief;  // per layer
   std::vector<Heading> layer_headings;       // of each belief layer
+  std::optional<ContinuousFrame> continuous; // set by the continuous navigator
 };
 
 struct TrialResult {
@@ -90,7 +106,8 @@ struct TrialResult {
   CellIndex start, goal;
   Heading start_heading = Heading::kEast;
   double start_yaw_rad = 0.0;
-  int shortest_path_cells = 0;
+  int shortest_path_cells = 0;             // 4-connected steps, start cell to goal cell
+  double shortest_path_octile_cells = 0.0; // with diagonal steps (octile_distances): SPL's reference
   int budget = 0;
   bool reached_goal = false;
   bool declared_arrival = false;
