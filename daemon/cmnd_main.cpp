@@ -121,6 +121,7 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
   if (cfg.continuous.mode == "continuous") {
     wp.continuous = continuous_for(cfg, wp.navigation);
     wp.continuous_period_s = cfg.continuous.period_s;
+    wp.continuous_filter_threads = cfg.continuous.filter_threads;
     say("navigation: continuous (particle filter, " + cfg.continuous.tracker + " path tracking, a twist every " +
         std::to_string(cfg.continuous.period_s) + " s)");
   }

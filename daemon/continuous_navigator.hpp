@@ -92,6 +92,8 @@ class ContinuousNavigator {
   void set_goal(CellIndex goal);
 
   const ParticleFilter& filter() const { return filter_; }
+  // The filter's measurement on `pool` (ParticleFilter::set_parallel; nullptr: this thread).
+  void set_parallel(ParallelFor* pool) { filter_.set_parallel(pool); }
   std::span<const PathPoint> path() const { return path_m_; }
   const std::vector<CellIndex>& path_cells() const { return path_cells_; }
   CellIndex goal() const { return goal_; }

@@ -399,18 +399,40 @@ double ParticleFilter::field_log_likelihood(const Particle& q, int beams) const 
   return log_lik;
 }
 
+void ParticleFilter::weigh_field_range(std::size_t begin, std::size_t end, int beams) {
+  for (std::size_t i = begin; i < end; ++i) log_w_[i] = field_log_likelihood(Particle{x_[i], y_[i], yaw_[i], log_s_[i]}, beams);
+}
+
 void ParticleFilter::measure_likelihood_field(int beams) {
-  for (std::size_t i = 0; i < n_; ++i) log_w_[i] = field_log_likelihood(Particle{x_[i], y_[i], yaw_[i], log_s_[i]}, beams);
+  if (pool_ == nullptr) {
+    weigh_field_range(0, n_, beams);
+    return;
+  }
+  struct Job {
+    ParticleFilter* pf;
+    int beams;
+  } job{this, beams};
+  pool_->run(
+      n_, [](void* c, std::size_t b, std::size_t e) { static_cast<Job*>(c)->pf->weigh_field_range(b, e, static_cast<Job*>(c)->beams); },
+      &job);
 }
 
 void ParticleFilter::measure_patch(const Scan& scan) {
   scan_to_local_occupancy(scan, ScanOccupancyParams{}, patch_grid_);
+  if (pool_ == nullptr) {
+    weigh_patch_range(0, n_);
+    return;
+  }
+  pool_->run(n_, [](void* c, std::size_t b, std::size_t e) { static_cast<ParticleFilter*>(c)->weigh_patch_range(b, e); }, this);
+}
+
+void ParticleFilter::weigh_patch_range(std::size_t begin, std::size_t end) {
   const double inv_two_sigma2 = 1.0 / (2.0 * params_.patch_sigma * params_.patch_sigma);
   const float inv_px = static_cast<float>(1.0 / patch_grid_.m_per_px());
   const float half = 0.5f * static_cast<float>(patch_grid_.size_px());
   const int side = patch_grid_.size_px();
   const auto& grid = patch_grid_.data();
-  for (std::size_t i = 0; i < n_; ++i) {
+  for (std::size_t i = begin; i < end; ++i) {
     const float s_m = std::exp(log_s_[i]);
     const float c = std::cos(yaw_[i]), s = std::sin(yaw_[i]);
     const float px = x_[i], py = y_[i];

@@ -23,6 +23,7 @@
 
 #include "estimators/coarse_map.hpp"
 #include "estimators/local_occupancy.hpp"
+#include "estimators/parallel_for.hpp"
 #include "estimators/pose.hpp"
 #include "estimators/scan.hpp"
 #include "estimators/signed_distance_field.hpp"
@@ -176,6 +177,11 @@ class ParticleFilter {
 
   ParticleEstimate estimate() const;
 
+  // Spread measure()'s per-particle work over `pool` (nullptr: on the calling thread). The
+  // results are the same whatever the pool: the measurement draws no random number and each
+  // particle's weight is its own. `pool` must outlive its use here.
+  void set_parallel(ParallelFor* pool) { pool_ = pool; }
+
   std::size_t size() const { return n_; }
   const ParticleFilterParams& params() const { return params_; }
   const CoarseMap& map() const { return map_; }
@@ -206,11 +212,14 @@ class ParticleFilter {
   int prepare_beams(const Scan& scan);
   void measure_likelihood_field(int beams);
   void measure_patch(const Scan& scan);
+  void weigh_field_range(std::size_t begin, std::size_t end, int beams);
+  void weigh_patch_range(std::size_t begin, std::size_t end);
   std::size_t kld_bins();
   std::size_t kld_bound(std::size_t bins) const;
 
   CoarseMap map_;
   ParticleFilterParams params_;
+  ParallelFor* pool_ = nullptr;
   SignedDistanceField field_;
   std::vector<float> end_log_lik_;  // per field sample: log likelihood of a beam ending there
   std::vector<float> ray_log_;      // per field sample: log factor of a ray's middle there

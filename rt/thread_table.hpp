@@ -28,8 +28,10 @@ enum class ThreadRole : std::uint8_t {
   kWorker,        // measure -> localize -> plan -> next command
   kStatus,        // Unix-socket status server
   kSupervisor,    // watchdog: heartbeat advanced? devices alive? then WATCHDOG=1
+  kFilterHelper,  // navigation.continuous.filter_threads - 1 of them: the worker's share of the
+                  // particle filter's measurement (daemon/runtime/worker_pool.hpp)
 };
-inline constexpr std::size_t kThreadRoleCount = 5;
+inline constexpr std::size_t kThreadRoleCount = 6;
 
 struct ThreadSpec {
   ThreadRole role;
@@ -57,6 +59,7 @@ inline constexpr std::array<ThreadSpec, kThreadRoleCount> kThreadTable{{
     {ThreadRole::kWorker, "cmn-worker", SchedPolicy::kOther, 0, -1, 0},
     {ThreadRole::kStatus, "cmn-status", SchedPolicy::kOther, 0, -1, 0},
     {ThreadRole::kSupervisor, "cmn-supervisor", SchedPolicy::kOther, 0, -1, kNsPerSecond / 5},
+    {ThreadRole::kFilterHelper, "cmn-filter", SchedPolicy::kOther, 0, -1, 0},
 }};
 
 constexpr const ThreadSpec& thread_spec(ThreadRole role) {

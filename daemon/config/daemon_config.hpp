@@ -202,6 +202,7 @@ struct ContinuousConfig {
   double max_linear_mps = 0.3;      // the path tracker's cruise speed
   double update_min_d_m = 0.05;     // the filter updates after this much travel...
   double update_min_a_rad = 0.1;    // ...or this much turn
+  int filter_threads = 1;           // the particle filter's measurement, the worker's thread included
 };
 
 struct DaemonConfig {

@@ -333,6 +333,8 @@ const KeySpec kSchema[] = {
      closed(0, 2), "continuous: the filter updates after this much travel (AMCL's update_min_d)..."},
     {"navigation.continuous.update_min_a_deg", [](C& c) -> auto& { return c.continuous.update_min_a_rad; }, "deg",
      closed(0, 90), "continuous: ...or this much turn (AMCL's update_min_a)", kDegToRad},
+    {"navigation.continuous.filter_threads", [](C& c) -> auto& { return c.continuous.filter_threads; }, "",
+     closed(1, 64), "continuous: threads weighing the particles, the worker's own included (same results for any)"},
     // status socket and supervisor
     {"status.socket", [](C& c) -> auto& { return c.status.socket; }, "", {},
      "Unix socket of the status server; a relative path is relative to this file's folder (cmnd --socket "

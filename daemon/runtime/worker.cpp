@@ -60,6 +60,9 @@ Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params,
       ctx_(std::move(context)),
       executor_(params.pivot_tolerance_rad, params.navigation.step_m) {
   if (!map_) throw std::invalid_argument("worker: no coarse map");
+  if (params_.continuous && params_.continuous_filter_threads > 1) {
+    filter_pool_ = std::make_unique<WorkerPool>(params_.continuous_filter_threads);
+  }
   // Validate the navigation parameters now (the navigator itself is built with the first goal).
   for (int r = 0; r < map_->rows(); ++r)
     for (int c = 0; c < map_->cols(); ++c)
@@ -132,7 +135,10 @@ void Worker::apply_requests() {
   }
   if (r.goal) {
     if (params_.continuous) {
-      if (!cnav_) cnav_.emplace(*map_, *params_.continuous, *r.goal, params_.continuous_seed);
+      if (!cnav_) {
+        cnav_.emplace(*map_, *params_.continuous, *r.goal, params_.continuous_seed);
+        cnav_->set_parallel(filter_pool_.get());
+      }
       else cnav_->set_goal(*r.goal);
     } else if (!nav_) {
       nav_.emplace(*map_, params_.navigation, *r.goal);

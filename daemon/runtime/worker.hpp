@@ -31,6 +31,7 @@
 #include "daemon/continuous_navigator.hpp"
 #include "daemon/navigator.hpp"
 #include "daemon/runtime/queues.hpp"
+#include "daemon/runtime/worker_pool.hpp"
 #include "daemon/status/backend.hpp"
 #include "hal/devices.hpp"
 
@@ -54,6 +55,9 @@ struct WorkerParams {
   double continuous_period_s = 0.2;
   double continuous_scan_max_age_s = 0.5;
   std::uint64_t continuous_seed = 1;
+  // Threads for the particle filter's measurement, the worker's own included (1: the worker
+  // alone). The results do not depend on it (ParticleFilter::set_parallel).
+  int continuous_filter_threads = 1;
 };
 
 // What the worker needs from the rest of the daemon, injected.
@@ -133,6 +137,7 @@ class Worker final : public status::StatusBackend, private CommandChannel {
 
   // Worker thread only.
   std::optional<DiscreteNavigator> nav_;
+  std::unique_ptr<WorkerPool> filter_pool_;  // continuous_filter_threads > 1; before cnav_, which uses it
   std::optional<ContinuousNavigator> cnav_;  // navigation.mode continuous
   hal::TimeNs next_tick_ns_ = 0;             // continuous: when the next iteration is due
   bool twisting_ = false;                    // continuous: a twist may be running

@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "daemon/runtime/worker_pool.hpp"
 #include "estimators/particle_filter.hpp"
 #include "tests/support/coarse_raycast.hpp"
 
@@ -57,6 +58,35 @@ void BM_ParticleFilterUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_ParticleFilterUpdate)
     ->ArgsProduct({{1000, 10000, 50000}, {0, 1}})
+    ->Unit(benchmark::kMillisecond);
+
+// The same update, likelihood field, with the measurement on a WorkerPool of `threads` threads
+// (the worker's own included): how it scales. Args: particles, threads. Real time, not CPU time,
+// is the figure (the helpers' CPU is not the benchmark thread's). Threads 1 is the same pool code
+// with no helper, the baseline of the row.
+void BM_ParticleFilterUpdateThreads(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const CoarseMap map = rooms_map(128);
+  ParticleFilterParams p;
+  p.min_particles = p.max_particles = p.initial_particles = n;
+  ParticleFilter pf(map, p, 1);
+  WorkerPool pool(static_cast<int>(state.range(1)));
+  pf.set_parallel(&pool);
+  const Scan scan = testing::raycast_scan(map, 40.5, 41.5, 0.3, 0.3, 360);
+  const Pose2 move(0.05, 0.0, 0.01);
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  for (auto _ : state) {
+    pf.predict(move);
+    benchmark::DoNotOptimize(pf.measure(scan));
+    pf.resample(true);
+  }
+  state.counters["allocs_per_iter"] =
+      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+}
+BENCHMARK(BM_ParticleFilterUpdateThreads)
+    ->ArgsProduct({{10000, 50000}, {1, 2}})
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
 // estimate() on the same spread-out set: the clustering the navigator runs once per update.

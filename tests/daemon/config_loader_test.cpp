@@ -254,8 +254,10 @@ TEST_F(ConfigLoader, WrongTypes) {
 
 TEST_F(ConfigLoader, ContinuousModeKeysLoadAndBadOnesAreNamed) {
   const DaemonConfig c = load_text(minimal("navigation:\n  mode: continuous\n  continuous:\n    period_s: 0.1\n"
-                                      "    tracker: thesis\n    max_particles: 30000\n    update_min_a_deg: 10\n"));
+                                      "    tracker: thesis\n    max_particles: 30000\n    update_min_a_deg: 10\n"
+                                      "    filter_threads: 2\n"));
   EXPECT_EQ(c.continuous.mode, "continuous");
+  EXPECT_EQ(c.continuous.filter_threads, 2);
   EXPECT_EQ(c.continuous.tracker, "thesis");
   EXPECT_EQ(c.continuous.max_particles, 30000);
   EXPECT_NEAR(c.continuous.update_min_a_rad, 10.0 * std::numbers::pi / 180.0, 1e-12);
@@ -272,6 +274,8 @@ TEST_F(ConfigLoader, ContinuousModeKeysLoadAndBadOnesAreNamed) {
               HasSubstr("navigation.continuous.tracker: 'pid' is not one of rpp, thesis"));
   EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    period_s: 5\n")),
               HasSubstr("navigation.continuous.period_s"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    filter_threads: 0\n")),
+              HasSubstr("navigation.continuous.filter_threads"));
   EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    min_particles: 2000\n    max_particles: 1000\n")),
               HasSubstr("navigation.continuous.min_particles: must not exceed navigation.continuous.max_particles"));
 }

@@ -34,7 +34,8 @@ std::optional<rt::Command> next_of(ControlChannels& ch, rt::CommandKind kind, do
   return std::nullopt;
 }
 
-TEST(WorkerContinuous, TwistsWhileTheScanIsFreshAndStopsWhenItIsNot) {
+// The worker's loop, with the particle filter's measurement on the worker alone or on a pool.
+void twists_while_fresh_and_stops_when_not(int filter_threads) {
   auto map = std::make_shared<const CoarseMap>(testing::from_rows(
       {"##########", "#........#", "#..##....#", "#........#", "#.....#..#", "#........#", "##########"}));
   const Scan scan = testing::raycast_scan(*map, 2.5, 1.5, 0.0, 0.4, 360);
@@ -57,6 +58,7 @@ TEST(WorkerContinuous, TwistsWhileTheScanIsFreshAndStopsWhenItIsNot) {
   c.filter.scale_min_m_per_cell = c.filter.scale_max_m_per_cell = 0.4;
   p.continuous = c;
   p.continuous_period_s = 0.02;
+  p.continuous_filter_threads = filter_threads;
   Worker worker(map, p, {steady_ns, lidar, channels, {}, {}, {}, {}, {}, {}});
   ASSERT_TRUE(worker.set_goal(5, 7).ok);
   std::atomic<bool> shutdown{false};
@@ -77,6 +79,10 @@ TEST(WorkerContinuous, TwistsWhileTheScanIsFreshAndStopsWhenItIsNot) {
   shutdown.store(true);
   t.join();
 }
+
+TEST(WorkerContinuous, TwistsWhileTheScanIsFreshAndStopsWhenItIsNot) { twists_while_fresh_and_stops_when_not(1); }
+
+TEST(WorkerContinuous, TheSameWithTheFilterOnAPoolOfThreads) { twists_while_fresh_and_stops_when_not(3); }
 
 }  // namespace
 }  // namespace cmn::daemon

@@ -19,7 +19,7 @@ TEST(RtThreadTable, RowsMatchTheDesign) {
   EXPECT_EQ(reader.policy, SchedPolicy::kFifo);
   EXPECT_EQ(reader.priority, 70);
   EXPECT_EQ(reader.period_ns, 0);  // event-driven
-  for (ThreadRole role : {ThreadRole::kWorker, ThreadRole::kStatus, ThreadRole::kSupervisor}) {
+  for (ThreadRole role : {ThreadRole::kWorker, ThreadRole::kStatus, ThreadRole::kSupervisor, ThreadRole::kFilterHelper}) {
     EXPECT_EQ(thread_spec(role).policy, SchedPolicy::kOther) << thread_spec(role).name;
     EXPECT_EQ(thread_spec(role).priority, 0) << thread_spec(role).name;
   }

@@ -396,6 +396,20 @@ TEST_F(CmnSimCli, TraceHasOneRowPerStepAndTheJsonTheFinalCells) {
   EXPECT_EQ(std::stoi(col), t["final_cell"][1].get<int>());
 }
 
+TEST_F(CmnSimCli, FilterThreadsDoNotChangeTheResults) {
+  const std::string common = "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 2 --seed 5 --budget 60 --quiet "
+                             "--navigator continuous --particles 20000 --jobs 1 --json ";
+  const Result one = run(kSim, common + (tmp_ / "one.json").string());
+  ASSERT_EQ(one.code, 0) << one.err;
+  const Result three = run(kSim, common + (tmp_ / "three.json").string() + " --filter-threads 3");
+  ASSERT_EQ(three.code, 0) << three.err;
+  EXPECT_EQ(nlohmann::json::parse(slurp(tmp_ / "one.json"))["trials"],
+            nlohmann::json::parse(slurp(tmp_ / "three.json"))["trials"]);
+  const Result bad = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --filter-threads 2");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--filter-threads"), std::string::npos) << bad.err;
+}
+
 TEST_F(CmnSimCli, ContinuousTraceHasTheFilterStateOfEveryStep) {
   const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 3 --budget 40 --quiet " +
                                  "--navigator continuous --particles 5000 --scale-hint --kidnap-at-step 20 --json " +

@@ -48,6 +48,7 @@ struct Options {
   MotionMode motion = MotionMode::kPhysics;
   NavigatorKind navigator = NavigatorKind::kDiscrete;
   double continuous_period_s = 0.2;
+  int filter_threads = 1;
   int goals = 1;
   double control_rate_hz = 100.0;
   bool quiet = false;
@@ -70,6 +71,9 @@ void set_continuous(Scenario& sc, const Options& o, const ContinuousNavigatorPar
   sc.navigator = o.navigator;
   sc.cnav = cnav;
   sc.continuous_period_s = o.continuous_period_s;
+  sc.filter_threads = o.filter_threads;
+  if (o.filter_threads > 1 && o.navigator != NavigatorKind::kContinuous)
+    throw UsageError("--filter-threads: the particle filter is --navigator continuous's");
   sc.goals = o.goals;
   if (o.goals > 1 && o.navigator != NavigatorKind::kContinuous)
     throw UsageError("--goals: goals in a row are for --navigator continuous");
@@ -399,6 +403,10 @@ int run(int argc, char** argv) {
                  "a twist every --continuous-period-s (seed 3.3; physics motion only)")
       ->check(CLI::IsMember({"discrete", "continuous"}))
       ->capture_default_str();
+  app.add_option("--filter-threads", o.filter_threads,
+                 "continuous: threads per trial weighing the particles (results do not depend on it; --jobs already "
+                 "runs trials in parallel)")
+      ->check(CLI::Range(1, 64))->capture_default_str();
   app.add_option("--continuous-period-s", o.continuous_period_s, "continuous: sim seconds per iteration (one twist)")
       ->check(CLI::Range(0.02, 2.0))
       ->capture_default_str();

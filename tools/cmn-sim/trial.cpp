@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <map>
+#include <memory>
 #include <set>
 #include <tuple>
 #include <cmath>
@@ -10,6 +11,7 @@
 
 #include "daemon/action_executor.hpp"
 #include "daemon/planning/astar.hpp"
+#include "daemon/runtime/worker_pool.hpp"
 #include "estimators/wall_direction.hpp"
 
 namespace cmn::sim {
@@ -434,6 +436,11 @@ void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim,
                          std::mt19937_64& rng, std::vector<TrialFrame>* frames) {
   LockstepRobot robot(sim, sc.lockstep);
   ContinuousNavigator nav(sc.coarse, sc.cnav, sg.goal, rng());
+  std::unique_ptr<WorkerPool> pool;
+  if (sc.filter_threads > 1) {
+    pool = std::make_unique<WorkerPool>(sc.filter_threads);
+    nav.set_parallel(pool.get());
+  }
   Scan scan;
   ContinuousDecision d;
   int converged_since = -1;

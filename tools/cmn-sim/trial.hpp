@@ -59,6 +59,7 @@ struct Scenario {
   NavigatorKind navigator = NavigatorKind::kDiscrete;
   ContinuousNavigatorParams cnav;    // the continuous navigator's (its scale prior set by the caller)
   double continuous_period_s = 0.2;  // sim seconds per continuous iteration (one twist)
+  int filter_threads = 1;            // per trial, for the particle filter's measurement
   // Continuous: goals in a row in one trial (the thesis's reason for the mode: run for ever).
   // After each arrival the next goal is drawn in the same world region; each goal gets its own
   // step budget. The trial succeeds when the last one is reached.
