@@ -43,6 +43,7 @@ ContinuousNavigatorParams with_scale_of(const NavigatorParams& navigation) {
   const bool range = s.min_m_per_cell != ScaleBankParams::kUnsetScale && s.max_m_per_cell != ScaleBankParams::kUnsetScale;
   p.filter.scale_min_m_per_cell = range ? s.min_m_per_cell : navigation.assumed_cell_m;
   p.filter.scale_max_m_per_cell = range ? s.max_m_per_cell : navigation.assumed_cell_m;
+  p.robot_radius_m = navigation.robot_radius_m;
   return p;
 }
 
@@ -65,6 +66,9 @@ void ContinuousNavigatorParams::validate() const {
   if (!(update_min_a_rad >= 0.0) || !std::isfinite(update_min_a_rad)) {
     throw std::invalid_argument("continuous navigator: update_min_a_rad must be >= 0");
   }
+  if (held_steps < 1 || !(held_goal_cells >= 0.0 && held_goal_cells <= 2.0)) {
+    throw std::invalid_argument("continuous navigator: held_steps must be >= 1 and held_goal_cells in [0, 2]");
+  }
   if (stuck_steps < 1 || blocked_memory_steps < 0 || turn_away_steps < 0) {
     throw std::invalid_argument("continuous navigator: stuck_steps must be >= 1, blocked_memory_steps and "
                                 "turn_away_steps >= 0");
@@ -73,6 +77,7 @@ void ContinuousNavigatorParams::validate() const {
     throw std::invalid_argument("continuous navigator: goal_radius_cells must be 0..10");
   }
   require_pos(explore_linear_mps, "explore_linear_mps");
+  require_pos(robot_radius_m, "robot_radius_m");
   require_pos(explore_angular_radps, "explore_angular_radps");
   require_pos(explore_clearance_m, "explore_clearance_m");
   if (!(front_half_angle_rad > 0.0 && front_half_angle_rad <= kPi)) {
@@ -101,7 +106,7 @@ void ContinuousNavigator::set_goal(CellIndex goal) {
 void ContinuousNavigator::relocalize() {
   filter_.reset_uniform();
   started_ = false;
-  stuck_count_ = turning_away_ = 0;
+  stuck_count_ = turning_away_ = held_count_ = 0;
 }
 
 // Counts steps that commanded forward and did not move; on the stuck_steps-th the next cell of
@@ -111,6 +116,13 @@ void ContinuousNavigator::note_progress(const Pose2& odometry, const Scan& scan,
   const double moved = (odometry.position_m - last_odom_.position_m).norm();
   last_odom_ = odometry;
   stuck_count_ = commanded_forward_ && moved < 0.01 ? stuck_count_ + 1 : 0;
+  if (!planned_ || (odometry.position_m - held_anchor_.position_m).norm() >= 0.05) {
+    held_anchor_ = odometry;
+    held_count_ = 0;
+  } else {
+    ++held_count_;
+  }
+  d.held = held_count_ >= params_.held_steps;
   const std::size_t before = blocked_.size();
   std::erase_if(blocked_, [&](const Blocked& b) { return b.until_step <= step_; });
   bool rebuild = blocked_.size() != before;
@@ -174,9 +186,11 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   // Held by something in the world right at the goal's edge, facing it: as the discrete mode's
   // arrive_when_goal_blocked, that is there. "At the edge" is within a third of a cell of the
   // goal cell: a neighbouring cell is not enough, as the estimate itself may be half a cell off.
-  if (d.stuck && estimate_.confident && near_goal_facing_it(d)) {
+  if (estimate_.confident && ((d.stuck && near_goal_facing_it(d, 1.0 / 3.0)) ||
+                               (d.held && near_goal_facing_it(d, params_.held_goal_cells) && goal_blocked_ahead(d, scan)))) {
     d.mode = ContinuousMode::kArrived;
     turning_away_ = 0;
+    held_count_ = 0;
     return d;
   }
   if (turning_away_ > 0) {
@@ -213,12 +227,29 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   return d;
 }
 
-bool ContinuousNavigator::near_goal_facing_it(const ContinuousDecision& d) const {
+// Returns in the robot's way (ahead, within its radius either side) nearer than the goal cell's
+// centre: what holds it is between it and the goal (a wall on the goal's far side is not).
+bool ContinuousNavigator::goal_blocked_ahead(const ContinuousDecision& d, const Scan& scan) const {
+  constexpr int kMinReturns = 3;
+  const double s = d.scale_m_per_cell;
+  const double to_centre_m = std::hypot((goal_.col + 0.5) * s - d.pose.x_m, -(goal_.row + 0.5) * s - d.pose.y_m);
+  int in_the_way = 0;
+  const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!valid_return(scan, k)) continue;
+    const double forward = scan.ranges_m[k] * std::cos(scan.angles_rad[k]);
+    const double left = scan.ranges_m[k] * std::sin(scan.angles_rad[k]);
+    if (forward > 0.0 && forward < to_centre_m && std::abs(left) < params_.robot_radius_m) ++in_the_way;
+  }
+  return in_the_way >= kMinReturns;
+}
+
+bool ContinuousNavigator::near_goal_facing_it(const ContinuousDecision& d, double within_cells) const {
   const double s = d.scale_m_per_cell;
   const double x = d.pose.x_m / s, y = -d.pose.y_m / s;  // cells
   const double dx = std::max({goal_.col - x, 0.0, x - (goal_.col + 1.0)});
   const double dy = std::max({goal_.row - y, 0.0, y - (goal_.row + 1.0)});
-  if (std::hypot(dx, dy) > 1.0 / 3.0) return false;
+  if (std::hypot(dx, dy) > within_cells) return false;
   const double bearing = std::atan2(-(goal_.row + 0.5 - y), goal_.col + 0.5 - x);
   return std::abs(wrap_angle_rad(bearing - d.pose.yaw_rad)) <= kPi / 3.0;
 }

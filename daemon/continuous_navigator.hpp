@@ -47,6 +47,16 @@ struct ContinuousNavigatorParams {
   int stuck_steps = 10;
   int blocked_memory_steps = 300;
   int turn_away_steps = 5;
+  // Held: this many steps in a row tracking a path while the robot's net displacement stayed
+  // under 5 cm, turning on the spot included (the tracker turning to a path it cannot take). Held
+  // within held_goal_cells of the goal cell, facing it, with returns in its way (ahead, within
+  // robot_radius_m either side) nearer than the goal cell's centre, is arrival: it cannot get
+  // closer (the discrete mode's arrive_when_goal_blocked). On aws_small_house (cmn-sim --seed 19)
+  // the end of a thin wall beside the goal cell held the robot 0.48 cells short of it, its
+  // estimate 0.74, turning for 2,000 steps.
+  int held_steps = 25;
+  double held_goal_cells = 1.0;
+  double robot_radius_m = 0.18;  // with_scale_of takes NavigatorParams::robot_radius_m
 
   // Throws std::invalid_argument naming the first bad field (also the filter's and tracker's).
   void validate() const;
@@ -70,6 +80,7 @@ struct ContinuousDecision {
   bool filter_updated = false;     // this step measured
   bool ambiguous = false;          // tight, but a rival cluster holds mass: no arrival
   bool stuck = false;              // this step found the robot stuck and blocked a cell
+  bool held = false;               // no net progress for held_steps while tracking
   std::size_t particles = 0;
   double clearance_m = 0.0;        // nearest return ahead
   // The last filter update's scan evidence (MeasureResult::log_mean_likelihood) and the uniform
@@ -102,7 +113,8 @@ class ContinuousNavigator {
   void explore(const Scan& scan, ContinuousDecision& d) const;
   bool plan_from(CellIndex from, double scale);
   void turn_away(const Scan& scan, ContinuousDecision& d) const;
-  bool near_goal_facing_it(const ContinuousDecision& d) const;
+  bool near_goal_facing_it(const ContinuousDecision& d, double within_cells) const;
+  bool goal_blocked_ahead(const ContinuousDecision& d, const Scan& scan) const;
   void note_progress(const Pose2& odometry, const Scan& scan, ContinuousDecision& d);
 
   CoarseMap map_;
@@ -123,6 +135,8 @@ class ContinuousNavigator {
   bool commanded_forward_ = false;
   bool planned_ = false;  // the last step tracked path_cells_
   int stuck_count_ = 0;
+  Pose2 held_anchor_;  // where the robot stood when held_count_ started
+  int held_count_ = 0;
   int turning_away_ = 0;
   struct Blocked {
     CellIndex cell;

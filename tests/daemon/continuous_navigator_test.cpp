@@ -87,6 +87,54 @@ TEST(ContinuousNavigator, BothTrackingLawsReachTheGoalFromAKnownStart) {
   }
 }
 
+// Something the map does not show (a box, its face 0.3 cells into the goal cell); the robot comes
+// along the corridor to 0.8 cells short of it, facing it, and gets no closer (its odometry stops). Held there, it
+// arrives: the goal cannot be entered. With the goal cell clear ahead (the wall behind it does
+// not count) it does not.
+TEST(ContinuousNavigator, HeldShortOfAGoalThatCannotBeEnteredIsArrival) {
+  const CoarseMap map = room();
+  const CellIndex goal{8, 11};  // the corridor's east end, a wall behind it
+  // The scan from (x, y) facing east, with a box's face across the middle of the goal cell.
+  auto scan_at = [&](double x, double y, bool box) {
+    Scan scan = raycast_scan(map, x, y, 0.0, 0.4, 360);
+    if (!box) return scan;
+    for (std::size_t k = 0; k < scan.ranges_m.size(); ++k) {
+      const double a = scan.angles_rad[k];
+      if (std::cos(a) <= 0.0) continue;
+      const double t = (11.3 - x) / std::cos(a);  // cells to the face
+      const double at_row = y - t * std::sin(a);
+      if (at_row > 8.2 && at_row < 8.8 && t * 0.4 < scan.ranges_m[k]) scan.ranges_m[k] = static_cast<float>(t * 0.4);
+    }
+    return scan;
+  };
+  for (const bool goal_blocked : {true, false}) {
+    ContinuousNavigatorParams p;
+    p.filter.scale_min_m_per_cell = p.filter.scale_max_m_per_cell = 0.4;
+    ContinuousNavigator nav(map, p, goal, 2);
+    // Carried along row 8 from x 2.5 to 10.2 cells (4 cm a step), whatever the navigator asks.
+    double x = 2.5;
+    for (; x < 10.2; x += 0.1) {
+      const ContinuousDecision d = nav.step(Pose2((x - 2.5) * 0.4, 0.0, 0.0), scan_at(x, 8.5, goal_blocked));
+      ASSERT_NE(d.mode, ContinuousMode::kArrived) << "at x " << x;
+    }
+    const Pose2 held((x - 2.5) * 0.4, 0.0, 0.0);
+    const Scan scan = scan_at(x, 8.5, goal_blocked);
+    int arrived_at = -1;
+    bool confident = true;
+    for (int k = 0; k < 60 && arrived_at < 0; ++k) {
+      const ContinuousDecision d = nav.step(held, scan);
+      confident = confident && d.estimate.confident;
+      if (d.mode == ContinuousMode::kArrived) arrived_at = k;
+    }
+    ASSERT_TRUE(confident) << "the test needs a localized robot";
+    if (goal_blocked) {
+      EXPECT_GE(arrived_at, p.held_steps - 1) << "arrival only once held";
+    } else {
+      EXPECT_EQ(arrived_at, -1) << "nothing blocks the goal: not there yet";
+    }
+  }
+}
+
 TEST(ContinuousNavigator, ExploresWhileNotConfidentAndStandsStillOnABlindScan) {
   const CoarseMap map = room();
   ContinuousNavigator nav(map, ContinuousNavigatorParams{}, {8, 10}, 1);
