@@ -36,14 +36,8 @@ CoarseMap rooms_map(int side) {
   return m;
 }
 
-// Args: particles, measurement (0 likelihood field, 1 patch MSE).
-void BM_ParticleFilterUpdate(benchmark::State& state) {
-  const auto n = static_cast<std::size_t>(state.range(0));
-  const CoarseMap map = rooms_map(128);
-  ParticleFilterParams p;
-  p.min_particles = p.max_particles = p.initial_particles = n;
-  p.measurement = state.range(1) == 0 ? ParticleMeasurement::kLikelihoodField : ParticleMeasurement::kPatchMse;
-  ParticleFilter pf(map, p, 1);
+// The timed loop: one update per iteration from the same spot, and the allocation counter.
+void run_updates(benchmark::State& state, ParticleFilter& pf, const CoarseMap& map) {
   const Scan scan = testing::raycast_scan(map, 40.5, 41.5, 0.3, 0.3, 360);
   const Pose2 move(0.05, 0.0, 0.01);
   const std::size_t before = testing::g_allocations_on_this_thread;
@@ -54,7 +48,18 @@ void BM_ParticleFilterUpdate(benchmark::State& state) {
   }
   state.counters["allocs_per_iter"] =
       static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
-  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(pf.size()));
+}
+
+// Args: particles, measurement (0 likelihood field, 1 patch MSE).
+void BM_ParticleFilterUpdate(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const CoarseMap map = rooms_map(128);
+  ParticleFilterParams p;
+  p.min_particles = p.max_particles = p.initial_particles = n;
+  p.measurement = state.range(1) == 0 ? ParticleMeasurement::kLikelihoodField : ParticleMeasurement::kPatchMse;
+  ParticleFilter pf(map, p, 1);
+  run_updates(state, pf, map);
 }
 BENCHMARK(BM_ParticleFilterUpdate)
     ->ArgsProduct({{1000, 10000, 50000}, {0, 1}})
@@ -72,17 +77,7 @@ void BM_ParticleFilterUpdateThreads(benchmark::State& state) {
   ParticleFilter pf(map, p, 1);
   WorkerPool pool(static_cast<int>(state.range(1)));
   pf.set_parallel(&pool);
-  const Scan scan = testing::raycast_scan(map, 40.5, 41.5, 0.3, 0.3, 360);
-  const Pose2 move(0.05, 0.0, 0.01);
-  const std::size_t before = testing::g_allocations_on_this_thread;
-  for (auto _ : state) {
-    pf.predict(move);
-    benchmark::DoNotOptimize(pf.measure(scan));
-    pf.resample(true);
-  }
-  state.counters["allocs_per_iter"] =
-      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
-  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  run_updates(state, pf, map);
 }
 BENCHMARK(BM_ParticleFilterUpdateThreads)
     ->ArgsProduct({{10000, 50000}, {1, 2}})

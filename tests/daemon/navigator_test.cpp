@@ -203,17 +203,22 @@ NavigatorParams facing_east_known() {
   return p;
 }
 
-// The belief settles at a corridor's dead end; then the robot sees open floor all round, which fits
-// the dead end worse than it fits a random cell (the room at the other end): the truth is lost,
-// and the navigator mixes uniform back in (NavigatorParams::collapse_mix), unless told not to.
-TEST(Navigator, MixesUniformBackInWhenTheScanFitsTheBeliefWorseThanARandomPlace) {
-  const CoarseMap room_and_corridor = from_rows({
+// A room with a corridor running east to a dead end.
+CoarseMap room_with_corridor() {
+  return from_rows({
       "############",
       "#....#######",
       "#..........#",
       "#....#######",
       "############",
   });
+}
+
+// The belief settles at a corridor's dead end; then the robot sees open floor all round, which fits
+// the dead end worse than it fits a random cell (the room at the other end): the truth is lost,
+// and the navigator mixes uniform back in (NavigatorParams::collapse_mix), unless told not to.
+TEST(Navigator, MixesUniformBackInWhenTheScanFitsTheBeliefWorseThanARandomPlace) {
+  const CoarseMap room_and_corridor = room_with_corridor();
   const double half = kDefaultCellM / 2;
   const Scan dead_end = box_scan(half, half, 9 * half, half);
   const Scan open = box_scan(5 * half, 5 * half, 5 * half, 5 * half);
@@ -248,13 +253,7 @@ TEST(Navigator, MixesUniformBackInWhenTheScanFitsTheBeliefWorseThanARandomPlace)
 // the evidence below what it had been while tracking (NavigatorParams::fit_drop_nats) still says
 // the truth is lost.
 TEST(Navigator, MixesUniformBackInWhenTheFitFallsFarBelowWhatItHasBeen) {
-  const CoarseMap room_and_corridor = from_rows({
-      "############",
-      "#....#######",
-      "#..........#",
-      "#....#######",
-      "############",
-  });
+  const CoarseMap room_and_corridor = room_with_corridor();
   const double half = kDefaultCellM / 2;
   const Scan dead_end = box_scan(half, half, 9 * half, half);
   const Scan wider = box_scan(half, 3 * half, 9 * half, 3 * half);  // the walls beside it stepped back
