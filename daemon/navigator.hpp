@@ -153,8 +153,11 @@ struct NavigatorParams {
   // 95.5%, tb3_office 82% -> 91%; not kidnapped, 100 trials, the cost of mixing on a scan that only
   // fits worse: scale given aws_small_house 100 -> 99%, tb3_office 99 -> 99%, nav2_depot 94 -> 93%;
   // scale unknown 100 -> 98%, 95 -> 94%, 30 -> 26% (each within the other's interval). Waiting for
-  // two low scans in a row recovered less (93%, 86%) and cost about as much. 0 disables.
-  double fit_drop_nats = 0.2;   // >= 0
+  // two low scans in a row recovered less (93%, 86%) and cost about as much. **Off by default**:
+  // in real time it slowed the daemon's arrival (cmn-hw emulate's Locobot run of
+  // tests/daemon/emulated_robot_test.cpp did not arrive within 400 s, 111 s without it), and
+  // allowing it only from a 0.6 estimate mass lost the recovery (83%, 82%). 0 disables.
+  double fit_drop_nats = 0.0;   // >= 0; off by default, see above
   double fit_alpha = 0.1;       // in (0, 1]
   // The robot's footprint radius: a forward action is only taken when the scan shows the corridor
   // it would sweep (one step plus the radius ahead, the radius plus this margin to each side) clear.
