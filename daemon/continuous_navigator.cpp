@@ -183,9 +183,11 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   note_progress(odometry, scan, d);
   commanded_forward_ = false;
 
-  // Held by something in the world right at the goal's edge, facing it: as the discrete mode's
-  // arrive_when_goal_blocked, that is there. "At the edge" is within a third of a cell of the
-  // goal cell: a neighbouring cell is not enough, as the estimate itself may be half a cell off.
+  // Held short of the goal, facing it: as the discrete mode's arrive_when_goal_blocked, that is
+  // there. Stuck pushing forward, it must be within a third of a cell of the goal cell (the
+  // estimate itself may be half a cell off, and nothing says what holds it); held for
+  // held_steps, within held_goal_cells, only with returns in its way nearer than the goal's
+  // centre (goal_blocked_ahead).
   if (estimate_.confident && ((d.stuck && near_goal_facing_it(d, 1.0 / 3.0)) ||
                                (d.held && near_goal_facing_it(d, params_.held_goal_cells) && goal_blocked_ahead(d, scan)))) {
     d.mode = ContinuousMode::kArrived;
