@@ -146,8 +146,8 @@ void ContinuousNavigator::note_progress(const Pose2& odometry, const Scan& scan,
 ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& scan) {
   ContinuousDecision d;
   if (!started_) {
-    log_evidence_ = filter_.measure(scan).log_mean_likelihood;
-    injected_ = filter_.resample().injected;
+    log_evidence_ = filter_.seed_from_scan(scan).log_mean_likelihood;
+    injected_ = 0;
     last_update_odom_ = odometry;
     started_ = true;
     d.filter_updated = true;

@@ -81,6 +81,7 @@ void ParticleFilterParams::validate() const {
   require_nonneg(alpha4, "alpha4");
   if (max_beams < 1 || max_beams > 4096) fail("max_beams " + std::to_string(max_beams) + " is outside 1..4096");
   require_pos(hit_sigma_cells, "hit_sigma_cells");
+  if (!(wall_depth_cells >= 0.0 && wall_depth_cells <= 4.0)) fail("wall_depth_cells must be in [0, 4]");
   require_unit(z_rand, "z_rand");
   if (!(blocked_ray_factor > 0.0 && blocked_ray_factor <= 1.0)) fail("blocked_ray_factor must be in (0, 1]");
   require_pos(beams_effective, "beams_effective");
@@ -106,6 +107,11 @@ void ParticleFilterParams::validate() const {
   require_pos(lost_fit_nats, "lost_fit_nats");
   if (injection_candidates < 1 || injection_candidates > 1000) fail("injection_candidates must be 1..1000");
   if (!(max_injection_fraction >= 0.0 && max_injection_fraction <= 1.0)) fail("max_injection_fraction must be in [0, 1]");
+  if (seed_per_cell_side < 0 || seed_per_cell_side > 8) fail("seed_per_cell_side must be 0..8");
+  if (seed_yaw_steps < 4 || seed_yaw_steps > 720) fail("seed_yaw_steps must be 4..720");
+  require_pos(seed_log_scale_step, "seed_log_scale_step");
+  if (!(seed_temper > 0.0 && seed_temper <= 1.0)) fail("seed_temper must be in (0, 1]");
+  if (seed_max_poses < 1000 || seed_max_poses > 100'000'000) fail("seed_max_poses must be 1000..100000000");
   if (cluster_yaw_sectors < 1 || cluster_yaw_sectors > 360) fail("cluster_yaw_sectors must be 1..360");
   if (!(confident_mass > 0.0 && confident_mass <= 1.0)) fail("confident_mass must be in (0, 1]");
   require_pos(confident_position_std_cells, "confident_position_std_cells");
@@ -130,6 +136,7 @@ ParticleFilter::ParticleFilter(const CoarseMap& map, const ParticleFilterParams&
   // Per field sample, what a beam end there scores and what a ray middle there costs (log).
   const double two_sigma2 = 2.0 * params_.hit_sigma_cells * params_.hit_sigma_cells;
   auto end_log = [&](double d) {
+    d = d >= 0.0 ? d : std::max(0.0, -d - params_.wall_depth_cells);
     return static_cast<float>(std::log((1.0 - params_.z_rand) * std::exp(-d * d / two_sigma2) + params_.z_rand));
   };
   end_log_lik_.resize(field_.samples());
@@ -178,7 +185,135 @@ ParticleFilter::ParticleFilter(const CoarseMap& map, const ParticleFilterParams&
   queue_.resize(cap);
   cluster_mass_.resize(cap);
 
+  plan_seed_grid();
+  seed_log_.resize(seed_grid_.poses);
+
   reset_uniform();
+}
+
+// Positions per cell, headings and scales of the seeding grid; coarsened (positions first, as
+// a likelihood field is smooth over a fraction of a cell, then headings, down to 8) until it
+// fits seed_max_poses.
+void ParticleFilter::plan_seed_grid() {
+  seed_grid_ = SeedGrid{};
+  if (params_.seed_per_cell_side == 0) return;
+  const double span = std::log(params_.scale_max_m_per_cell) - std::log(params_.scale_min_m_per_cell);
+  SeedGrid g;
+  g.per_cell_side = params_.seed_per_cell_side;
+  g.yaw_steps = params_.seed_yaw_steps;
+  g.scale_steps = std::max(1, static_cast<int>(std::ceil(span / params_.seed_log_scale_step - 1e-9)));
+  const auto poses = [&] {
+    return free_cells_.size() * static_cast<std::size_t>(g.per_cell_side * g.per_cell_side) *
+           static_cast<std::size_t>(g.yaw_steps) * static_cast<std::size_t>(g.scale_steps);
+  };
+  while (poses() > params_.seed_max_poses && g.per_cell_side > 1) --g.per_cell_side;
+  while (poses() > params_.seed_max_poses && g.yaw_steps > 8) g.yaw_steps = std::max(8, g.yaw_steps / 2);
+  while (poses() > params_.seed_max_poses && g.scale_steps > 1) g.scale_steps = std::max(1, g.scale_steps / 2);
+  if (poses() > params_.seed_max_poses) return;  // a map too large to seed: uniform start
+  g.poses = poses();
+  seed_grid_ = g;
+}
+
+// Scores the grid poses of free cells [begin, end): per cell, positions row-major, then
+// headings, then scales, innermost.
+void ParticleFilter::score_seed_range(std::size_t begin, std::size_t end, int beams) {
+  const SeedGrid& g = seed_grid_;
+  const double lo = std::log(params_.scale_min_m_per_cell);
+  const double scale_step = (std::log(params_.scale_max_m_per_cell) - lo) / g.scale_steps;
+  const double yaw_step = 2.0 * kPi / g.yaw_steps;
+  const std::size_t per_cell = seed_grid_.poses / free_cells_.size();
+  for (std::size_t f = begin; f < end; ++f) {
+    const std::int32_t cell = free_cells_[f];
+    float* out = seed_log_.data() + f * per_cell;
+    for (int py = 0; py < g.per_cell_side; ++py) {
+      for (int px = 0; px < g.per_cell_side; ++px) {
+        Particle q;
+        q.x = static_cast<float>(cell % map_.cols() + (px + 0.5) / g.per_cell_side);
+        q.y = static_cast<float>(cell / map_.cols() + (py + 0.5) / g.per_cell_side);
+        for (int a = 0; a < g.yaw_steps; ++a) {
+          q.yaw = static_cast<float>(-kPi + (a + 0.5) * yaw_step);
+          for (int k = 0; k < g.scale_steps; ++k) {
+            q.log_s = static_cast<float>(lo + (k + 0.5) * scale_step);
+            *out++ = static_cast<float>(field_log_likelihood(q, beams));
+          }
+        }
+      }
+    }
+  }
+}
+
+MeasureResult ParticleFilter::seed_from_scan(const Scan& scan) {
+  MeasureResult out;
+  reset_uniform();
+  if (seed_grid_.poses == 0) {
+    out.effective_sample_size = static_cast<double>(n_);
+    return out;
+  }
+  out.beams_used = prepare_beams(scan);
+  if (out.beams_used == 0) {
+    out.effective_sample_size = static_cast<double>(n_);
+    return out;
+  }
+  if (pool_ == nullptr) {
+    score_seed_range(0, free_cells_.size(), out.beams_used);
+  } else {
+    struct Job {
+      ParticleFilter* pf;
+      int beams;
+    } job{this, out.beams_used};
+    pool_->run(
+        free_cells_.size(),
+        [](void* c, std::size_t b, std::size_t e) {
+          static_cast<Job*>(c)->pf->score_seed_range(b, e, static_cast<Job*>(c)->beams);
+        },
+        &job);
+  }
+  const std::size_t poses = seed_grid_.poses;
+  float max_log = -std::numeric_limits<float>::infinity();
+  for (std::size_t i = 0; i < poses; ++i) max_log = std::max(max_log, seed_log_[i]);
+  // The evidence (untempered) for the fit averages; the tempered weights replace the scores.
+  const float temper = static_cast<float>(params_.seed_temper);
+  double evidence = 0.0, total = 0.0;
+  for (std::size_t i = 0; i < poses; ++i) {
+    const float d = seed_log_[i] - max_log;
+    evidence += std::exp(static_cast<double>(d));
+    seed_log_[i] = std::exp(temper * d);
+    total += seed_log_[i];
+  }
+  out.log_mean_likelihood = max_log + std::log(evidence / static_cast<double>(poses));
+  fit_slow_ = fit_fast_ = out.log_mean_likelihood;
+  fit_started_ = true;
+  last_beams_ = out.beams_used;
+
+  // Low-variance sampling of the grid; each particle uniform within its pose's grid box.
+  const SeedGrid& g = seed_grid_;
+  const std::size_t per_cell = poses / free_cells_.size();
+  const double lo = std::log(params_.scale_min_m_per_cell);
+  const double scale_step = (std::log(params_.scale_max_m_per_cell) - lo) / g.scale_steps;
+  const double yaw_step = 2.0 * kPi / g.yaw_steps;
+  const double side = 1.0 / g.per_cell_side;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double step = total / static_cast<double>(n_);
+  double u = unit(rng_) * step;
+  double cumulative = seed_log_[0];
+  std::size_t src = 0;
+  for (std::size_t j = 0; j < n_; ++j, u += step) {
+    while (u > cumulative && src + 1 < poses) cumulative += seed_log_[++src];
+    const std::int32_t cell = free_cells_[src / per_cell];
+    std::size_t r = src % per_cell;
+    const auto k = static_cast<int>(r % static_cast<std::size_t>(g.scale_steps));
+    r /= static_cast<std::size_t>(g.scale_steps);
+    const auto a = static_cast<int>(r % static_cast<std::size_t>(g.yaw_steps));
+    r /= static_cast<std::size_t>(g.yaw_steps);
+    const auto px = static_cast<int>(r % static_cast<std::size_t>(g.per_cell_side));
+    const auto py = static_cast<int>(r / static_cast<std::size_t>(g.per_cell_side));
+    x_[j] = static_cast<float>(cell % map_.cols() + (px + unit(rng_)) * side);
+    y_[j] = static_cast<float>(cell / map_.cols() + (py + unit(rng_)) * side);
+    yaw_[j] = static_cast<float>(wrap_angle_rad(-kPi + (a + unit(rng_)) * yaw_step));
+    log_s_[j] = static_cast<float>(clamp_log_scale(lo + (k + unit(rng_)) * scale_step));
+  }
+  out.effective_sample_size = static_cast<double>(n_);
+  return out;
 }
 
 ParticleFilter::Particle ParticleFilter::uniform_particle() {
@@ -296,7 +431,19 @@ void ParticleFilter::predict(const Pose2& odom_delta) {
   }
 }
 
-int ParticleFilter::prepare_beams(const Scan& scan) {
+int ParticleFilter::prepare_beams(const Scan& scan) { return prepare_beams(scan, beams_.data()); }
+
+double ParticleFilter::scan_log_likelihood(const Scan& scan, double x_cells, double y_cells, double yaw_rad,
+                                           double scale_m_per_cell) const {
+  std::vector<Beam> beams(beams_.size());
+  const int n = prepare_beams(scan, beams.data());
+  if (n == 0 || !(scale_m_per_cell > 0.0)) return 0.0;
+  const Particle q{static_cast<float>(x_cells), static_cast<float>(y_cells), static_cast<float>(yaw_rad),
+                   static_cast<float>(std::log(scale_m_per_cell))};
+  return field_log_likelihood(q, beams.data(), n);
+}
+
+int ParticleFilter::prepare_beams(const Scan& scan, Beam* out) const {
   const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
   auto valid = [&](std::size_t k) {
     const float r = scan.ranges_m[k];
@@ -313,7 +460,7 @@ int ParticleFilter::prepare_beams(const Scan& scan) {
     if (!valid(k)) continue;
     if (seen == taken * count / want) {
       const float r = scan.ranges_m[k], a = scan.angles_rad[k];
-      beams_[taken++] = Beam{r * std::cos(a), r * std::sin(a)};
+      out[taken++] = Beam{r * std::cos(a), r * std::sin(a)};
     }
     ++seen;
   }
@@ -380,8 +527,11 @@ double ParticleFilter::effective_sample_size() const {
 }
 
 double ParticleFilter::field_log_likelihood(const Particle& q, int beams) const {
+  return field_log_likelihood(q, beams_.data(), beams);
+}
+
+double ParticleFilter::field_log_likelihood(const Particle& q, const Beam* b, int beams) const {
   const float per_beam = static_cast<float>(params_.beams_effective / static_cast<double>(beams));
-  const Beam* b = beams_.data();
   const float inv_s = std::exp(-q.log_s);
   const float c = std::cos(q.yaw) * inv_s, s = std::sin(q.yaw) * inv_s;
   float sum = 0.0f;

@@ -69,7 +69,17 @@ struct ParticleFilterParams {
   ParticleMeasurement measurement = ParticleMeasurement::kLikelihoodField;
   int max_beams = 60;                 // beams used per scan, evenly spread over the valid ones
   double hit_sigma_cells = 0.5;       // a coarse wall is anywhere within its cell
-  double z_rand = 0.05;               // floor of one beam's likelihood (a return off the map)
+  // A return up to this deep inside a drawn wall scores as one on its face. A coarse map draws a
+  // cell as wall when any of it is (cmn-sim: 10% of its area), so the real face may lie almost a
+  // cell behind the drawn one: on aws_bookstore (cmn-sim --seed 49) a shelf beside the robot was
+  // 0.88 cells inside its drawn cell, and scoring those returns as 0.88 cells off cost the truth
+  // 4 nats per scan against a wrong place (docs/accuracy.md §6).
+  double wall_depth_cells = 1.0;
+  // Floor of one beam's likelihood: a return the map cannot explain (a table leg, a chair: a
+  // coarse map draws none of them). At 0.05 each such return cost 3 nats, and where legs crowd
+  // (aws_bookstore's tables) a wrong place that explained them won; 0.2 (1.6 nats) took 50
+  // trials there from 90% to 94% success, same on aws_small_house and nav2_depot (100%).
+  double z_rand = 0.2;
   double blocked_ray_factor = 0.2;    // a ray whose middle is more than half a cell inside a wall
   double beams_effective = 12.0;      // what one scan counts as, in independent beams (> 0)
   double outside_free_factor = 1e-3;  // a particle standing on a cell that is not free
@@ -106,6 +116,21 @@ struct ParticleFilterParams {
   // 0.5 / 0.2 / 0.1, kidnap recovery the same at all three (50 trials, wrs20_arena, the house).
   double max_injection_fraction = 0.2;
   int injection_candidates = 8;        // an injected particle is the best of this many uniform draws
+
+  // Global seeding (seed_from_scan): the first scan is scored at every pose of a grid over the
+  // free cells (seed_per_cell_side^2 positions per cell, seed_yaw_steps headings, the scale
+  // prior in steps of seed_log_scale_step), and the particles are drawn from it, tempered by
+  // seed_temper (the grid is coarser than a particle: the truth may sit between its poses), so
+  // that no plausible place is missed by the random draw of a uniform start. On aws_bookstore
+  // (50 trials, cmn-sim --navigator continuous, z_rand 0.05) it took success from 84% to 90% and false
+  // arrivals from 2% to 0%. A grid larger than seed_max_poses is coarsened (fewer positions per
+  // cell, then fewer headings, then fewer scales). 0 positions per cell: a uniform start.
+  int seed_per_cell_side = 2;
+  int seed_yaw_steps = 72;
+  double seed_log_scale_step = 0.1;
+  double seed_temper = 0.5;
+  std::size_t seed_max_poses = 4'000'000;
+
   double roughen_cells = 0.02;         // jitter after a resample (std)
   double roughen_yaw_rad = 0.01;
   double roughen_log_scale = 0.005;
@@ -168,6 +193,20 @@ class ParticleFilter {
   void reset_gaussian(double x_cells, double y_cells, double yaw_rad, double scale_m_per_cell,
                       double position_std_cells, double yaw_std_rad, double log_scale_std);
 
+  // Global localization from one scan (ParticleFilterParams::seed_per_cell_side): particles
+  // drawn from the grid's tempered likelihood, equal weights; the fit averages start at the
+  // grid's evidence. A scan with no valid return, or seeding off, is reset_uniform() (beams_used
+  // 0 for the former). Costs one likelihood per grid pose, spread over the parallel pool.
+  MeasureResult seed_from_scan(const Scan& scan);
+  // The seeding grid as planned for this map: positions per cell side, headings, scales, poses.
+  struct SeedGrid {
+    int per_cell_side = 0;
+    int yaw_steps = 0;
+    int scale_steps = 0;
+    std::size_t poses = 0;
+  };
+  const SeedGrid& seed_grid() const { return seed_grid_; }
+
   // Moves every particle by an odometry delta (robot frame, metres and radians) with noise.
   void predict(const Pose2& odom_delta);
   // Weights the particles by the scan. A scan with no valid return changes nothing (beams_used 0).
@@ -176,6 +215,12 @@ class ParticleFilter {
   ResampleResult resample(bool force = false);
 
   ParticleEstimate estimate() const;
+
+  // The likelihood field's log likelihood of `scan` at one pose (what a particle there would
+  // score, before its prior weight): for traces that compare the truth with the estimate.
+  // Allocates; not for the update path. 0 when the scan has no valid return.
+  double scan_log_likelihood(const Scan& scan, double x_cells, double y_cells, double yaw_rad,
+                             double scale_m_per_cell) const;
 
   // Spread measure()'s per-particle work over `pool` (nullptr: on the calling thread). The
   // results are the same whatever the pool: the measurement draws no random number and each
@@ -208,12 +253,16 @@ class ParticleFilter {
   void draw_uniform(std::size_t i);
   void draw_injected(std::size_t i);
   double field_log_likelihood(const Particle& q, int beams) const;
+  double field_log_likelihood(const Particle& q, const Beam* b, int beams) const;
   double clamp_log_scale(double ls) const;
   int prepare_beams(const Scan& scan);
+  int prepare_beams(const Scan& scan, Beam* out) const;  // out: room for max_beams
   void measure_likelihood_field(int beams);
   void measure_patch(const Scan& scan);
   void weigh_field_range(std::size_t begin, std::size_t end, int beams);
   void weigh_patch_range(std::size_t begin, std::size_t end);
+  void plan_seed_grid();
+  void score_seed_range(std::size_t begin, std::size_t end, int beams);  // free cells [begin, end)
   std::size_t kld_bins();
   std::size_t kld_bound(std::size_t bins) const;
 
@@ -238,6 +287,8 @@ class ParticleFilter {
   LocalOccupancy patch_grid_;                   // kPatchMse: the scan's local occupancy
   std::vector<std::uint64_t> kld_keys_;         // open-addressing set, power-of-two size
   std::vector<double> kld_mass_;
+  SeedGrid seed_grid_;
+  std::vector<float> seed_log_;  // per grid pose: its log likelihood, then its tempered weight
   bool fit_started_ = false;
   double fit_slow_ = 0.0;
   double fit_fast_ = 0.0;

@@ -102,6 +102,12 @@ TEST(ParticleFilterParams, NamesTheFieldThatIsOutOfRange) {
   EXPECT_NE(message([](auto& p) { p.z_rand = 1.0; }).find("z_rand"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.patch_cells = 4; }).find("patch_cells"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.alpha_fast = 0.0001; }).find("alpha_slow"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.wall_depth_cells = -0.5; }).find("wall_depth_cells"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.seed_per_cell_side = 9; }).find("seed_per_cell_side"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.seed_yaw_steps = 2; }).find("seed_yaw_steps"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.seed_log_scale_step = 0.0; }).find("seed_log_scale_step"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.seed_temper = 1.5; }).find("seed_temper"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.seed_max_poses = 10; }).find("seed_max_poses"), std::string::npos);
   EXPECT_EQ(message([](auto&) {}), "accepted");
 }
 
@@ -210,6 +216,104 @@ TEST(ParticleFilter, TheTruePoseOutweighsAWrongOne) {
     EXPECT_GT(truth, weight_of(9.5, 2.5, 0.3, 0.2) + 1.0) << static_cast<int>(model);
     EXPECT_GT(truth, weight_of(9.5, 2.5, 0.3, 0.8) + 1.0) << static_cast<int>(model);
   }
+}
+
+// A coarse wall is drawn where any of it is: a return up to wall_depth_cells inside a drawn
+// wall is on its face, one short of the wall in free space is not.
+TEST(ParticleFilter, AReturnInsideADrawnWallScoresAsOnItsFace) {
+  const CoarseMap map = from_rows({"########", "#......#", "#......#", "#......#", "########"});
+  Scan scan;
+  scan.angles_rad = {0.0f};
+  scan.ranges_m = {1.0f};  // one beam straight ahead (east), 2.5 cells at 0.4 m per cell
+  ParticleFilterParams p;
+  p.initial_particles = p.min_particles = p.max_particles = 10;
+  const ParticleFilter pf(map, p, 1);
+  // The east wall's face is at x = 7. Robot at x: the return ends at x + 2.5.
+  const double on_face = pf.scan_log_likelihood(scan, 4.5, 2.5, 0.0, 0.4);
+  const double inside = pf.scan_log_likelihood(scan, 5.3, 2.5, 0.0, 0.4);   // ends 0.8 inside
+  const double short_of = pf.scan_log_likelihood(scan, 3.7, 2.5, 0.0, 0.4); // ends 0.8 short
+  EXPECT_NEAR(inside, on_face, 0.05);
+  EXPECT_LT(short_of, on_face - 1.0);
+  p.wall_depth_cells = 0.0;  // a drawn wall taken as exact: inside costs as much as short of it
+  const ParticleFilter exact(map, p, 1);
+  EXPECT_LT(exact.scan_log_likelihood(scan, 5.3, 2.5, 0.0, 0.4), on_face - 1.0);
+  EXPECT_EQ(pf.scan_log_likelihood(Scan{}, 4.5, 2.5, 0.0, 0.4), 0.0) << "no return, no evidence";
+}
+
+TEST(ParticleFilter, SeedingFromOneScanPutsTheParticlesWhereItFitsAndAllocatesNothing) {
+  const CoarseMap map = room();
+  ParticleFilterParams p;  // the scale unknown in 0.2-1.0 m per cell
+  p.initial_particles = p.max_particles = 20000;
+  ParticleFilter pf(map, p, 2);
+  ASSERT_GT(pf.seed_grid().poses, 0u);
+  EXPECT_EQ(pf.seed_grid().per_cell_side, p.seed_per_cell_side);
+  const Truth t{9.3, 2.6, 0.3};
+  const Scan scan = raycast_scan(map, t.x, t.y, t.yaw, 0.4);
+  auto near_truth = [&] {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < pf.size(); ++i) {
+      n += std::hypot(pf.x_cells()[i] - t.x, pf.y_cells()[i] - t.y) < 1.0 && yaw_error(pf.yaw_rad()[i], t.yaw) < 0.26 &&
+                   std::abs(std::exp(pf.log_scale()[i]) / 0.4 - 1.0) < 0.1
+               ? 1
+               : 0;
+    }
+    return static_cast<double>(n) / static_cast<double>(pf.size());
+  };
+  const double uniform_share = near_truth();
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  const MeasureResult r = pf.seed_from_scan(scan);
+  EXPECT_EQ(testing::g_allocations_on_this_thread, before);
+  EXPECT_GT(r.beams_used, 0);
+  EXPECT_EQ(pf.size(), p.initial_particles);
+  EXPECT_NEAR(pf.log_fit_slow(), r.log_mean_likelihood, 1e-12);
+  // A uniform start has a fraction of a percent there; the seeded one many times that.
+  // A uniform start has a few in ten thousand there; the seeded one over ten times as many (the
+  // grid's likelihood is tempered: one scan of a room fits a wrong scale at other places too).
+  EXPECT_LT(uniform_share, 0.002);
+  EXPECT_GT(near_truth(), 10.0 * uniform_share);
+  // Every particle stands in a free cell, within the scale prior.
+  for (std::size_t i = 0; i < pf.size(); ++i) {
+    ASSERT_TRUE(map.is_free({static_cast<int>(std::floor(pf.y_cells()[i])), static_cast<int>(std::floor(pf.x_cells()[i]))}));
+    ASSERT_GE(std::exp(pf.log_scale()[i]), 0.2 - 1e-5);
+    ASSERT_LE(std::exp(pf.log_scale()[i]), 1.0 + 1e-5);
+  }
+}
+
+TEST(ParticleFilter, SeedingWithNoReturnOrSwitchedOffIsAUniformStart) {
+  const CoarseMap map = room();
+  ParticleFilterParams p;
+  p.initial_particles = p.max_particles = 2000;
+  const Scan scan = raycast_scan(map, 9.3, 2.6, 0.3, 0.4);
+  Scan blind;
+  blind.angles_rad = {0.0f, 1.0f};
+  blind.ranges_m = {std::nanf(""), 0.0f};
+  auto xs = [](const ParticleFilter& f) { return std::vector<float>(f.x_cells().begin(), f.x_cells().end()); };
+  ParticleFilter uniform(map, p, 4);
+  uniform.reset_uniform();
+  ParticleFilter no_return(map, p, 4);
+  EXPECT_EQ(no_return.seed_from_scan(blind).beams_used, 0);
+  EXPECT_EQ(xs(no_return), xs(uniform));
+  p.seed_per_cell_side = 0;
+  ParticleFilter off(map, p, 4);
+  EXPECT_EQ(off.seed_grid().poses, 0u);
+  EXPECT_EQ(off.seed_from_scan(scan).beams_used, 0);
+  EXPECT_EQ(xs(off), xs(uniform));
+}
+
+TEST(ParticleFilter, TheSeedingGridIsCoarsenedToItsBudget) {
+  const CoarseMap map = room();
+  ParticleFilterParams p;
+  p.initial_particles = p.max_particles = 1000;
+  const ParticleFilter full(map, p, 1);
+  p.seed_max_poses = full.seed_grid().poses / 3;
+  const ParticleFilter coarse(map, p, 1);
+  EXPECT_LE(coarse.seed_grid().poses, p.seed_max_poses);
+  EXPECT_GT(coarse.seed_grid().poses, 0u);
+  EXPECT_LT(coarse.seed_grid().per_cell_side, full.seed_grid().per_cell_side);
+  // The hint (one scale) needs one scale step; the 0.2-1.0 prior at 0.1 in log needs 17.
+  EXPECT_EQ(full.seed_grid().scale_steps, 17);
+  p.scale_min_m_per_cell = p.scale_max_m_per_cell = 0.4;
+  EXPECT_EQ(ParticleFilter(map, p, 1).seed_grid().scale_steps, 1);
 }
 
 TEST(ParticleFilter, LocalizesFromAUniformStartAndFindsTheScale) {

@@ -420,7 +420,8 @@ TEST_F(CmnSimCli, ContinuousTraceHasTheFilterStateOfEveryStep) {
   std::getline(csv, line);
   EXPECT_EQ(line, "step,true_row,true_col,mode,true_x_cells,true_y_cells,true_yaw_deg,est_x_cells,est_y_cells,est_yaw_deg,"
                   "position_error_cells,yaw_error_deg,updated,confident,mass,second_mass,position_std_cells,particles,"
-                  "injected,log_evidence,fit_fast,fit_slow,scale_m_per_cell,linear_mps,angular_radps");
+                  "injected,log_evidence,fit_fast,fit_slow,scale_m_per_cell,truth_log_lik,estimate_log_lik,linear_mps,"
+                  "angular_radps");
   std::vector<std::vector<double>> rows;
   std::vector<std::string> modes;
   while (std::getline(csv, line)) {
@@ -431,12 +432,16 @@ TEST_F(CmnSimCli, ContinuousTraceHasTheFilterStateOfEveryStep) {
       if (k == 3) modes.push_back(f);
       v.push_back(k == 3 ? 0.0 : std::stod(f));
     }
-    ASSERT_EQ(v.size(), 25u) << line;
+    ASSERT_EQ(v.size(), 27u) << line;
     EXPECT_EQ(v[0], static_cast<double>(rows.size())) << "steps are numbered from 0";
     // The error columns are the estimate against the truth.
     EXPECT_NEAR(v[10], std::hypot(v[7] - v[4], v[8] - v[5]), 1e-3 + 1e-4 * v[10]) << line;
     EXPECT_GT(v[17], 0.0) << "particles";
     EXPECT_GT(v[22], 0.0) << "scale";
+    // The scan scored at the truth and at the estimate: log likelihoods, below 0 (every beam
+    // term is a log of at most 1, and a scan of the house has returns).
+    EXPECT_LT(v[23], 0.0) << line;
+    EXPECT_LT(v[24], 0.0) << line;
     rows.push_back(v);
   }
   const auto j = nlohmann::json::parse(slurp(tmp_ / "t.json"));

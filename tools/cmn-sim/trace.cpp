@@ -47,7 +47,8 @@ double mass_within_one(const CoarseMap& map, const TrialFrame& f, CellIndex cent
 void write_continuous_rows(std::ostringstream& out, const std::vector<TrialFrame>& frames) {
   out << "step,true_row,true_col,mode,true_x_cells,true_y_cells,true_yaw_deg,est_x_cells,est_y_cells,est_yaw_deg,"
          "position_error_cells,yaw_error_deg,updated,confident,mass,second_mass,position_std_cells,particles,"
-         "injected,log_evidence,fit_fast,fit_slow,scale_m_per_cell,linear_mps,angular_radps\n";
+         "injected,log_evidence,fit_fast,fit_slow,scale_m_per_cell,truth_log_lik,estimate_log_lik,linear_mps,"
+         "angular_radps\n";
   for (const TrialFrame& f : frames) {
     if (!f.continuous) continue;
     const ContinuousFrame& c = *f.continuous;
@@ -56,7 +57,8 @@ void write_continuous_rows(std::ostringstream& out, const std::vector<TrialFrame
         << c.est_y_cells << ',' << c.est_yaw_deg << ',' << c.position_error_cells << ',' << c.yaw_error_deg << ','
         << (c.updated ? 1 : 0) << ',' << (c.confident ? 1 : 0) << ',' << c.mass << ',' << c.second_mass << ','
         << c.position_std_cells << ',' << c.particles << ',' << c.injected << ',' << c.log_evidence << ','
-        << c.fit_fast << ',' << c.fit_slow << ',' << c.scale_m_per_cell << ',' << c.linear_mps << ','
+        << c.fit_fast << ',' << c.fit_slow << ',' << c.scale_m_per_cell << ',' << c.truth_log_lik << ','
+        << c.estimate_log_lik << ',' << c.linear_mps << ','
         << c.angular_radps << '\n';
   }
 }

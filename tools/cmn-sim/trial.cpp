@@ -382,7 +382,7 @@ std::optional<std::pair<CellIndex, int>> draw_next_goal(const Scenario& sc, cons
 // What --render draws of a continuous step: the estimate (its heading rounded to the nearest
 // cardinal), the path, and the particles' mass per cell as the one belief layer.
 TrialFrame continuous_frame(int step, const WorldSim& sim, const Scenario& sc, const ContinuousDecision& d,
-                            const ContinuousNavigator& nav) {
+                            const ContinuousNavigator& nav, const Scan& scan) {
   TrialFrame f;
   f.step = step;
   f.true_pose = sim.pose();
@@ -426,6 +426,9 @@ TrialFrame continuous_frame(int step, const WorldSim& sim, const Scenario& sc, c
   cf.fit_fast = pf.log_fit_fast();
   cf.fit_slow = pf.log_fit_slow();
   cf.scale_m_per_cell = s;
+  const double true_scale = std::sqrt(sc.scale_truth_m_per_cell[0] * sc.scale_truth_m_per_cell[1]);
+  cf.truth_log_lik = pf.scan_log_likelihood(scan, t.x_cells, t.y_cells, t.yaw_rad, true_scale);
+  cf.estimate_log_lik = pf.scan_log_likelihood(scan, cf.est_x_cells, cf.est_y_cells, d.pose.yaw_rad, s);
   cf.linear_mps = d.linear_mps;
   cf.angular_radps = d.angular_radps;
   f.continuous = cf;
@@ -478,7 +481,7 @@ void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim,
       res.recovered_after_steps = step - *res.kidnapped_at_step;
     }
     res.steps_off_map += sc.coarse.is_free(truth_cell) ? 0 : 1;
-    if (frames) frames->push_back(continuous_frame(step, sim, sc, d, nav));
+    if (frames) frames->push_back(continuous_frame(step, sim, sc, d, nav, scan));
     if (d.mode == ContinuousMode::kArrived) {
       const bool there = chebyshev(truth_cell, goal) <= 1;
       if (!there || res.goals_completed + 1 >= sc.goals) {

@@ -88,6 +88,9 @@ struct ContinuousFrame {
   std::size_t particles = 0, injected = 0;
   double log_evidence = 0.0, fit_fast = 0.0, fit_slow = 0.0;  // nats
   double scale_m_per_cell = 0.0;
+  // This step's scan scored at the true pose (true scale) and at the estimate: which the map
+  // prefers, whatever the particles found.
+  double truth_log_lik = 0.0, estimate_log_lik = 0.0;  // nats
   double linear_mps = 0.0, angular_radps = 0.0;
 };
 
