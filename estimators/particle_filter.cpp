@@ -191,9 +191,9 @@ ParticleFilter::ParticleFilter(const CoarseMap& map, const ParticleFilterParams&
   reset_uniform();
 }
 
-// Positions per cell, headings and scales of the seeding grid; coarsened (positions first, as
-// a likelihood field is smooth over a fraction of a cell, then headings, down to 8) until it
-// fits seed_max_poses.
+// Positions per cell, headings and scales of the seeding grid; coarsened until it fits
+// seed_max_poses: positions first (a likelihood field is smooth over a fraction of a cell),
+// then headings and scales in turn.
 void ParticleFilter::plan_seed_grid() {
   seed_grid_ = SeedGrid{};
   if (params_.seed_per_cell_side == 0) return;
@@ -206,9 +206,18 @@ void ParticleFilter::plan_seed_grid() {
     return free_cells_.size() * static_cast<std::size_t>(g.per_cell_side * g.per_cell_side) *
            static_cast<std::size_t>(g.yaw_steps) * static_cast<std::size_t>(g.scale_steps);
   };
-  while (poses() > params_.seed_max_poses && g.per_cell_side > 1) --g.per_cell_side;
-  while (poses() > params_.seed_max_poses && g.yaw_steps > 8) g.yaw_steps = std::max(8, g.yaw_steps / 2);
-  while (poses() > params_.seed_max_poses && g.scale_steps > 1) g.scale_steps = std::max(1, g.scale_steps / 2);
+  const auto over = [&] { return poses() > params_.seed_max_poses; };
+  while (over() && g.per_cell_side > 1) --g.per_cell_side;
+  // Headings and scales in turn down to 20 degrees and 4 scales, then each further.
+  for (bool yaw_turn = true; over() && (g.yaw_steps > 18 || g.scale_steps > 4); yaw_turn = !yaw_turn) {
+    if ((yaw_turn && g.yaw_steps > 18) || g.scale_steps <= 4) {
+      g.yaw_steps = std::max(18, g.yaw_steps / 2);
+    } else {
+      g.scale_steps = std::max(4, (g.scale_steps + 1) / 2);
+    }
+  }
+  while (over() && g.yaw_steps > 8) g.yaw_steps = std::max(8, g.yaw_steps / 2);
+  while (over() && g.scale_steps > 1) g.scale_steps = std::max(1, g.scale_steps / 2);
   if (poses() > params_.seed_max_poses) return;  // a map too large to seed: uniform start
   g.poses = poses();
   seed_grid_ = g;

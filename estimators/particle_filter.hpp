@@ -124,7 +124,7 @@ struct ParticleFilterParams {
   // that no plausible place is missed by the random draw of a uniform start. On aws_bookstore
   // (50 trials, cmn-sim --navigator continuous, z_rand 0.05) it took success from 84% to 90% and false
   // arrivals from 2% to 0%. A grid larger than seed_max_poses is coarsened (fewer positions per
-  // cell, then fewer headings, then fewer scales). 0 positions per cell: a uniform start.
+  // cell, then fewer headings and scales in turn). 0 positions per cell: a uniform start.
   int seed_per_cell_side = 2;
   int seed_yaw_steps = 72;
   double seed_log_scale_step = 0.1;

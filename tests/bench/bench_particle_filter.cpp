@@ -84,6 +84,28 @@ BENCHMARK(BM_ParticleFilterUpdateThreads)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
+// Global seeding from the first scan (ParticleFilter::seed_from_scan), once per start or
+// relocalization: the grid's size and its time. Args: 0 the scale known (one scale), 1 unknown
+// in 0.2-1.0 m per cell; threads. Real time. `poses` is the grid as coarsened to its budget.
+void BM_ParticleFilterSeed(benchmark::State& state) {
+  const CoarseMap map = rooms_map(128);
+  ParticleFilterParams p;
+  if (state.range(0) == 0) p.scale_min_m_per_cell = p.scale_max_m_per_cell = 0.3;
+  ParticleFilter pf(map, p, 1);
+  WorkerPool pool(static_cast<int>(state.range(1)));
+  pf.set_parallel(&pool);
+  const Scan scan = testing::raycast_scan(map, 40.5, 41.5, 0.3, 0.3, 360);
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  for (auto _ : state) benchmark::DoNotOptimize(pf.seed_from_scan(scan));
+  state.counters["allocs_per_iter"] =
+      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
+  state.counters["poses"] = static_cast<double>(pf.seed_grid().poses);
+  state.counters["per_cell_side"] = pf.seed_grid().per_cell_side;
+  state.counters["yaw_steps"] = pf.seed_grid().yaw_steps;
+  state.counters["scale_steps"] = pf.seed_grid().scale_steps;
+}
+BENCHMARK(BM_ParticleFilterSeed)->ArgsProduct({{0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);
+
 // estimate() on the same spread-out set: the clustering the navigator runs once per update.
 void BM_ParticleFilterEstimate(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
