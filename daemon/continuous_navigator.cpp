@@ -143,38 +143,56 @@ void ContinuousNavigator::note_progress(const Pose2& odometry, const Scan& scan,
   (void)scan;
 }
 
-ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& scan) {
-  ContinuousDecision d;
+void ContinuousNavigator::update_filter(const Pose2& odometry, const Scan& scan, ContinuousDecision& d) {
   if (!started_) {
     log_evidence_ = filter_.seed_from_scan(scan).log_mean_likelihood;
     injected_ = 0;
-    last_update_odom_ = odometry;
     started_ = true;
-    d.filter_updated = true;
-    estimate_ = filter_.estimate();
   } else {
-    const Pose2 delta = last_update_odom_.between(odometry);
-    if (delta.position_m.norm() >= params_.update_min_d_m || std::abs(delta.yaw_rad) >= params_.update_min_a_rad) {
-      filter_.predict(delta);
-      log_evidence_ = filter_.measure(scan).log_mean_likelihood;
-      injected_ = filter_.resample().injected;
-      last_update_odom_ = odometry;
-      d.filter_updated = true;
-      estimate_ = filter_.estimate();
-    }
+    filter_.predict(last_update_odom_.between(odometry));
+    log_evidence_ = filter_.measure(scan).log_mean_likelihood;
+    injected_ = filter_.resample().injected;
   }
+  last_update_odom_ = odometry;
+  d.filter_updated = true;
+  estimate_ = filter_.estimate();
+}
+
+// The estimate (map metres: x east, y north) carried forward by what odometry saw since the
+// last update, and the filter's figures, into `d`.
+void ContinuousNavigator::carry_estimate(const Pose2& odometry, ContinuousDecision& d) const {
   d.estimate = estimate_;
   d.particles = filter_.size();
   d.log_evidence = log_evidence_;
   d.injected = injected_;
   const double s = estimate_.best.scale_m_per_cell > 0.0 ? estimate_.best.scale_m_per_cell : 1.0;
   d.scale_m_per_cell = s;
-  // The estimate (map metres: x east, y north) carried forward by what odometry saw since.
   const Pose2 since = last_update_odom_.between(odometry);
   const Pose2 at_update(estimate_.best.x_cells * s, -estimate_.best.y_cells * s, estimate_.best.yaw_rad);
   const Pose2 now = at_update * since;
   d.pose = {now.x(), now.y(), now.yaw_rad};
   d.cell = {static_cast<int>(std::floor(-now.y() / s)), static_cast<int>(std::floor(now.x() / s))};
+}
+
+ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& scan) {
+  ContinuousDecision d;
+  const Pose2 delta = last_update_odom_.between(odometry);
+  if (!started_ || delta.position_m.norm() >= params_.update_min_d_m || std::abs(delta.yaw_rad) >= params_.update_min_a_rad) {
+    update_filter(odometry, scan, d);
+  }
+  carry_estimate(odometry, d);
+  // No arrival on an estimate only odometry carried: near the goal every step is measured, and
+  // arrival needs this step's scan to fit about as well as scans have been fitting. A robot
+  // carried off as it reached the goal arrived there otherwise (cmn-sim --kidnap-at-step 50 on
+  // wrs20_arena: 2 of 100 trials), and one scan that does not fit moves the filter's short-term
+  // average by only alpha_fast of its fall.
+  if (!d.filter_updated && chebyshev(d.cell, goal_) <= std::max(params_.goal_radius_cells, 1)) {
+    update_filter(odometry, scan, d);
+    carry_estimate(odometry, d);
+  }
+  const bool scan_agrees = d.filter_updated && log_evidence_ >= filter_.log_fit_slow() - params_.filter.lost_fit_nats;
+  const bool may_arrive = estimate_.confident && scan_agrees;
+  const double s = d.scale_m_per_cell;
   d.clearance_m = clearance_ahead(scan, params_.front_half_angle_rad);
   const bool tight = estimate_.best.mass >= params_.filter.confident_mass &&
                      estimate_.best.position_std_cells <= params_.filter.confident_position_std_cells &&
@@ -188,8 +206,8 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   // estimate itself may be half a cell off, and nothing says what holds it); held for
   // held_steps, within held_goal_cells, only with returns in its way nearer than the goal's
   // centre (goal_blocked_ahead).
-  if (estimate_.confident && ((d.stuck && near_goal_facing_it(d, 1.0 / 3.0)) ||
-                               (d.held && near_goal_facing_it(d, params_.held_goal_cells) && goal_blocked_ahead(d, scan)))) {
+  if (may_arrive && ((d.stuck && near_goal_facing_it(d, 1.0 / 3.0)) ||
+                      (d.held && near_goal_facing_it(d, params_.held_goal_cells) && goal_blocked_ahead(d, scan)))) {
     d.mode = ContinuousMode::kArrived;
     turning_away_ = 0;
     held_count_ = 0;
@@ -208,7 +226,7 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
     planned_ = false;
     return d;
   }
-  if (chebyshev(d.cell, goal_) <= params_.goal_radius_cells) {
+  if (may_arrive && chebyshev(d.cell, goal_) <= params_.goal_radius_cells) {
     d.mode = ContinuousMode::kArrived;
     planned_ = false;
     return d;

@@ -14,7 +14,8 @@
 //
 // Arrival: the estimate's cell within goal_radius_cells of the goal while the filter is
 // confident, which also means no second cluster holds more than confident_second_mass (the same
-// honesty rule as the discrete mode: no arrival while two places explain the data).
+// honesty rule as the discrete mode: no arrival while two places explain the data), on a step
+// whose scan was measured and fits within lost_fit_nats of the long-term fit.
 
 #include <cstdint>
 #include <span>
@@ -110,6 +111,8 @@ class ContinuousNavigator {
   CellIndex goal() const { return goal_; }
 
  private:
+  void update_filter(const Pose2& odometry, const Scan& scan, ContinuousDecision& d);
+  void carry_estimate(const Pose2& odometry, ContinuousDecision& d) const;
   void explore(const Scan& scan, ContinuousDecision& d) const;
   bool plan_from(CellIndex from, double scale);
   void turn_away(const Scan& scan, ContinuousDecision& d) const;

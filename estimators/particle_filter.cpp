@@ -85,6 +85,10 @@ void ParticleFilterParams::validate() const {
   require_unit(z_rand, "z_rand");
   if (!(blocked_ray_factor > 0.0 && blocked_ray_factor <= 1.0)) fail("blocked_ray_factor must be in (0, 1]");
   require_pos(beams_effective, "beams_effective");
+  require_nonneg(beam_skip_cells, "beam_skip_cells");
+  if (!(beam_skip_threshold >= 0.0 && beam_skip_threshold <= 1.0)) fail("beam_skip_threshold must be in [0, 1]");
+  if (!(beam_skip_max_fraction >= 0.0 && beam_skip_max_fraction <= 1.0)) fail("beam_skip_max_fraction must be in [0, 1]");
+  if (beam_skip_sample < 1 || beam_skip_sample > 100000) fail("beam_skip_sample must be 1..100000");
   if (!(outside_free_factor > 0.0 && outside_free_factor <= 1.0)) fail("outside_free_factor must be in (0, 1]");
   if (patch_cells < 3 || patch_cells > 31 || patch_cells % 2 == 0) {
     fail("patch_cells " + std::to_string(patch_cells) + " must be odd, 3..31");
@@ -148,6 +152,7 @@ ParticleFilter::ParticleFilter(const CoarseMap& map, const ParticleFilterParams&
     ray_log_[i] = d < -0.5f ? blocked : 0.0f;
   }
   outside_end_log_ = end_log(SignedDistanceField::kOutsideCells);
+  explained_end_log_ = end_log(params_.beam_skip_cells) - 1e-6f;
   outside_ray_log_ = blocked;
   outside_free_log_ = static_cast<float>(std::log(params_.outside_free_factor));
 
@@ -155,9 +160,13 @@ ParticleFilter::ParticleFilter(const CoarseMap& map, const ParticleFilterParams&
   for (auto* v : {&x_, &y_, &yaw_, &log_s_, &nx_, &ny_, &nyaw_, &nlog_s_}) v->resize(cap);
   w_.resize(cap);
   log_w_.resize(cap);
+  log_all_.resize(cap);
   injected_.resize(cap);
   ninjected_.resize(cap);
   beams_.resize(static_cast<std::size_t>(params_.max_beams));
+  end_weight_.assign(beams_.size(), 1.0f);
+  all_ends_.assign(beams_.size(), 1.0f);
+  beam_explained_.assign(beams_.size(), 0);
   patch_offsets_.resize(static_cast<std::size_t>(params_.patch_cells * params_.patch_samples_per_cell));
   for (std::size_t k = 0; k < patch_offsets_.size(); ++k) {
     patch_offsets_[k] = static_cast<float>((static_cast<double>(k) + 0.5) / params_.patch_samples_per_cell -
@@ -243,7 +252,7 @@ void ParticleFilter::score_seed_range(std::size_t begin, std::size_t end, int be
           q.yaw = static_cast<float>(-kPi + (a + 0.5) * yaw_step);
           for (int k = 0; k < g.scale_steps; ++k) {
             q.log_s = static_cast<float>(lo + (k + 0.5) * scale_step);
-            *out++ = static_cast<float>(field_log_likelihood(q, beams));
+            *out++ = static_cast<float>(field_log_likelihood(q, beams_.data(), all_ends_.data(), beams));
           }
         }
       }
@@ -449,7 +458,7 @@ double ParticleFilter::scan_log_likelihood(const Scan& scan, double x_cells, dou
   if (n == 0 || !(scale_m_per_cell > 0.0)) return 0.0;
   const Particle q{static_cast<float>(x_cells), static_cast<float>(y_cells), static_cast<float>(yaw_rad),
                    static_cast<float>(std::log(scale_m_per_cell))};
-  return field_log_likelihood(q, beams.data(), n);
+  return field_log_likelihood(q, beams.data(), all_ends_.data(), n);
 }
 
 int ParticleFilter::prepare_beams(const Scan& scan, Beam* out) const {
@@ -484,34 +493,27 @@ MeasureResult ParticleFilter::measure(const Scan& scan) {
     return out;
   }
   if (params_.measurement == ParticleMeasurement::kLikelihoodField) {
+    out.beams_skipped = decide_beam_skips(out.beams_used);
     measure_likelihood_field(out.beams_used);
   } else {
     measure_patch(scan);
   }
+  // The recovery's averages follow the whole scan, skipped ends included: clutter is left out
+  // of the weights, but a kidnapped robot's scan must still read as one that stopped fitting.
+  const double fit = recovery_fit(out.beams_skipped > 0 ? log_all_.data() : log_w_.data());
   // log_w_ holds each particle's log likelihood; fold in the prior weights and normalise.
   double max_log = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n_; ++i) {
     log_w_[i] += std::log(std::max(w_[i], 1e-300));
     max_log = std::max(max_log, log_w_[i]);
   }
-  // The recovery's averages follow the particles that were not just injected: a fresh uniform
-  // batch fits badly by construction, and counting it would call for more injection, the spiral
-  // into randomness that AMCL avoids by forgetting its averages (and with them the kidnapping).
-  double sum = 0.0, established = 0.0, established_prior = 0.0;
+  double sum = 0.0;
   for (std::size_t i = 0; i < n_; ++i) {
-    const double prior = w_[i];
     w_[i] = std::exp(log_w_[i] - max_log);
     sum += w_[i];
-    if (injected_[i] == 0) {
-      established += w_[i];
-      established_prior += prior;
-    }
   }
   for (std::size_t i = 0; i < n_; ++i) w_[i] /= sum;
   out.log_mean_likelihood = max_log + std::log(sum);  // the prior weights summed to one
-  const double fit = established_prior > 0.0 && established > 0.0
-                        ? max_log + std::log(established / established_prior)
-                        : out.log_mean_likelihood;
   last_beams_ = out.beams_used;
   if (!fit_started_) {
     fit_slow_ = fit_fast_ = fit;
@@ -522,6 +524,27 @@ MeasureResult ParticleFilter::measure(const Scan& scan) {
   }
   out.effective_sample_size = effective_sample_size();
   return out;
+}
+
+// The log evidence of the particles that were not just injected, under the prior weights (still
+// in w_): a fresh uniform batch fits badly by construction, and counting it would call for more
+// injection, the spiral into randomness that AMCL avoids by forgetting its averages (and with
+// them the kidnapping). All particles when every one was injected.
+double ParticleFilter::recovery_fit(const double* log_lik) const {
+  bool any_established = false;
+  for (std::size_t i = 0; i < n_ && !any_established; ++i) any_established = injected_[i] == 0;
+  double max_log = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (any_established && injected_[i] != 0) continue;
+    max_log = std::max(max_log, log_lik[i] + std::log(std::max(w_[i], 1e-300)));
+  }
+  double sum = 0.0, prior = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (any_established && injected_[i] != 0) continue;
+    sum += std::exp(log_lik[i] + std::log(std::max(w_[i], 1e-300)) - max_log);
+    prior += w_[i];
+  }
+  return max_log + std::log(sum / prior);
 }
 
 double ParticleFilter::injection_share() const {
@@ -536,30 +559,74 @@ double ParticleFilter::effective_sample_size() const {
 }
 
 double ParticleFilter::field_log_likelihood(const Particle& q, int beams) const {
-  return field_log_likelihood(q, beams_.data(), beams);
+  return field_log_likelihood(q, beams_.data(), end_weight_.data(), beams);
 }
 
-double ParticleFilter::field_log_likelihood(const Particle& q, const Beam* b, int beams) const {
+double ParticleFilter::field_log_likelihood(const Particle& q, const Beam* b, const float* end_weight,
+                                            int beams) const {
+  return field_scores(q, b, end_weight, beams).scored;
+}
+
+ParticleFilter::FieldScores ParticleFilter::field_scores(const Particle& q, const Beam* b, const float* end_weight,
+                                                         int beams) const {
   const float per_beam = static_cast<float>(params_.beams_effective / static_cast<double>(beams));
   const float inv_s = std::exp(-q.log_s);
   const float c = std::cos(q.yaw) * inv_s, s = std::sin(q.yaw) * inv_s;
-  float sum = 0.0f;
+  float rays = 0.0f, ends = 0.0f, skipped_ends = 0.0f;
   for (int k = 0; k < beams; ++k) {
     // Robot frame (forward, left) to cells: x along columns, y down the rows.
     const float ex = q.x + c * b[k].x_m - s * b[k].y_m;
     const float ey = q.y - (s * b[k].x_m + c * b[k].y_m);
     const std::ptrdiff_t e = field_.index_of(ex, ey);
     const std::ptrdiff_t m = field_.index_of(0.5f * (q.x + ex), 0.5f * (q.y + ey));
-    sum += e < 0 ? outside_end_log_ : end_log_lik_[static_cast<std::size_t>(e)];
-    sum += m < 0 ? outside_ray_log_ : ray_log_[static_cast<std::size_t>(m)];
+    const float end = e < 0 ? outside_end_log_ : end_log_lik_[static_cast<std::size_t>(e)];
+    ends += end_weight[k] * end;
+    skipped_ends += (1.0f - end_weight[k]) * end;
+    rays += m < 0 ? outside_ray_log_ : ray_log_[static_cast<std::size_t>(m)];
   }
-  double log_lik = static_cast<double>(sum * per_beam);
-  if (!map_.is_free({static_cast<int>(std::floor(q.y)), static_cast<int>(std::floor(q.x))})) log_lik += outside_free_log_;
-  return log_lik;
+  double scored = static_cast<double>((rays + ends) * per_beam);
+  if (!map_.is_free({static_cast<int>(std::floor(q.y)), static_cast<int>(std::floor(q.x))})) scored += outside_free_log_;
+  return {scored, scored + static_cast<double>(skipped_ends * per_beam)};
+}
+
+// Which returns no particle of a weighted sample explains (AMCL's beam skipping): the sample is
+// systematic over the weights with a fixed offset, so it draws no random number.
+int ParticleFilter::decide_beam_skips(int beams) {
+  const auto b = static_cast<std::size_t>(beams);
+  std::fill_n(end_weight_.begin(), b, 1.0f);
+  if (params_.beam_skip_threshold <= 0.0 || n_ == 0) return 0;
+  std::fill_n(beam_explained_.begin(), b, 0);
+  const auto sample = static_cast<std::size_t>(params_.beam_skip_sample);
+  const double step = 1.0 / static_cast<double>(sample);
+  double cumulative = w_[0];
+  std::size_t src = 0;
+  for (std::size_t j = 0; j < sample; ++j) {
+    const double u = (static_cast<double>(j) + 0.5) * step;
+    while (u > cumulative && src + 1 < n_) cumulative += w_[++src];
+    const float inv_s = std::exp(-log_s_[src]);
+    const float c = std::cos(yaw_[src]) * inv_s, s = std::sin(yaw_[src]) * inv_s;
+    for (std::size_t k = 0; k < b; ++k) {
+      const float ex = x_[src] + c * beams_[k].x_m - s * beams_[k].y_m;
+      const float ey = y_[src] - (s * beams_[k].x_m + c * beams_[k].y_m);
+      const std::ptrdiff_t e = field_.index_of(ex, ey);
+      const float end = e < 0 ? outside_end_log_ : end_log_lik_[static_cast<std::size_t>(e)];
+      beam_explained_[k] += end >= explained_end_log_ ? 1 : 0;
+    }
+  }
+  const double need = params_.beam_skip_threshold * static_cast<double>(sample);
+  std::size_t skipped = 0;
+  for (std::size_t k = 0; k < b; ++k) skipped += static_cast<double>(beam_explained_[k]) < need ? 1 : 0;
+  if (static_cast<double>(skipped) > params_.beam_skip_max_fraction * static_cast<double>(b)) return 0;
+  for (std::size_t k = 0; k < b; ++k) end_weight_[k] = static_cast<double>(beam_explained_[k]) < need ? 0.0f : 1.0f;
+  return static_cast<int>(skipped);
 }
 
 void ParticleFilter::weigh_field_range(std::size_t begin, std::size_t end, int beams) {
-  for (std::size_t i = begin; i < end; ++i) log_w_[i] = field_log_likelihood(Particle{x_[i], y_[i], yaw_[i], log_s_[i]}, beams);
+  for (std::size_t i = begin; i < end; ++i) {
+    const FieldScores f = field_scores(Particle{x_[i], y_[i], yaw_[i], log_s_[i]}, beams_.data(), end_weight_.data(), beams);
+    log_w_[i] = f.scored;
+    log_all_[i] = f.all;
+  }
 }
 
 void ParticleFilter::measure_likelihood_field(int beams) {

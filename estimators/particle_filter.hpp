@@ -82,6 +82,18 @@ struct ParticleFilterParams {
   double z_rand = 0.2;
   double blocked_ray_factor = 0.2;    // a ray whose middle is more than half a cell inside a wall
   double beams_effective = 12.0;      // what one scan counts as, in independent beams (> 0)
+  // Beam skipping (AMCL's do_beamskip), likelihood field only: a return whose end is within
+  // beam_skip_cells of a drawn wall (after wall_depth_cells) for fewer than beam_skip_threshold of
+  // the particles (a weighted sample of beam_skip_sample) is clutter the map does not draw, and
+  // its end is not scored (its ray still is). Skipping happens only while at most
+  // beam_skip_max_fraction of the beams are unexplained: more is a pose that no longer fits, a
+  // kidnapping, whose evidence must count. On aws_bookstore the robot among table legs lost 5
+  // nats of fit at the truth, injection followed, and a wrong place that explained the legs won
+  // (cmn-sim --seed 135). 0 threshold: no skipping.
+  double beam_skip_cells = 1.0;
+  double beam_skip_threshold = 0.3;
+  double beam_skip_max_fraction = 0.34;
+  int beam_skip_sample = 256;
   double outside_free_factor = 1e-3;  // a particle standing on a cell that is not free
   int patch_cells = 5;                // kPatchMse: side of the compared patch, cells (odd)
   int patch_samples_per_cell = 2;     // kPatchMse: points compared per cell side
@@ -171,6 +183,7 @@ struct ParticleEstimate {
 
 struct MeasureResult {
   int beams_used = 0;
+  int beams_skipped = 0;  // of beams_used, whose ends were not scored (beam skipping)
   double log_mean_likelihood = 0.0;  // log of the weight-averaged likelihood (the evidence)
   double effective_sample_size = 0.0;
 };
@@ -253,7 +266,15 @@ class ParticleFilter {
   void draw_uniform(std::size_t i);
   void draw_injected(std::size_t i);
   double field_log_likelihood(const Particle& q, int beams) const;
-  double field_log_likelihood(const Particle& q, const Beam* b, int beams) const;
+  // end_weight: per beam, 1 to score its end, 0 to skip it.
+  double field_log_likelihood(const Particle& q, const Beam* b, const float* end_weight, int beams) const;
+  struct FieldScores {
+    double scored;  // the skipped ends left out: the weight
+    double all;     // every end: the recovery's fit
+  };
+  FieldScores field_scores(const Particle& q, const Beam* b, const float* end_weight, int beams) const;
+  double recovery_fit(const double* log_lik) const;
+  int decide_beam_skips(int beams);  // sets end_weight_; returns the beams skipped
   double clamp_log_scale(double ls) const;
   int prepare_beams(const Scan& scan);
   int prepare_beams(const Scan& scan, Beam* out) const;  // out: room for max_beams
@@ -278,11 +299,14 @@ class ParticleFilter {
 
   std::size_t n_ = 0;
   std::vector<float> x_, y_, yaw_, log_s_;      // capacity max_particles
-  std::vector<double> w_, log_w_;
+  std::vector<double> w_, log_w_, log_all_;  // log_all_: log likelihood with every end scored
   std::vector<std::uint8_t> injected_, ninjected_;  // 1: injected by the last resample
   int last_beams_ = 0;                              // beams_ holds the last scan's, for injection
   std::vector<float> nx_, ny_, nyaw_, nlog_s_;  // resampling targets, swapped in
   std::vector<Beam> beams_;                     // capacity max_beams
+  std::vector<float> end_weight_, all_ends_;    // per beam: 1 scored, 0 skipped; all ones
+  std::vector<int> beam_explained_;             // per beam: sampled particles it fits
+  float explained_end_log_ = 0.0f;              // an end this likely or more is explained
   std::vector<float> patch_offsets_;            // kPatchMse: sample offsets along one side, cells
   LocalOccupancy patch_grid_;                   // kPatchMse: the scan's local occupancy
   std::vector<std::uint64_t> kld_keys_;         // open-addressing set, power-of-two size

@@ -161,6 +161,35 @@ TEST(ContinuousNavigator, UpdatesTheFilterOnlyAfterMovingFarEnough) {
   EXPECT_TRUE(nav.step(Pose2(0.06, 0.0, 0.15), scan).filter_updated);
 }
 
+// Odometry alone never carries the estimate into an arrival: when it reaches the goal between
+// filter updates, the scan of that step is measured first. A robot carried off at that moment
+// (its wheels still report the last few centimetres) does not arrive; one that is there does.
+TEST(ContinuousNavigator, ArrivesOnlyWhenTheScanOfThatStepAgrees) {
+  const CoarseMap map = room();
+  for (const bool carried_off : {false, true}) {
+    ContinuousNavigatorParams p;
+    p.filter.scale_min_m_per_cell = p.filter.scale_max_m_per_cell = 0.4;
+    p.update_min_d_m = 0.3;
+    ContinuousNavigator nav(map, p, {8, 10}, 3);
+    // Localize in place west of the goal cell, turning left and back to face east.
+    const double x = 9.75, y = 8.5;
+    double yaw = 0.0;
+    ContinuousDecision d;
+    for (int k = 0; k < 24; ++k) {
+      yaw += k < 12 ? 0.15 : -0.15;
+      d = nav.step(Pose2(0.0, 0.0, yaw), raycast_scan(map, x, y, yaw, 0.4, 180));
+    }
+    ASSERT_TRUE(d.estimate.confident);
+    ASSERT_NE(d.mode, ContinuousMode::kArrived);
+    // 0.2 m east (half a cell), under update_min_d_m: the carried estimate enters the goal cell.
+    const Pose2 odom(0.2, 0.0, yaw);
+    const Scan scan = carried_off ? raycast_scan(map, 2.5, 1.5, 1.0, 0.4, 180) : raycast_scan(map, x + 0.5, y, yaw, 0.4, 180);
+    d = nav.step(odom, scan);
+    EXPECT_TRUE(d.filter_updated) << carried_off;
+    EXPECT_EQ(d.mode == ContinuousMode::kArrived, !carried_off) << continuous_mode_name(d.mode);
+  }
+}
+
 TEST(ContinuousNavigator, RefusesAGoalThatIsNotFreeAndBadParams) {
   const CoarseMap map = room();
   try {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -103,6 +104,10 @@ TEST(ParticleFilterParams, NamesTheFieldThatIsOutOfRange) {
   EXPECT_NE(message([](auto& p) { p.patch_cells = 4; }).find("patch_cells"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.alpha_fast = 0.0001; }).find("alpha_slow"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.wall_depth_cells = -0.5; }).find("wall_depth_cells"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.beam_skip_threshold = 2.0; }).find("beam_skip_threshold"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.beam_skip_max_fraction = -0.1; }).find("beam_skip_max_fraction"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.beam_skip_sample = 0; }).find("beam_skip_sample"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.beam_skip_cells = std::nan(""); }).find("beam_skip_cells"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.seed_per_cell_side = 9; }).find("seed_per_cell_side"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.seed_yaw_steps = 2; }).find("seed_yaw_steps"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.seed_log_scale_step = 0.0; }).find("seed_log_scale_step"), std::string::npos);
@@ -238,6 +243,38 @@ TEST(ParticleFilter, AReturnInsideADrawnWallScoresAsOnItsFace) {
   const ParticleFilter exact(map, p, 1);
   EXPECT_LT(exact.scan_log_likelihood(scan, 5.3, 2.5, 0.0, 0.4), on_face - 1.0);
   EXPECT_EQ(pf.scan_log_likelihood(Scan{}, 4.5, 2.5, 0.0, 0.4), 0.0) << "no return, no evidence";
+}
+
+// Returns that no particle explains, a minority of the scan, are clutter the map does not draw:
+// their ends leave the weights alone but still count in the recovery's fit. When most of the
+// scan is unexplained the pose is lost, and nothing is skipped.
+TEST(ParticleFilter, SkipsTheEndsOfClutterTheMapDoesNotDrawButNotOfALostPose) {
+  const CoarseMap map = room();
+  ParticleFilterParams p;
+  p.initial_particles = p.min_particles = p.max_particles = 2000;
+  p.scale_min_m_per_cell = p.scale_max_m_per_cell = 0.4;
+  ParticleFilterParams no_skip = p;
+  no_skip.beam_skip_threshold = 0.0;
+  // In the open, at least 2 cells from every wall; 180 beams of which 60 are used (every third).
+  Scan cluttered = raycast_scan(map, 9.5, 3.0, 0.2, 0.4, 180);
+  for (std::size_t k = 0; k < cluttered.ranges_m.size(); k += 15) cluttered.ranges_m[k] = 0.3f;  // 12 legs
+  auto converged = [](const ParticleFilterParams& q) {
+    auto pf = std::make_unique<ParticleFilter>(room(), q, 1);
+    pf->reset_gaussian(9.5, 3.0, 0.2, 0.4, 0.05, 0.02, 0.0);
+    return pf;
+  };
+  auto skip = converged(p), plain = converged(no_skip);
+  const MeasureResult r = skip->measure(cluttered);
+  const MeasureResult r0 = plain->measure(cluttered);
+  EXPECT_EQ(r.beams_used, 60);
+  EXPECT_GE(r.beams_skipped, 12);
+  EXPECT_LE(r.beams_skipped, 14);
+  EXPECT_EQ(r0.beams_skipped, 0);
+  EXPECT_GT(r.log_mean_likelihood, r0.log_mean_likelihood + 1.0) << "the legs' ends left out of the weights";
+  EXPECT_NEAR(skip->log_fit_slow(), plain->log_fit_slow(), 1e-3) << "the fit scores every end";
+  // Carried to the corridor's far end: most returns unexplained, none skipped.
+  auto lost = converged(p);
+  EXPECT_EQ(lost->measure(raycast_scan(map, 11.5, 7.5, kPi, 0.4, 180)).beams_skipped, 0);
 }
 
 TEST(ParticleFilter, SeedingFromOneScanPutsTheParticlesWhereItFitsAndAllocatesNothing) {
