@@ -48,6 +48,7 @@ void validate(const NavigatorParams& p) {
     throw std::invalid_argument("collapse_log_ratio must be finite and < 0");
   if (!(p.fit_drop_nats >= 0.0) || !std::isfinite(p.fit_drop_nats)) throw std::invalid_argument("fit_drop_nats must be >= 0");
   if (!(p.fit_alpha > 0.0 && p.fit_alpha <= 1.0)) throw std::invalid_argument("fit_alpha must be in (0, 1]");
+  if (!(p.fit_drop_sigmas >= 0.0) || !std::isfinite(p.fit_drop_sigmas)) throw std::invalid_argument("fit_drop_sigmas must be >= 0");
   if (!(p.robot_radius_m > 0.0)) throw std::invalid_argument("robot_radius_m must be > 0");
   if (!(p.clearance_margin_m >= 0.0)) throw std::invalid_argument("clearance_margin_m must be >= 0");
   if (!(p.blocked_below_fraction >= 0.0 && p.blocked_below_fraction <= 1.0))
@@ -156,9 +157,17 @@ bool DiscreteNavigator::lost_the_truth(const Decision& d) {
   if (!std::isfinite(d.log_evidence)) return false;
   const bool worse_than_uniform =
       std::isfinite(d.log_uniform_evidence) && d.log_evidence - d.log_uniform_evidence < params_.collapse_log_ratio;
-  const bool fell = params_.fit_drop_nats > 0.0 && fit_started_ && d.log_evidence < fit_average_ - params_.fit_drop_nats;
+  const double drop = std::max(params_.fit_drop_nats, params_.fit_drop_sigmas * std::sqrt(fit_variance_));
+  const bool fell = params_.fit_drop_nats > 0.0 && fit_started_ && d.log_evidence < fit_average_ - drop;
   if (worse_than_uniform || fell) return true;
-  fit_average_ = fit_started_ ? fit_average_ + params_.fit_alpha * (d.log_evidence - fit_average_) : d.log_evidence;
+  if (fit_started_) {
+    const double dev = d.log_evidence - fit_average_;
+    fit_average_ += params_.fit_alpha * dev;
+    fit_variance_ = (1.0 - params_.fit_alpha) * (fit_variance_ + params_.fit_alpha * dev * dev);
+  } else {
+    fit_average_ = d.log_evidence;
+    fit_variance_ = 0.0;
+  }
   fit_started_ = true;
   return false;
 }

@@ -153,12 +153,18 @@ struct NavigatorParams {
   // 95.5%, tb3_office 82% -> 91%; not kidnapped, 100 trials, the cost of mixing on a scan that only
   // fits worse: scale given aws_small_house 100 -> 99%, tb3_office 99 -> 99%, nav2_depot 94 -> 93%;
   // scale unknown 100 -> 98%, 95 -> 94%, 30 -> 26% (each within the other's interval). Waiting for
-  // two low scans in a row recovered less (93%, 86%) and cost about as much. **Off by default**:
-  // in real time it slowed the daemon's arrival (cmn-hw emulate's Locobot run of
-  // tests/daemon/emulated_robot_test.cpp did not arrive within 400 s, 111 s without it), and
-  // allowing it only from a 0.6 estimate mass lost the recovery (83%, 82%). 0 disables.
-  double fit_drop_nats = 0.0;   // >= 0; off by default, see above
+  // two low scans in a row recovered less (93%, 86%) and cost about as much. It was off by
+  // default for a while: cmnd on cmn-hw emulate's Locobot (tests/daemon/emulated_robot_test.cpp)
+  // once did not arrive within 400 s with it (111 s without; whether the machine was busy then
+  // is not known). On an idle machine it arrives in 138 s with it, 110 s with fit_drop_sigmas 3
+  // as well (one run each). Allowing it only from a 0.6 estimate mass lost the recovery (83%,
+  // 82%). 0 disables.
+  double fit_drop_nats = 0.2;   // >= 0; see above
   double fit_alpha = 0.1;       // in (0, 1]
+  // The fall must also exceed this many standard deviations of the fit about its running
+  // average (the same weight): a scan that fits worse only as much as scans have been varying
+  // is not a kidnapping. 0: the fixed fit_drop_nats alone.
+  double fit_drop_sigmas = 3.0;  // >= 0
   // The robot's footprint radius: a forward action is only taken when the scan shows the corridor
   // it would sweep (one step plus the radius ahead, the radius plus this margin to each side) clear.
   double robot_radius_m = 0.18;
@@ -291,6 +297,7 @@ class DiscreteNavigator {
   double last_confidence_ = 0.0;  // the last step's Decision::confidence (collapse_mix needs a settled belief)
   bool fit_started_ = false;      // fit_average_ holds the settled belief's log evidence
   double fit_average_ = 0.0;
+  double fit_variance_ = 0.0;     // of the log evidence about fit_average_, the same weight
   double since_measure_m_ = 1e9;  // the first scan is always measured
   int consecutive_turns_ = 0;
   int arrival_votes_ = 0;  // measurements in a row that put the robot at the goal

@@ -304,6 +304,8 @@ const KeySpec kSchema[] = {
      "also mix when a scan's log evidence falls this far below its running average (0: never)"},
     {"navigation.fit_alpha", [](C& c) -> auto& { return c.navigation.fit_alpha; }, "", open_closed(0, 1),
      "weight of each measurement in that running average"},
+    {"navigation.fit_drop_sigmas", [](C& c) -> auto& { return c.navigation.fit_drop_sigmas; }, "", closed(0, 20),
+     "the fall must also exceed this many standard deviations of the fit about that average (0: no such test)"},
     {"navigation.policy.align_at_start", [](C& c) -> auto& { return c.navigation.policy.align_at_start; }, "", {},
      "until the first trim, line up with the walls at any angle up to 44 degrees"},
     {"navigation.seek_information", [](C& c) -> auto& { return c.navigation.seek_information; }, "", {},

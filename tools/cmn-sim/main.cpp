@@ -242,6 +242,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["collapse_mix"] = sc.nav.collapse_mix;
   j["collapse_log_ratio"] = sc.nav.collapse_log_ratio;
   j["fit_drop_nats"] = sc.nav.fit_drop_nats;
+  j["fit_drop_sigmas"] = sc.nav.fit_drop_sigmas;
   j["budget"] = o.budget == 0 ? nlohmann::json("max(500, 4*shortest+200)") : nlohmann::json(o.budget);
   j["robot_radius_m"] = sc.sim.robot_radius_m;
   j["lidar_beams"] = sc.sim.lidar.beams;
@@ -385,6 +386,9 @@ int run(int argc, char** argv) {
   app.add_option("--fit-drop-nats", nav.fit_drop_nats,
                  "also mix when a scan's log evidence falls this far below its running average (0: never)")
       ->check(CLI::Range(0.0, 50.0))->capture_default_str();
+  app.add_option("--fit-drop-sigmas", nav.fit_drop_sigmas,
+                 "the fall must also exceed this many standard deviations of the fit about that average (0: no such test)")
+      ->check(CLI::Range(0.0, 20.0))->capture_default_str();
   app.add_option("--blocked-memory-steps", nav.blocked_memory_steps,
                  "iterations a cell the robot could not enter stays blocked for the planner")
       ->check(CLI::Range(0, 100000))->capture_default_str();
