@@ -11,6 +11,8 @@ namespace cmn {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+// Added to the robot's radius for the corridor ahead, as the obstacle stop's default margin.
+constexpr double kCorridorMarginM = 0.03;
 
 void require_pos(double v, const char* name) {
   if (!(v > 0.0) || !std::isfinite(v)) {
@@ -24,13 +26,22 @@ bool valid_return(const Scan& scan, std::size_t k) {
          r <= scan.range_max_m;
 }
 
-// The nearest valid return within `half_angle` of straight ahead (infinity when none).
-double clearance_ahead(const Scan& scan, double half_angle) {
+// How far the robot can go straight on (infinity when nothing is seen): the nearest valid return
+// within `half_angle` of straight ahead, and the nearest one ahead inside the footprint's corridor
+// (|left| <= half_width_m), by its distance forward. The corridor is what the control loop's
+// obstacle stop holds the robot on (rt/obstacle_stop.hpp): on wrs20_arena (cmn-sim --seed 91)
+// chair legs 0.6 rad off the nose, outside the cone, held it for 2,500 steps while exploring
+// drove it forward into them.
+double clearance_ahead(const Scan& scan, double half_angle, double half_width_m) {
   double best = std::numeric_limits<double>::infinity();
   const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
   for (std::size_t k = 0; k < n; ++k) {
-    if (!valid_return(scan, k) || std::abs(wrap_angle_rad(scan.angles_rad[k])) > half_angle) continue;
-    best = std::min(best, static_cast<double>(scan.ranges_m[k]));
+    if (!valid_return(scan, k)) continue;
+    const double a = wrap_angle_rad(scan.angles_rad[k]);
+    const double r = scan.ranges_m[k];
+    if (std::abs(a) <= half_angle) best = std::min(best, r);
+    const double forward = r * std::cos(a);
+    if (forward > 0.0 && std::abs(r * std::sin(a)) <= half_width_m) best = std::min(best, forward);
   }
   return best;
 }
@@ -193,7 +204,7 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   const bool scan_agrees = d.filter_updated && log_evidence_ >= filter_.log_fit_slow() - params_.filter.lost_fit_nats;
   const bool may_arrive = estimate_.confident && scan_agrees;
   const double s = d.scale_m_per_cell;
-  d.clearance_m = clearance_ahead(scan, params_.front_half_angle_rad);
+  d.clearance_m = clearance_ahead(scan, params_.front_half_angle_rad, params_.robot_radius_m + kCorridorMarginM);
   const bool tight = estimate_.best.mass >= params_.filter.confident_mass &&
                      estimate_.best.position_std_cells <= params_.filter.confident_position_std_cells &&
                      estimate_.best.yaw_std_rad <= params_.filter.confident_yaw_std_rad;
@@ -310,8 +321,12 @@ bool ContinuousNavigator::plan_from(CellIndex from, double scale) {
 }
 
 // Towards open space: steer at the longest return within a quarter turn either side, slower the
-// more it turns; turn in place, to the more open side, when something is close ahead.
-void ContinuousNavigator::explore(const Scan& scan, ContinuousDecision& d) const {
+// more it turns; turn in place, to the more open side, when something is close ahead, and keep
+// turning that way until the way ahead is clear (choosing the side afresh each step swung the
+// robot back and forth between two blocked headings: wrs20_arena, cmn-sim --seed 91). Slowing
+// down near things instead, and turning in place only where the obstacle stop would hold the
+// robot, did no better (200 trials: aws_bookstore 99.5% against 100%, wrs20_arena 99% both).
+void ContinuousNavigator::explore(const Scan& scan, ContinuousDecision& d) {
   const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
   double left = 0.0, right = 0.0, best_range = -1.0, best_angle = 0.0;
   for (std::size_t k = 0; k < n; ++k) {
@@ -328,9 +343,11 @@ void ContinuousNavigator::explore(const Scan& scan, ContinuousDecision& d) const
   }
   if (n == 0 || best_range <= 0.0) return;  // nothing seen: stand still
   if (d.clearance_m < params_.explore_clearance_m) {
-    d.angular_radps = left >= right ? params_.explore_angular_radps : -params_.explore_angular_radps;
+    if (explore_turn_ == 0) explore_turn_ = left >= right ? 1 : -1;
+    d.angular_radps = explore_turn_ * params_.explore_angular_radps;
     return;
   }
+  explore_turn_ = 0;
   d.angular_radps = std::clamp(1.5 * best_angle, -params_.explore_angular_radps, params_.explore_angular_radps);
   d.linear_mps = params_.explore_linear_mps * std::pow(1.0 - std::abs(best_angle) / kPi, 2.0);
 }

@@ -113,7 +113,7 @@ class ContinuousNavigator {
  private:
   void update_filter(const Pose2& odometry, const Scan& scan, ContinuousDecision& d);
   void carry_estimate(const Pose2& odometry, ContinuousDecision& d) const;
-  void explore(const Scan& scan, ContinuousDecision& d) const;
+  void explore(const Scan& scan, ContinuousDecision& d);
   bool plan_from(CellIndex from, double scale);
   void turn_away(const Scan& scan, ContinuousDecision& d) const;
   bool near_goal_facing_it(const ContinuousDecision& d, double within_cells) const;
@@ -141,6 +141,7 @@ class ContinuousNavigator {
   Pose2 held_anchor_;  // where the robot stood when held_count_ started
   int held_count_ = 0;
   int turning_away_ = 0;
+  int explore_turn_ = 0;  // turning in place while exploring: +1 left, -1 right, 0 not
   struct Blocked {
     CellIndex cell;
     int until_step;

@@ -151,6 +151,38 @@ TEST(ContinuousNavigator, ExploresWhileNotConfidentAndStandsStillOnABlindScan) {
   EXPECT_EQ(d.angular_radps, 0.0);
 }
 
+// What holds the robot is its footprint's corridor (the control loop's obstacle stop), not only
+// the cone ahead: a leg 0.6 rad off the nose and 0.3 m away blocks the way, and exploring turns
+// in place before it.
+TEST(ContinuousNavigator, ClearanceIsTheFootprintsCorridorNotOnlyTheConeAhead) {
+  const CoarseMap map = room();
+  auto open_scan = [] {
+    Scan s;
+    for (int k = 0; k < 360; ++k) {
+      s.angles_rad.push_back(static_cast<float>(-kPi + 2.0 * kPi * k / 360.0));
+      s.ranges_m.push_back(3.0f);
+    }
+    return s;
+  };
+  auto first_step = [&](const Scan& s) {
+    ContinuousNavigator nav(map, ContinuousNavigatorParams{}, {8, 10}, 1);
+    return nav.step(Pose2(), s);
+  };
+  const ContinuousDecision open = first_step(open_scan());
+  ASSERT_EQ(open.mode, ContinuousMode::kLocalizing);
+  EXPECT_NEAR(open.clearance_m, 3.0, 0.01);  // the corridor: 3 m a few degrees off the nose
+  EXPECT_GT(open.linear_mps, 0.0);
+  Scan leg = open_scan();
+  leg.ranges_m[180 + 34] = 0.3f;  // 34 degrees (0.59 rad) left of the nose
+  const ContinuousDecision held = first_step(leg);
+  EXPECT_NEAR(held.clearance_m, 0.3 * std::cos(34.0 * kPi / 180.0), 1e-3);
+  EXPECT_EQ(held.linear_mps, 0.0);
+  EXPECT_NE(held.angular_radps, 0.0);
+  Scan beside = open_scan();
+  beside.ranges_m[180 + 60] = 0.3f;  // 60 degrees left: 0.26 m to the side, outside the corridor
+  EXPECT_NEAR(first_step(beside).clearance_m, 3.0, 0.01);
+}
+
 TEST(ContinuousNavigator, UpdatesTheFilterOnlyAfterMovingFarEnough) {
   const CoarseMap map = room();
   ContinuousNavigator nav(map, ContinuousNavigatorParams{}, {8, 10}, 1);
