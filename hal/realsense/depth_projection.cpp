@@ -9,35 +9,6 @@
 namespace cmn::hal::realsense {
 namespace {
 
-using Mat3 = std::array<double, 9>;
-
-Mat3 multiply(const Mat3& a, const Mat3& b) {
-  Mat3 r{};
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      double s = 0.0;
-      for (int k = 0; k < 3; ++k) s += a[static_cast<std::size_t>(i * 3 + k)] * b[static_cast<std::size_t>(k * 3 + j)];
-      r[static_cast<std::size_t>(i * 3 + j)] = s;
-    }
-  }
-  return r;
-}
-
-// Rz(yaw) * Ry(pitch) * Rx(roll): the camera body's axes in the robot frame.
-Mat3 body_to_robot(const MountPose& m) {
-  const double cr = std::cos(m.roll_rad), sr = std::sin(m.roll_rad);
-  const double cp = std::cos(m.pitch_rad), sp = std::sin(m.pitch_rad);
-  const double cy = std::cos(m.yaw_rad), sy = std::sin(m.yaw_rad);
-  const Mat3 rz{cy, -sy, 0, sy, cy, 0, 0, 0, 1};
-  const Mat3 ry{cp, 0, sp, 0, 1, 0, -sp, 0, cp};
-  const Mat3 rx{1, 0, 0, 0, cr, -sr, 0, sr, cr};
-  return multiply(rz, multiply(ry, rx));
-}
-
-// The optical frame's axes in the camera body frame: optical z (forward) is body x, optical x
-// (right) is body -y, optical y (down) is body -z. Columns are the optical axes.
-constexpr Mat3 kOpticalToBody{0, 0, 1, -1, 0, 0, 0, -1, 0};
-
 std::uint16_t depth_to_raw(double depth_m, double units_m, bool round_up) {
   const double counts = depth_m / units_m;
   const double r = round_up ? std::ceil(counts) : std::floor(counts);
@@ -59,7 +30,7 @@ DepthProjector::DepthProjector(const ProjectionParams& params, int width_px, int
   }
   if (width_px <= 0 || height_px <= 0) throw std::invalid_argument("depth projection: image size must be > 0");
 
-  rot_ = multiply(body_to_robot(params.mount), kOpticalToBody);
+  rot_ = optical_to_robot_rotation(params.mount);
   for (std::size_t i = 0; i < 9; ++i) rot_f_[i] = static_cast<float>(rot_[i]);
   trans_f_ = {static_cast<float>(params.mount.x_m), static_cast<float>(params.mount.y_m),
               static_cast<float>(params.mount.z_m)};

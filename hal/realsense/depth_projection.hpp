@@ -3,17 +3,7 @@
 // frame, and a YUYV (4:2:2) image to 8-bit RGB. No device, no clock, no threads: the driver
 // (realsense_camera.hpp) stamps the output; tests and the bench call these directly.
 //
-// Frames. The camera's optical frame is the pinhole convention the D4xx depth stream uses: z along
-// the optical axis (forward), x right, y down in the image. The robot frame is x forward, y left,
-// z up (hal/types.hpp). A mount pose says where the camera's body frame (x forward, y left, z up,
-// i.e. the optical frame with its axes renamed) sits in the robot frame: translation (x, y, z) in
-// metres and roll, pitch, yaw in radians applied as R = Rz(yaw) * Ry(pitch) * Rx(roll) (the
-// ROS/URDF fixed-axis convention). A positive pitch turns the forward axis down (towards -z).
-//
-// Depth: depth_m = z16 * depth_units_m (D4xx default 0.001 m, D405 0.0001 m); a Z16 value of 0
-// means "no data" and never becomes a point. Depth is the distance along the optical axis (z), not
-// along the ray, and intrinsics carry no distortion (librealsense reports the D4xx depth stream's
-// distortion model as none / Brown with zero coefficients).
+// Frames, mount pose and depth units: estimators/depth_camera.hpp, whose types these are.
 //
 // Allocation: project() and yuyv_to_rgb() reuse the output's storage and allocate only when the
 // output must grow beyond what it held before.
@@ -23,25 +13,13 @@
 #include <cstdint>
 #include <vector>
 
+#include "estimators/depth_camera.hpp"
 #include "hal/types.hpp"
 
 namespace cmn::hal::realsense {
 
-struct DepthIntrinsics {
-  double fx_px = 0.0;   // focal lengths in pixels, > 0
-  double fy_px = 0.0;
-  double ppx_px = 0.0;  // principal point, pixels from the left / top edge of pixel (0, 0)
-  double ppy_px = 0.0;
-};
-
-struct MountPose {
-  double x_m = 0.0;
-  double y_m = 0.0;
-  double z_m = 0.0;
-  double roll_rad = 0.0;
-  double pitch_rad = 0.0;
-  double yaw_rad = 0.0;
-};
+using DepthIntrinsics = cmn::DepthIntrinsics;
+using MountPose = cmn::MountPose;
 
 struct ProjectionParams {
   DepthIntrinsics intrinsics;
@@ -52,14 +30,7 @@ struct ProjectionParams {
   float max_depth_m = 10.0f;
 };
 
-// A Z16 image as it sits in a V4L2 buffer: little-endian u16 per pixel, rows `stride_bytes` apart
-// (bytesperline, >= 2 * width_px).
-struct Z16View {
-  const std::uint8_t* data = nullptr;
-  int width_px = 0;
-  int height_px = 0;
-  std::size_t stride_bytes = 0;
-};
+using Z16View = cmn::Z16View;
 
 // A YUYV image: Y0 U Y1 V per pair of pixels, rows `stride_bytes` apart (>= 2 * width_px); width
 // even.

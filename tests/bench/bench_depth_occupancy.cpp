@@ -1,0 +1,77 @@
+// Depth image -> partial local occupancy (issue 13): a D435-sized Z16 frame (848 x 480) of a room
+// (walls 1-2.5 m away, a table top at 0.7-0.75 m, the floor), the camera level at 0.3 m, into the
+// default 128 px grid. Target: <= 3 ms on one core. The baseline in the same run is the thesis's
+// path on the same frame: back-project every pixel to a cloud, then flatten it
+// (thesis_cloud_to_local_occupancy). `allocs_per_iter` counts operator new calls and must stay 0
+// for the image path.
+
+#include <benchmark/benchmark.h>
+
+#include <array>
+#include <vector>
+
+#include "estimators/depth_occupancy.hpp"
+#include "tests/support/depth_render.hpp"
+
+// tests/support/counting_new.hpp is included once per binary (bench_filter.cpp).
+namespace cmn::testing {
+extern constinit thread_local std::size_t g_allocations_on_this_thread;
+}
+
+namespace cmn {
+namespace {
+
+DepthOccupancyParams camera(int decimation) {
+  DepthOccupancyParams p;
+  p.intrinsics = testing::d435_848x480();
+  p.mount.z_m = 0.3;
+  p.decimation = decimation;
+  return p;
+}
+
+const testing::DepthFrame& room_frame() {
+  static const testing::DepthFrame f = testing::render_depth(
+      {{2.5, 2.6, -3.0, 3.0, 0.0, 2.5}, {0.0, 2.6, 1.0, 1.1, 0.0, 2.5}, {0.0, 2.6, -1.6, -1.5, 0.0, 2.5},
+       {1.2, 1.9, -0.4, 0.5, 0.70, 0.75}},
+      camera(1).intrinsics, camera(1).mount, 848, 480);
+  return f;
+}
+
+// Arg: decimation.
+void BM_DepthOccupancy(benchmark::State& state) {
+  const auto& frame = room_frame();
+  DepthOccupancy occ(camera(static_cast<int>(state.range(0))), 848, 480);
+  LocalOccupancy grid;
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  for (auto _ : state) benchmark::DoNotOptimize(occ.build(frame.view(), grid));
+  state.counters["allocs_per_iter"] =
+      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_DepthOccupancy)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+// The thesis's path: the cloud (as depth_image_proc makes it), then its flattening.
+void BM_DepthOccupancyThesisCloud(benchmark::State& state) {
+  const auto& frame = room_frame();
+  const DepthIntrinsics in = camera(1).intrinsics;
+  std::vector<std::array<float, 3>> cloud;
+  cloud.reserve(848 * 480);
+  LocalOccupancy grid;
+  for (auto _ : state) {
+    cloud.clear();
+    for (int v = 0; v < 480; ++v) {
+      for (int u = 0; u < 848; ++u) {
+        const float z = static_cast<float>(frame.view().at(u, v)) * 0.001f;
+        if (z <= 0.0f) continue;
+        cloud.push_back({static_cast<float>((u - in.ppx_px) / in.fx_px) * z,
+                         static_cast<float>((v - in.ppy_px) / in.fy_px) * z, z});
+      }
+    }
+    thesis_cloud_to_local_occupancy(cloud, grid);
+    benchmark::DoNotOptimize(grid.data().data());
+  }
+  state.counters["points"] = static_cast<double>(cloud.size());
+}
+BENCHMARK(BM_DepthOccupancyThesisCloud)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace cmn
