@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "estimators/depth_occupancy.hpp"
+#include "estimators/occupancy_fusion.hpp"
 #include "tests/support/depth_render.hpp"
 
 // tests/support/counting_new.hpp is included once per binary (bench_filter.cpp).
@@ -72,6 +73,25 @@ void BM_DepthOccupancyThesisCloud(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(cloud.size());
 }
 BENCHMARK(BM_DepthOccupancyThesisCloud)->Unit(benchmark::kMillisecond);
+
+// A pivot panorama's fusion: four 128 px views rotated into one frame, then the corner fill.
+void BM_PanoramaFuse(benchmark::State& state) {
+  const auto& frame = room_frame();
+  DepthOccupancy occ(camera(1), 848, 480);
+  std::vector<LocalOccupancy> views(4);
+  for (auto& v : views) occ.build(frame.view(), v);
+  const LocalOccupancy* ptrs[] = {&views[0], &views[1], &views[2], &views[3]};
+  const double yaws[] = {0.0, 1.5707963267948966, 3.141592653589793, 4.71238898038469};
+  LocalOccupancy pano;
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  for (auto _ : state) {
+    fuse_views(ptrs, yaws, pano);
+    benchmark::DoNotOptimize(fill_corners(pano));
+  }
+  state.counters["allocs_per_iter"] =
+      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_PanoramaFuse)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace cmn
