@@ -279,6 +279,17 @@ bool WorldSim::fits_exact_px(const Eigen::Vector2d& p) const {
   return true;
 }
 
+WorldSim::Obstacle WorldSim::obstacle_at(double x_m, double y_m) const {
+  const Eigen::Vector2d p = world_.pixel_of({x_m, y_m});
+  if (!(p.x() >= 0.0 && p.x() < world_.width && p.y() >= 0.0 && p.y() < world_.height)) return Obstacle::kVisible;
+  switch (grid_[padded_index(static_cast<int>(p.x()), static_cast<int>(p.y()))]) {
+    case Space::kFree: return Obstacle::kNone;
+    case Space::kHidden: return Obstacle::kHidden;
+    case Space::kSolid: return Obstacle::kVisible;
+  }
+  return Obstacle::kVisible;
+}
+
 double WorldSim::clearance_m(double x_m, double y_m) const {
   const Eigen::Vector2d p = world_.pixel_of({x_m, y_m});
   if (!(p.x() >= 0.0 && p.x() < world_.width && p.y() >= 0.0 && p.y() < world_.height)) {

@@ -163,6 +163,12 @@ class WorldSim {
   std::vector<Eigen::Vector2d> fitting_points_in(const Eigen::Vector2d& min_m,
                                                  const Eigen::Vector2d& max_m) const;
 
+  // What stands at a world point, for sensors other than the LiDAR (hal/sim/depth_camera_sim.hpp):
+  // nothing, an obstacle the LiDAR sees (a wall: full height), or one it does not (a hidden blob,
+  // SimParams::invisible_fraction: a table top above the scan plane). Outside the image: kVisible.
+  enum class Obstacle : std::uint8_t { kNone, kVisible, kHidden };
+  Obstacle obstacle_at(double x_m, double y_m) const;
+
   std::mt19937_64& rng();
   const WorldMap& world() const;
   const SimParams& params() const;
