@@ -12,7 +12,9 @@
 
 #include "estimators/depth_occupancy.hpp"
 #include "estimators/occupancy_fusion.hpp"
+#include "hal/sim/depth_camera_sim.hpp"
 #include "tests/support/depth_render.hpp"
+#include "tests/support/walled_room.hpp"
 
 // tests/support/counting_new.hpp is included once per binary (bench_filter.cpp).
 namespace cmn::testing {
@@ -92,6 +94,22 @@ void BM_PanoramaFuse(benchmark::State& state) {
       static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_PanoramaFuse)->Unit(benchmark::kMillisecond);
+
+// The simulator's camera (hal/sim/depth_camera_sim.hpp): one frame rendered by marching every
+// pixel's ray over a 6 x 4 m room's map (5 cm pixels), the robot 2 m from the far wall. Arg: 1
+// full 848 x 480, 4 the same decimated (212 x 120, fx / 4).
+void BM_SimDepthCameraRender(benchmark::State& state) {
+  const WorldSim world(testing::walled_room(6.0, 4.0), SimParams{}, 1);
+  SimDepthCameraParams p;
+  const int d = static_cast<int>(state.range(0));
+  p.width_px = 848 / d;
+  p.height_px = 480 / d;
+  p.intrinsics = {424.2 / d, 424.2 / d, 423.4 / d, 240.0 / d};
+  SimDepthCamera cam(world, p, 1);
+  std::vector<std::uint8_t> z16;
+  for (auto _ : state) benchmark::DoNotOptimize(cam.render(Pose2(4.0, 2.0, 0.3), z16).data);
+}
+BENCHMARK(BM_SimDepthCameraRender)->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace cmn

@@ -235,6 +235,31 @@ TEST_F(CmnSimCli, RenderAndTraceWorkInBothMotionModes) {
   }
 }
 
+// The three grids side by side: a PNG of three 300 px panels with their borders (the IHDR's
+// width and height, big-endian at bytes 16 and 20); an unwritable path is exit 2 or 1 with the
+// path named, not a crash.
+TEST_F(CmnSimCli, RenderPerceptionDrawsTheLidarDepthAndFusedGrids) {
+  const fs::path png = tmp_ / "grids.png";
+  const Result r = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --seed 5 --budget 1 --quiet " +
+                                 "--invisible-fraction 0.5 --render-perception " + png.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string bytes = slurp(png);
+  ASSERT_GT(bytes.size(), 24u);
+  auto be32 = [&](std::size_t at) {
+    return (static_cast<unsigned>(static_cast<unsigned char>(bytes[at])) << 24) |
+           (static_cast<unsigned>(static_cast<unsigned char>(bytes[at + 1])) << 16) |
+           (static_cast<unsigned>(static_cast<unsigned char>(bytes[at + 2])) << 8) |
+           static_cast<unsigned>(static_cast<unsigned char>(bytes[at + 3]));
+  };
+  EXPECT_EQ(bytes.substr(1, 3), "PNG");
+  EXPECT_EQ(be32(16), 3u * 308u);
+  EXPECT_EQ(be32(20), 330u + 26u);
+  const Result bad = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --budget 1 --quiet " +
+                                   "--render-perception /nonexistent-dir/grids.png");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("/nonexistent-dir/grids.png"), std::string::npos) << bad.err;
+}
+
 TEST_F(CmnSimCli, PhysicsBumpsDoNotStallTheTrial) {
   // A 4 x 4 m room with 0.1 m posts every 0.8 m that the LiDAR does not see (tables): the obstacle
   // stop cannot help, the bumper latches a fault, and unless the trial clears it once the bumper

@@ -18,6 +18,7 @@
 #include "estimators/map_io/derive.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "tools/cli_main.hpp"
+#include "tools/cmn-sim/perception_render.hpp"
 #include "tools/cmn-sim/render.hpp"
 #include "tools/cmn-sim/trace.hpp"
 #include "tools/cmn-sim/report.hpp"
@@ -32,7 +33,7 @@ namespace fs = std::filesystem;
 using cmn::tools::UsageError;
 
 struct Options {
-  fs::path world, coarse, registration, json, render, trace;
+  fs::path world, coarse, registration, json, render, trace, render_perception;
   std::optional<double> cell_size_m;
   double occupied_fraction = cmn::DeriveParams{}.occupied_fraction;
   int trials = 100;
@@ -400,6 +401,9 @@ int run(int argc, char** argv) {
   app.add_option("--goal", o.goal, "fixed goal cell ROW COL (default: random per trial)")->expected(2);
   app.add_option("--json", o.json, "write all results as JSON (docs/DESIGN.md 6.3)");
   app.add_option("--render", o.render, "draw the first trial (frames over time) into this PNG");
+  app.add_option("--render-perception", o.render_perception,
+                 "draw the LiDAR, depth-panorama and fused local grids at the first trial's start into this PNG "
+                 "(LiDAR-hidden obstacles are table tops to the camera: see --invisible-fraction)");
   app.add_option("--trace", o.trace, "write the first trial step by step into this CSV");
   app.add_flag("--quiet", o.quiet, "no progress bar");
   app.add_option("--navigator", navigator,
@@ -579,6 +583,10 @@ int run(int argc, char** argv) {
     j["summary"] = summary_json(s);
     const std::string text = j.dump(1) + "\n";
     write_file_atomically(o.json, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+  }
+  if (!o.render_perception.empty()) {
+    write_perception_render(o.render_perception, sc, o.seed);
+    std::cerr << "cmn-sim: wrote " << o.render_perception.string() << " (trial seed " << o.seed << "'s start)\n";
   }
   if (!o.render.empty() || !o.trace.empty()) {
     std::vector<TrialFrame> frames;

@@ -539,6 +539,11 @@ const char* motion_mode_name(MotionMode m) {
   return "?";
 }
 
+Pose2 trial_start_pose(const Scenario& sc, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  return draw_start_goal(sc, rng).start;
+}
+
 TrialResult run_trial(const Scenario& sc, std::uint64_t seed, std::vector<TrialFrame>* frames) {
   std::mt19937_64 rng(seed);
   const StartGoal sg = draw_start_goal(sc, rng);

@@ -161,6 +161,9 @@ struct TrialResult {
 
 // Throws std::runtime_error when no start/goal pair can be drawn (checked up front by callers
 // with `has_reachable_pair`).
+// The world pose trial `seed` starts from (what run_trial draws first).
+Pose2 trial_start_pose(const Scenario& scenario, std::uint64_t seed);
+
 TrialResult run_trial(const Scenario& scenario, std::uint64_t seed,
                       std::vector<TrialFrame>* frames = nullptr);
 
