@@ -35,8 +35,10 @@ const std::filesystem::path kMaps = std::filesystem::path(CMN_SOURCE_DIR) / "con
 // wall clock), which tests the machine, not the daemon.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 constexpr double kTimeScale = 5.0;
+constexpr int kStatusPolls = 3000;  // 5 minutes of wall clock at 10 Hz
 #else
 constexpr double kTimeScale = 10.0;
+constexpr int kStatusPolls = 1500;
 #endif
 
 // known_scale false: the robot is not told the map's 0.4 m cells (map.scale estimate, the default).
@@ -124,6 +126,14 @@ class NotifyLog {
   std::thread reader_;
 };
 
+// The drive is over: arrived, or stopped by a latched fault (an e-stop). A stop without a latch is
+// the loop failing closed on a device gone stale for a moment (a starved machine under the
+// sanitizers starves the simulator's threads too); the daemon drives on once the data is fresh.
+bool drive_over(const nlohmann::json& status) {
+  const std::string mode = status["status"]["mode"].get<std::string>();
+  return mode == "arrived" || (mode == "stopped" && status["status"]["faults"]["latched"].get<bool>());
+}
+
 // The robot is not told the map's scale: cmnd estimates it with the same bank cmn-sim measures.
 TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   testing::TempDir dir("cmnd-it");
@@ -139,10 +149,10 @@ TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   EXPECT_FALSE(client.call({{"cmd", "goal"}, {"row", 0}, {"col", 0}})["ok"].get<bool>()) << "a wall is no goal";
   ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
 
-  // Up to 25 simulated minutes (150 s of wall clock at x10) to localize and arrive.
+  // Up to 25 simulated minutes (150 s of wall clock at x10, 300 s at x5) to localize and arrive.
   std::string mode;
   nlohmann::json status;
-  for (int i = 0; i < 1500 && mode != "arrived" && mode != "stopped"; ++i) {
+  for (int i = 0; i < kStatusPolls && !(status.contains("status") && drive_over(status)); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     status = client.call({{"cmd", "status"}});
     ASSERT_TRUE(status["ok"].get<bool>()) << status.dump();
@@ -195,7 +205,7 @@ TEST(CmndIntegration, ContinuousModeReachesAGoalOnTwists) {
   std::string mode;
   nlohmann::json status;
   bool twisted = false, had_pose = false;
-  for (int i = 0; i < 1500 && mode != "arrived" && mode != "stopped"; ++i) {
+  for (int i = 0; i < kStatusPolls && !(status.contains("status") && drive_over(status)); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     status = client.call({{"cmd", "status"}});
     ASSERT_TRUE(status["ok"].get<bool>()) << status.dump();

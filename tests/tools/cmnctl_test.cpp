@@ -154,6 +154,16 @@ TEST_F(CmnctlCli, StatusLineIsOneLineOfProgress) {
   s.scale.estimated = false;  // a known scale is not repeated on every line
   backend_.set_snapshot(s);
   EXPECT_EQ(run("status --line").out, "arrived    iteration 12345  estimate (2, 3) E  confidence 0.81  last -\n");
+  // A stop says why, and whether it lasts: tools/run-demo waits out a stop that is not latched.
+  s.mode = status::Mode::kStopped;
+  s.faults = {false, {"a device is stale or failed"}};
+  backend_.set_snapshot(s);
+  EXPECT_EQ(run("status --line").out,
+            "stopped    iteration 12345  estimate (2, 3) E  confidence 0.81  last -  fault a device is stale or failed\n");
+  s.faults = {true, {"e-stop (resume clears it)"}};
+  backend_.set_snapshot(s);
+  EXPECT_EQ(run("status --line").out,
+            "stopped    iteration 12345  estimate (2, 3) E  confidence 0.81  last -  fault LATCHED: e-stop (resume clears it)\n");
 }
 
 TEST_F(CmnctlCli, MetricsTruthCellPrintsWhereTheSimulatedRobotReallyIs) {

@@ -188,7 +188,7 @@ std::string format_status_line(const json& s) {
       estimated && m.is_array() && m.size() == 2 ? "  scale " + fixed(m[0], 2) + "x" + fixed(m[1], 2) + " m" : "";
   return padded(text(field(s, "mode")), 10) + " iteration " + integer(field(s, "iteration"), 4) + "  estimate " +
          pose(field(s, "estimate")) + "  confidence " + fixed(field(s, "confidence"), 2) + scale + "  last " +
-         (last.empty() ? "-" : last);
+         (last.empty() ? "-" : last) + (faults_line(s) == "none" ? "" : "  fault " + faults_line(s));
 }
 
 std::string format_truth_cell(const json& metrics) {
