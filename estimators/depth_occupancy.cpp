@@ -107,9 +107,12 @@ DepthOccupancy::DepthOccupancy(const DepthOccupancyParams& params, int width_px,
   }
   nearest_m_.resize(static_cast<std::size_t>(bins_));
   free_m_.resize(static_cast<std::size_t>(bins_));
+  rays_.bin.reserve(static_cast<std::size_t>(bins_));
+  rays_.free_m.reserve(static_cast<std::size_t>(bins_));
+  rays_.obstacle_m.reserve(static_cast<std::size_t>(bins_));
 }
 
-DepthOccupancyStats DepthOccupancy::build(const Z16View& image, LocalOccupancy& out) {
+DepthOccupancyStats DepthOccupancy::extract(const Z16View& image, DepthRays& out) {
   if (image.width_px != width_ || image.height_px != height_) {
     fail("the image is " + std::to_string(image.width_px) + " x " + std::to_string(image.height_px) +
          ", expected " + std::to_string(width_) + " x " + std::to_string(height_));
@@ -151,27 +154,60 @@ DepthOccupancyStats DepthOccupancy::build(const Z16View& image, LocalOccupancy& 
       }
     }
   }
-  std::fill(out.data().begin(), out.data().end(), kOccupancyUnknown);
-  // Free first, then occupied over it: a ray is free only up to its azimuth's nearest obstacle.
+  out.origin_x_m = cam_x_m_;
+  out.origin_y_m = cam_y_m_;
+  out.bin_rad = params_.bin_rad;
+  out.bin.clear();
+  out.free_m.clear();
+  out.obstacle_m.clear();
   for (int b = 0; b < bins_; ++b) {
     const auto bi = static_cast<std::size_t>(b);
-    const double free_to = std::min(free_m_[bi], nearest_m_[bi]);
-    if (free_to > 0.0) draw(out, b, 0.0, free_to, kFree);
-    stats.rays += free_to > 0.0 || std::isfinite(nearest_m_[bi]) ? 1 : 0;
+    // A ray is free only up to its azimuth's nearest obstacle.
+    const float free_to = std::min(free_m_[bi], nearest_m_[bi]);
+    if (!(free_to > 0.0f) && !std::isfinite(nearest_m_[bi])) continue;
+    out.bin.push_back(b);
+    out.free_m.push_back(free_to);
+    out.obstacle_m.push_back(nearest_m_[bi]);
   }
-  for (int b = 0; b < bins_; ++b) {
-    const auto bi = static_cast<std::size_t>(b);
-    if (std::isfinite(nearest_m_[bi])) draw(out, b, nearest_m_[bi], std::numeric_limits<double>::infinity(), kOccupied);
-  }
+  stats.rays = static_cast<int>(out.bin.size());
   return stats;
 }
 
-// The ray of azimuth bin `bin` from the camera, between from_m and to_m (horizontal metres).
-void DepthOccupancy::draw(LocalOccupancy& out, int bin, double from_m, double to_m, float value) const {
-  const double a = -kPi + (bin + 0.5) * params_.bin_rad;
-  const double half = 0.5 * out.size_px();
-  const double row = half - cam_y_m_ / out.m_per_px(), col = half + cam_x_m_ / out.m_per_px();
-  paint(out, row, col, -std::sin(a), std::cos(a), from_m / out.m_per_px(), to_m / out.m_per_px(), value);
+DepthOccupancyStats DepthOccupancy::build(const Z16View& image, LocalOccupancy& out) {
+  const DepthOccupancyStats stats = extract(image, rays_);
+  const PlacedDepthView view{&rays_, 0.0};
+  draw_depth_views({&view, 1}, 1.0, true, out);
+  return stats;
+}
+
+void draw_depth_views(std::span<const PlacedDepthView> views, double stretch, bool clear, LocalOccupancy& out) {
+  if (!(stretch > 0.0) || !std::isfinite(stretch)) fail("the stretch must be > 0, got " + std::to_string(stretch));
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    if (views[k].rays == nullptr) fail("view " + std::to_string(k) + " has no rays");
+    if (!std::isfinite(views[k].yaw_rad)) fail("the yaw of view " + std::to_string(k) + " is not finite");
+  }
+  if (clear) std::fill(out.data().begin(), out.data().end(), kOccupancyUnknown);
+  const double half = 0.5 * out.size_px(), px = out.m_per_px();
+  // Free first, then occupied over it, across every view.
+  for (const float value : {kFree, kOccupied}) {
+    for (const PlacedDepthView& v : views) {
+      const DepthRays& rays = *v.rays;
+      const double c = std::cos(v.yaw_rad), s = std::sin(v.yaw_rad);
+      // The camera turned with the robot about its centre; then the side axis stretched.
+      const double ox = c * rays.origin_x_m - s * rays.origin_y_m;
+      const double oy = (s * rays.origin_x_m + c * rays.origin_y_m) * stretch;
+      const double row = half - oy / px, col = half + ox / px;
+      for (std::size_t i = 0; i < rays.bin.size(); ++i) {
+        const double from_m = value == kFree ? 0.0 : rays.obstacle_m[i];
+        const double to_m = value == kFree ? rays.free_m[i] : std::numeric_limits<double>::infinity();
+        if (value == kFree ? !(to_m > 0.0) : !std::isfinite(from_m)) continue;
+        const double a = -kPi + (rays.bin[i] + 0.5) * rays.bin_rad + v.yaw_rad;
+        const double dx = std::cos(a), dy = std::sin(a) * stretch;
+        const double length = std::hypot(dx, dy);  // metres drawn per metre of the ray
+        paint(out, row, col, -dy / length, dx / length, from_m * length / px, to_m * length / px, value);
+      }
+    }
+  }
 }
 
 void thesis_cloud_to_local_occupancy(std::span<const std::array<float, 3>> optical_points, LocalOccupancy& out) {

@@ -19,15 +19,13 @@
 #include <array>
 #include <cstdint>
 #include <span>
+#include <span>
 #include <vector>
 
 #include "estimators/depth_camera.hpp"
 #include "estimators/local_occupancy.hpp"
 
 namespace cmn {
-
-// The value of a pixel the sensor said nothing about (free is 1, occupied 0).
-inline constexpr float kOccupancyUnknown = 0.5f;
 
 struct DepthOccupancyParams {
   DepthIntrinsics intrinsics;    // of the depth stream at the image's size
@@ -50,6 +48,35 @@ struct DepthOccupancyParams {
   void validate() const;
 };
 
+// One depth frame reduced to what a grid needs (DepthOccupancy::extract): per azimuth bin that saw
+// anything, how far its ray is free and where its nearest obstacle lies, in horizontal metres from
+// the camera. A grid at any resolution or scale is drawn from it (draw_depth_views): the scale bank
+// draws one per scale hypothesis, the pivot panorama four views into one frame.
+struct DepthRays {
+  double origin_x_m = 0.0, origin_y_m = 0.0;  // the camera, robot frame
+  double bin_rad = 0.006;
+  std::vector<std::int32_t> bin;  // bin b's azimuth (robot frame) is -pi + (b + 0.5) bin_rad
+  std::vector<float> free_m;      // free from the camera out to this (0: nothing seen free)
+  std::vector<float> obstacle_m;  // the nearest obstacle (inf: none)
+};
+
+// A view placed in a measurement's frame: the robot was turned yaw_rad (counter-clockwise) from
+// that frame's heading when it took the view, about its centre (the pivot's axis).
+struct PlacedDepthView {
+  const DepthRays* rays = nullptr;
+  double yaw_rad = 0.0;
+};
+
+// Draws the views into `out` (its size and resolution kept): with `clear`, every pixel starts
+// unknown; then every view's free rays set what is still unknown free, then every view's
+// obstacles mark their ray from the hit outward occupied (the thesis's element-wise minimum of
+// free: occupied wins, free beats unknown). Without `clear` the views vote onto what `out`
+// holds, a LiDAR grid say (estimators/occupancy_fusion.hpp's rule). `stretch` scales the robot's
+// left axis before drawing (the forward axis's metres per cell over the side axis's: 1 on square
+// cells). Throws std::invalid_argument for a null view, a non-finite yaw or a stretch <= 0.
+// Allocates nothing.
+void draw_depth_views(std::span<const PlacedDepthView> views, double stretch, bool clear, LocalOccupancy& out);
+
 struct DepthOccupancyStats {
   int valid_pixels = 0;     // depth within [min_depth_m, max_depth_m]
   int obstacle_pixels = 0;  // of those, inside the height band
@@ -64,8 +91,12 @@ class DepthOccupancy {
   // std::invalid_argument on bad params (DepthOccupancyParams::validate) or a non-positive size.
   DepthOccupancy(const DepthOccupancyParams& params, int width_px, int height_px);
 
-  // Overwrites every pixel of `out` (keeps its size and resolution). Throws std::invalid_argument
-  // when the image's size differs from the constructor's or its stride is short of 2 * width.
+  // The frame's rays into `out` (cleared first; allocation-free once `out` has held a frame of
+  // this camera: keep one DepthRays per view and reuse it). Throws std::invalid_argument when the image's size differs from the
+  // constructor's or its stride is short of 2 * width.
+  DepthOccupancyStats extract(const Z16View& image, DepthRays& out);
+  // extract, then the rays drawn into `out` alone (keeps its size and resolution): every pixel is
+  // overwritten. Allocates nothing.
   DepthOccupancyStats build(const Z16View& image, LocalOccupancy& out);
 
   const DepthOccupancyParams& params() const { return params_; }
@@ -73,8 +104,6 @@ class DepthOccupancy {
   int height_px() const { return height_; }
 
  private:
-  void draw(LocalOccupancy& out, int bin, double from_m, double to_m, float value) const;
-
   DepthOccupancyParams params_;
   int width_ = 0, height_ = 0;
   int bins_ = 0;
@@ -84,6 +113,7 @@ class DepthOccupancy {
   std::vector<std::int32_t> bin_;
   std::vector<float> k_range_, k_height_;
   std::vector<float> nearest_m_, free_m_;  // per bin: nearest obstacle (inf: none), free extent
+  DepthRays rays_;                         // build()'s
 };
 
 // The thesis's method (seed §3.2.2), the reference the image path is tested and measured

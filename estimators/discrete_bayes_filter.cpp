@@ -111,8 +111,16 @@ AxisSegments axis_segments(int n, int k) {
 struct RectSums {
   double s1 = 0.0;
   double s2 = 0.0;
-  double raw = 0.0;  // of the unclamped values: non-finite iff some pixel is
+  double known = 0.0;  // pixels that are not kOccupancyUnknown
+  double raw = 0.0;    // of the unclamped values: non-finite iff some pixel is
 };
+
+// A pixel as compared (clamped, or thresholded with `binarize`), or nothing when it is unknown.
+bool compared(float v, bool binarize, double& o) {
+  if (v == kOccupancyUnknown) return false;
+  o = binarize ? (v >= 0.5f ? 1.0 : 0.0) : std::clamp(static_cast<double>(v), 0.0, 1.0);
+  return true;
+}
 
 // A belief value below this (about 4e-289) is set to 0. Such a state is gone for good anyway (at
 // the default floor, climbing back takes some 48 perfect measurements), and flushing here keeps
@@ -143,16 +151,19 @@ RectSums rect_sums(const LocalOccupancy& obs, int r0, int r1, int c0, int c1, bo
     const float* row = data + static_cast<std::size_t>(r) * n;
     double s1 = 0.0;
     double s2 = 0.0;
+    double known = 0.0;
     double raw = 0.0;
     for (int c = c0; c < c1; ++c) {
-      const double v = row[c];
-      raw += v;
-      const double o = binarize ? (v >= 0.5 ? 1.0 : 0.0) : std::clamp(v, 0.0, 1.0);
+      raw += row[c];
+      double o = 0.0;
+      if (!compared(row[c], binarize, o)) continue;
       s1 += o;
       s2 += o * o;
+      known += 1.0;
     }
     out.s1 += s1;
     out.s2 += s2;
+    out.known += known;
     out.raw += raw;
   }
   return out;
@@ -198,6 +209,7 @@ DiscreteBayesFilter::DiscreteBayesFilter(const CoarseMap& map, const DbfParams& 
   scratch_.assign(fine_count(), 0.0);
   if (s > 1) {
     const std::size_t side = static_cast<std::size_t>(LocalOccupancyParams{}.size_px) + 1;
+    integral0_.reserve(side * side);
     integral1_.reserve(side * side);
     integral2_.reserve(side * side);
   }
@@ -301,14 +313,13 @@ void DiscreteBayesFilter::block_sums(const LocalOccupancy& obs,
       const int c0 = seg.cut[static_cast<std::size_t>(sc)];
       const int c1 = seg.cut[static_cast<std::size_t>(sc + 1)];
       const RectSums rect = rect_sums(obs, r0, r1, c0, c1, params_.binarize);
-      const double area = static_cast<double>(r1 - r0) * (c1 - c0);
       raw += rect.raw;
       for (int l = 0; l < layers_; ++l) {
         BlockSums& s = sums[static_cast<std::size_t>(l)];
         const auto b = static_cast<std::size_t>(rotated_block(r0, c0, n, k, layer_heading(l)));
         s.s1[b] += rect.s1;
         s.s2[b] += rect.s2;
-        s.area[b] += area;
+        s.area[b] += rect.known;
       }
     }
   }
@@ -338,7 +349,15 @@ void DiscreteBayesFilter::block_errors(const BlockSums& sums, int count, BlockEr
   }
 }
 
+// The pixels compared: those of O that are known (every block's pixels together cover O once).
+double DiscreteBayesFilter::known_pixels(const BlockSums& sums, int count) {
+  double known = 0.0;
+  for (std::size_t b = 0; b < static_cast<std::size_t>(count); ++b) known += sums.area[b];
+  return known;
+}
+
 double DiscreteBayesFilter::likelihood_of_error(double sse, double pixels) const {
+  if (!(pixels > 0.0)) return 1.0;  // nothing known: the measurement tells no state apart
   const double agreement = std::clamp(1.0 - sse / pixels, 0.0, 1.0);
   if (integer_gamma_ == 0) return std::max(params_.likelihood_floor, std::pow(agreement, params_.gamma));
   // A whole exponent by squaring: equal to pow to a few ulps, and pow was half of the sub-cell
@@ -413,15 +432,15 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs_cols, const LocalOcc
     measure_subcells(obs_cols, obs_rows);
     return;
   }
-  const int n = obs_cols.size_px();
   std::array<BlockSums, kMaxLayers> sums_cols{}, sums_rows{};
   block_sums(obs_cols, sums_cols);  // both throw before the belief is touched
   if (&obs_rows != &obs_cols) block_sums(obs_rows, sums_rows);
-  const double pixels = static_cast<double>(n) * n;
   double scored_sum = 0.0;  // of the free cells' likelihoods
   for (std::size_t l = 0; l < layer_count(); ++l) {
     BlockErrors err;
-    block_errors(along_cols(l) || &obs_rows == &obs_cols ? sums_cols[l] : sums_rows[l], blocks(), err);
+    const BlockSums& sums = along_cols(l) || &obs_rows == &obs_cols ? sums_cols[l] : sums_rows[l];
+    block_errors(sums, blocks(), err);
+    const double pixels = known_pixels(sums, blocks());
     double* lik = likelihood_[l].data();
     double* b = belief_[l].data();
     if (params_.patch_cells == 3) {
@@ -430,7 +449,7 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs_cols, const LocalOcc
       for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = table[code_[i]];
     } else {
       fill_row_tables(err);
-      const double inv_pixels = 1.0 / pixels;
+      const double inv_pixels = pixels > 0.0 ? 1.0 / pixels : 0.0;
       for (std::size_t i = 0; i < cell_count(); ++i) lik[i] = likelihood_of_error_fast(row_table_sse(err, code_[i]), inv_pixels);
     }
     for (std::size_t i = 0; i < cell_count(); ++i) {
@@ -442,25 +461,32 @@ void DiscreteBayesFilter::measure(const LocalOccupancy& obs_cols, const LocalOcc
   normalise_measured(total_mass());
 }
 
-// Prefix sums of o and o² over O (as compared: clamped or thresholded), (n + 1)² each, so that any
+// Prefix sums of the known pixels, o and o² over O (as compared: clamped or thresholded, unknown
+// left out), (n + 1)² each, so that any
 // rectangle's sums cost four lookups.
 void DiscreteBayesFilter::integral_images(const LocalOccupancy& obs) {
   const int n = obs.size_px();
   const auto side = static_cast<std::size_t>(n) + 1;
-  integral1_.assign(side * side, 0.0);  // no allocation once the capacity is there
+  integral0_.assign(side * side, 0.0);  // no allocation once the capacity is there
+  integral1_.assign(side * side, 0.0);
   integral2_.assign(side * side, 0.0);
   const float* data = obs.data().data();
   double raw = 0.0;
   for (int r = 0; r < n; ++r) {
+    double row0 = 0.0;
     double row1 = 0.0;
     double row2 = 0.0;
     for (int c = 0; c < n; ++c) {
-      const double v = data[static_cast<std::size_t>(r) * n + c];
+      const float v = data[static_cast<std::size_t>(r) * n + c];
       raw += v;
-      const double o = params_.binarize ? (v >= 0.5 ? 1.0 : 0.0) : std::clamp(v, 0.0, 1.0);
-      row1 += o;
-      row2 += o * o;
+      double o = 0.0;
+      if (compared(v, params_.binarize, o)) {
+        row0 += 1.0;
+        row1 += o;
+        row2 += o * o;
+      }
       const std::size_t at = (static_cast<std::size_t>(r) + 1) * side + c + 1;
+      integral0_[at] = integral0_[at - side] + row0;
       integral1_[at] = integral1_[at - side] + row1;
       integral2_[at] = integral2_[at - side] + row2;
     }
@@ -505,7 +531,7 @@ void DiscreteBayesFilter::subcell_block_sums(int n, Heading h, int shift_r, int 
       }
       out.s1[b] = rect(integral1_, r0, r1, c0, c1);
       out.s2[b] = rect(integral2_, r0, r1, c0, c1);
-      out.area[b] = static_cast<double>(a1 - a0) * (b1 - b0);
+      out.area[b] = rect(integral0_, r0, r1, c0, c1);
     }
   }
 }
@@ -516,7 +542,6 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const
   integral_images(obs_cols);
   const LocalOccupancy* in_integrals = &obs_cols;
   const int n = obs_cols.size_px(), k = params_.patch_cells, s = params_.subcells, w = window();
-  const double inv_pixels = 1.0 / (static_cast<double>(n) * n);
   double scored_sum = 0.0;  // of the scored states' likelihoods
   std::size_t scored = 0;
   for (std::size_t l = 0; l < layer_count(); ++l) {
@@ -534,6 +559,8 @@ void DiscreteBayesFilter::measure_subcells(const LocalOccupancy& obs_cols, const
         BlockErrors err;
         block_errors(sums, w * w, err);
         fill_row_tables(err);
+        const double known = known_pixels(sums, w * w);
+        const double inv_pixels = known > 0.0 ? 1.0 / known : 0.0;
         for (int r = 0; r < rows_; ++r) {
           const std::size_t row_start = static_cast<std::size_t>(r * s + qr) * fcols_ + qc;
           double* out = lik + row_start;

@@ -13,7 +13,10 @@
 // pixels in it, or their sum of squares when soft) is replaced by
 //   area * max(0, 1 - occupied_fraction / occupied_saturation),  occupied_fraction = 1 - sum o² / area
 // (occupied_saturation 1 gives exactly the plain MSE).
-// With `binarize`, O is thresholded at 0.5 first. Computed from per-block sums of O so each (cell,
+// Unknown pixels (exactly kOccupancyUnknown: a depth camera's blind side) are left out: the
+// squared errors, each block's area and the MSE's pixel count are over the known pixels only, so
+// what no sensor saw counts neither as free nor as occupied. An O with no known pixel scores every
+// state 1. With `binarize`, the known pixels are thresholded at 0.5 first. Computed from per-block sums of O so each (cell,
 // layer) costs O(1) for k = 3 (a lookup by the 9-bit neighbourhood code) and O(k^2) otherwise;
 // equal to the pixel-by-pixel
 // definition to 1e-9 (tests keep the naive reference).
@@ -115,7 +118,8 @@ class DiscreteBayesFilter {
   // Multiplies by the likelihood of `obs` and normalises. O must be square with a side that is at
   // least 3 px (its data() holding size_px² values) and every pixel finite; throws
   // std::invalid_argument otherwise, leaving the belief unchanged. Pixels are clamped to [0, 1]
-  // first; with `binarize`, a pixel >= 0.5 counts as free (1), anything else as occupied (0).
+  // first; with `binarize`, a pixel >= 0.5 counts as free (1), anything else as occupied (0). A
+  // pixel equal to kOccupancyUnknown is not compared (see the top of this file).
   void measure(const LocalOccupancy& obs);
   // The same with a different O for the layers facing along the map's columns (E, W) and along
   // its rows (N, S): a map whose cells are not square in metres needs the scan drawn at a
@@ -195,7 +199,7 @@ class DiscreteBayesFilter {
   struct BlockSums {
     std::array<double, kMaxBlocks> s1{};    // sum of o
     std::array<double, kMaxBlocks> s2{};    // sum of o²
-    std::array<double, kMaxBlocks> area{};  // pixel count
+    std::array<double, kMaxBlocks> area{};  // count of known pixels (not kOccupancyUnknown)
   };
   struct BlockErrors {
     double base = 0.0;                                     // every block occupied
@@ -226,8 +230,11 @@ class DiscreteBayesFilter {
   void scatter_moves(int longest, LayerFilter&& chosen);
   const std::vector<double>& coarse_layer(std::size_t l) const;
   double likelihood_of_error(double sse, double pixels) const;
-  // The same with 1 / pixels given, inlined for the sub-cell measurement's per-state loop.
+  static double known_pixels(const BlockSums& sums, int count);
+  // The same with 1 / pixels given (0: nothing known), inlined for the sub-cell measurement's
+  // per-state loop.
   double likelihood_of_error_fast(double sse, double inv_pixels) const {
+    if (inv_pixels == 0.0) return 1.0;
     double agreement = 1.0 - sse * inv_pixels;
     agreement = agreement < 0.0 ? 0.0 : (agreement > 1.0 ? 1.0 : agreement);
     if (integer_gamma_ == 0) return likelihood_of_error(sse, 1.0 / inv_pixels);
@@ -283,7 +290,7 @@ class DiscreteBayesFilter {
   std::array<std::vector<double>, kMaxLayers> coarse_likelihood_;
   std::vector<double> scratch_;                  // one layer: the mass that moves
   std::array<CodeTable, kMaxLayers> code_table_{};  // per layer: likelihood of each patch code
-  std::vector<double> integral1_, integral2_;    // (n + 1)² prefix sums of o and o², sub-cells only
+  std::vector<double> integral0_, integral1_, integral2_;  // (n + 1)² prefix sums of known, o, o²; sub-cells only
   std::array<double, kMaxMoveStates + 1> move_p_{};  // predict_travel: P(move m states)
   std::array<double, kMaxMoveStates + 1> wall_penalty_{};  // per state driven through a wall
   std::array<double, 7 * kRowCodes> row_table_{};    // wide patches: per window row and row code

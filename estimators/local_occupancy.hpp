@@ -1,6 +1,9 @@
 #pragma once
 // Local occupancy: a square, robot-centred grid with the robot facing east (+col), 1 = free,
 // 0 = occupied, values in [0, 1] when soft. 128 px at 0.01 m/px by default (docs/DESIGN.md §5).
+// A pixel holding exactly kOccupancyUnknown is one the sensors said nothing about (a depth
+// camera's blind side, a hole in its image): the filters leave it out of the comparison, neither
+// free nor occupied. The LiDAR's grid never holds it (scan_occupancy.hpp draws only 0 and 1).
 
 #include <Eigen/Core>
 #include <cmath>
@@ -10,6 +13,8 @@
 #include <vector>
 
 namespace cmn {
+
+inline constexpr float kOccupancyUnknown = 0.5f;
 
 struct LocalOccupancyParams {
   int size_px = 128;          // side of the square grid, pixels (8..4096)

@@ -3,7 +3,7 @@
 // panorama into one grid, a LiDAR grid with a depth grid, and the thesis's corner fill for the
 // gaps between the camera's views.
 //
-// Values: 1 free, 0 occupied, kOccupancyUnknown (estimators/depth_occupancy.hpp) not seen. The
+// Values: 1 free, 0 occupied, kOccupancyUnknown (estimators/local_occupancy.hpp) not seen. The
 // rule, per pixel: occupied when any input says occupied (the thesis's element-wise minimum of
 // free), else free when any says free, else unknown. A view that did not see a pixel has no vote
 // there, where the thesis's grids, which start free, voted free.

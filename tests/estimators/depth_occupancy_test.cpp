@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <functional>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -200,6 +201,67 @@ TEST(DepthOccupancy, RefusesBadIntrinsicsACameraOutsideTheBandAndAWrongImage) {
   Z16View short_rows = frame.view();
   short_rows.stride_bytes = kW;
   EXPECT_NE(what([&] { occ.build(short_rows, grid); }).find("stride"), std::string::npos);
+}
+
+// A handful of rays around one azimuth, as one view: free to `free_m`, an obstacle at
+// `obstacle_m` (inf: none).
+DepthRays rays_at(double azimuth_rad, double free_m, double obstacle_m, double origin_x_m = 0.0) {
+  DepthRays r;
+  r.origin_x_m = origin_x_m;
+  const int centre = static_cast<int>(std::floor((azimuth_rad + std::numbers::pi) / r.bin_rad));
+  for (int b = centre - 5; b <= centre + 5; ++b) {
+    r.bin.push_back(b);
+    r.free_m.push_back(static_cast<float>(free_m));
+    r.obstacle_m.push_back(static_cast<float>(obstacle_m));
+  }
+  return r;
+}
+
+// A view taken after a quarter turn left lands on the left of the measurement's frame, its camera
+// turned with the robot about the centre.
+TEST(DepthViews, AViewTakenAfterAQuarterTurnLandsOnTheLeft) {
+  const DepthRays ahead = rays_at(0.0, 0.3, 0.3, 0.05);
+  LocalOccupancy g(LocalOccupancyParams{128, 0.01});
+  const PlacedDepthView view{&ahead, std::numbers::pi / 2};
+  draw_depth_views({&view, 1}, 1.0, true, g);
+  EXPECT_EQ(at(g, 0.0, 0.2), 1.0f) << "free on the way";
+  EXPECT_EQ(at(g, 0.0, 0.40), 0.0f) << "the camera 5 cm left of the centre, the obstacle 30 cm beyond it";
+  EXPECT_EQ(at(g, 0.0, 0.6), 0.0f) << "and what lies behind it";
+  EXPECT_EQ(at(g, 0.3, 0.0), kOccupancyUnknown) << "ahead was not seen";
+}
+
+// Cells that are not square: the side axis drawn `stretch` times longer, the forward axis as is.
+TEST(DepthViews, StretchScalesTheSideAxisOnly) {
+  const DepthRays left = rays_at(std::numbers::pi / 2, 0.2, 0.2), ahead = rays_at(0.0, 0.2, 0.2);
+  const std::vector<PlacedDepthView> views = {{&left, 0.0}, {&ahead, 0.0}};
+  LocalOccupancy g(LocalOccupancyParams{128, 0.01});
+  draw_depth_views(views, 2.0, true, g);
+  EXPECT_EQ(at(g, 0.0, 0.35), 1.0f);
+  EXPECT_EQ(at(g, 0.0, 0.45), 0.0f);
+  EXPECT_EQ(at(g, 0.15, 0.0), 1.0f);
+  EXPECT_EQ(at(g, 0.25, 0.0), 0.0f);
+}
+
+// Onto a LiDAR grid (no clear): the camera's table top counts, and its free space does not undo
+// the LiDAR's leg.
+TEST(DepthViews, OverALidarGridOccupiedWinsAndFreeDoesNotUndoIt) {
+  LocalOccupancy g(LocalOccupancyParams{128, 0.01});  // all free
+  g.set(g.pixel_of({0.0, 0.1}).x(), g.pixel_of({0.0, 0.1}).y(), 0.0f);  // a leg at 0.1 m on the left
+  const DepthRays ahead = rays_at(0.0, 0.3, 0.3), left = rays_at(std::numbers::pi / 2, 0.5, INFINITY);
+  const std::vector<PlacedDepthView> views = {{&ahead, 0.0}, {&left, 0.0}};
+  draw_depth_views(views, 1.0, false, g);
+  EXPECT_EQ(at(g, 0.4, 0.0), 0.0f) << "the table top";
+  EXPECT_EQ(at(g, 0.0, 0.1), 0.0f) << "the leg";
+  EXPECT_EQ(at(g, -0.3, 0.0), 1.0f) << "the LiDAR's free space where the camera did not look";
+}
+
+TEST(DepthViews, RefusesANullViewANonFiniteYawAndABadStretch) {
+  LocalOccupancy g(LocalOccupancyParams{32, 0.01});
+  const DepthRays r = rays_at(0.0, 0.1, 0.1);
+  const PlacedDepthView null_view{nullptr, 0.0}, nan_yaw{&r, NAN}, ok{&r, 0.0};
+  EXPECT_NE(what([&] { draw_depth_views({&null_view, 1}, 1.0, true, g); }).find("view 0 has no rays"), std::string::npos);
+  EXPECT_NE(what([&] { draw_depth_views({&nan_yaw, 1}, 1.0, true, g); }).find("not finite"), std::string::npos);
+  EXPECT_NE(what([&] { draw_depth_views({&ok, 1}, 0.0, true, g); }).find("stretch"), std::string::npos);
 }
 
 TEST(DepthOccupancy, BuildAllocatesNothing) {

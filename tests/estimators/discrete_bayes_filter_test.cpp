@@ -42,13 +42,23 @@ CoarseMap random_map(int rows, int cols, std::mt19937& rng) {
   return m;
 }
 
-enum class ObsKind { kSoft, kBinary };
+// kPartial: binary with unknown pixels, as a depth panorama has them: the left third of the grid
+// (a blind side) and a fifth of the rest at random (holes).
+enum class ObsKind { kSoft, kBinary, kPartial };
 
 LocalOccupancy random_obs(int n, ObsKind kind, std::mt19937& rng) {
   LocalOccupancy o(LocalOccupancyParams{n, 0.01});
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   for (float& v : o.data()) v = kind == ObsKind::kSoft ? u(rng) : (u(rng) < 0.6f ? 1.0f : 0.0f);
+  if (kind == ObsKind::kPartial)
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c)
+        if (c < n / 3 || u(rng) < 0.2f) o.set(r, c, kOccupancyUnknown);
   return o;
+}
+
+const char* obs_kind_name(ObsKind k) {
+  return k == ObsKind::kSoft ? "_soft" : k == ObsKind::kBinary ? "_binary" : "_partial";
 }
 
 double sum(std::span<const double> v) {
@@ -151,6 +161,56 @@ TEST(DiscreteBayesFilterEvidence, UniformEvidenceIsTheMeanLikelihoodOverTheFreeS
   }
 }
 
+// What no sensor saw is neither free nor occupied. A robot facing east sees the wall to its
+// north-west-ahead (the top middle block), an obstacle ahead-right the map does not have (the
+// bottom-right block), and nothing behind it (the left third, unknown). At (2, 2) and (2, 6) the
+// seen part fits alike: five blocks of the six seen match, and the MSE is over the seen pixels.
+// What lies behind the two differs ((3, 5) is wall): drawn free, the unseen third tells them
+// apart by what was not seen.
+TEST(DiscreteBayesFilterUnknown, UnseenPixelsCountNeitherFreeNorOccupied) {
+  const CoarseMap map = from_rows({
+      "#########",
+      "###.###.#",
+      "#.......#",
+      "#....#..#",
+      "#########",
+  });
+  LocalOccupancy obs(LocalOccupancyParams{96, 0.01});
+  for (int r = 0; r < 96; ++r)
+    for (int c = 0; c < 96; ++c) {
+      const bool occupied = (r < 32 && c >= 32 && c < 64) || (r >= 64 && c >= 64);
+      obs.set(r, c, c < 32 ? kOccupancyUnknown : (occupied ? 0.0f : 1.0f));
+    }
+  DbfParams p;
+  p.gamma = 1.0;
+  p.occupied_saturation = 1.0;
+  DiscreteBayesFilter f(map, p);
+  f.measure(obs);
+  const double seen = 96.0 * 64.0, block = 32.0 * 32.0;
+  EXPECT_NEAR(f.likelihood(0)[map.index({2, 2})], 1.0 - block / seen, 1e-12);
+  EXPECT_NEAR(f.likelihood(0)[map.index({2, 6})], 1.0 - block / seen, 1e-12);
+  LocalOccupancy as_free = obs;
+  for (float& v : as_free.data()) v = v == kOccupancyUnknown ? 1.0f : v;
+  DiscreteBayesFilter g(map, p);
+  g.measure(as_free);
+  EXPECT_NE(g.likelihood(0)[map.index({2, 6})], g.likelihood(0)[map.index({2, 2})]);
+
+  // A grid with nothing seen scores every state 1 and leaves the belief as it was.
+  DiscreteBayesFilter h(map, p);
+  const std::vector<double> before = flatten(h);
+  h.measure(LocalOccupancy(LocalOccupancyParams{96, 0.01}, kOccupancyUnknown));
+  const std::vector<double> after = flatten(h);
+  for (std::size_t i = 0; i < before.size(); ++i) ASSERT_NEAR(after[i], before[i], 1e-15);
+  for (const double v : h.likelihood(0)) EXPECT_EQ(v, 1.0);
+  DbfParams fine = p;
+  fine.subcells = 2;
+  DiscreteBayesFilter hs(map, fine);
+  const std::vector<double> before_fine = flatten(hs);
+  hs.measure(LocalOccupancy(LocalOccupancyParams{96, 0.01}, kOccupancyUnknown));
+  const std::vector<double> after_fine = flatten(hs);
+  for (std::size_t i = 0; i < before_fine.size(); ++i) ASSERT_NEAR(after_fine[i], before_fine[i], 1e-15);
+}
+
 TEST(DiscreteBayesFilterSaturation, PartlyOccupiedBlockMatchesAnOccupiedCell) {
   const CoarseMap map = from_rows({
       ".....",
@@ -211,6 +271,8 @@ std::vector<MeasureCase> measure_cases() {
       out.push_back({n, gamma, ObsKind::kSoft, false});
       out.push_back({n, gamma, ObsKind::kSoft, true});
       out.push_back({n, gamma, ObsKind::kBinary, true});
+      out.push_back({n, gamma, ObsKind::kPartial, true});
+      out.push_back({n, gamma, ObsKind::kPartial, false});
     }
   return out;
 }
@@ -218,7 +280,7 @@ std::vector<MeasureCase> measure_cases() {
 std::string measure_case_name(const ::testing::TestParamInfo<MeasureCase>& info) {
   const MeasureCase& mc = info.param;
   return "N" + std::to_string(mc.n) + "_gamma" + std::to_string(static_cast<int>(mc.gamma)) +
-         (mc.kind == ObsKind::kSoft ? "_soft" : "_binary") + (mc.binarize ? "_binarized" : "");
+         obs_kind_name(mc.kind) + (mc.binarize ? "_binarized" : "");
 }
 
 INSTANTIATE_TEST_SUITE_P(DiscreteBayesFilterSizes, DiscreteBayesFilterMeasure,
@@ -751,15 +813,17 @@ std::vector<SubcellCase> subcell_cases() {
       for (const int k : {3, 5}) {
         out.push_back({n, s, k, ObsKind::kSoft, false});
         out.push_back({n, s, k, ObsKind::kBinary, true});
+        out.push_back({n, s, k, ObsKind::kPartial, true});
       }
   out.push_back({128, 3, 5, ObsKind::kBinary, true});
+  out.push_back({128, 3, 5, ObsKind::kPartial, true});
   return out;
 }
 
 std::string subcell_case_name(const ::testing::TestParamInfo<SubcellCase>& info) {
   const SubcellCase& c = info.param;
   return "N" + std::to_string(c.n) + "_s" + std::to_string(c.subcells) + "_k" + std::to_string(c.patch) +
-         (c.kind == ObsKind::kSoft ? "_soft" : "_binary");
+         obs_kind_name(c.kind);
 }
 
 INSTANTIATE_TEST_SUITE_P(DiscreteBayesFilterSubcellSizes, DiscreteBayesFilterSubcells,

@@ -26,13 +26,16 @@ struct NaiveImage {
   double at(int r, int c) const { return px[static_cast<std::size_t>(r) * n + c]; }
 };
 
-// O as the filter compares it: clamped to [0, 1], or thresholded (>= 0.5 is free) when binarize.
+// O as the filter compares it: clamped to [0, 1], or thresholded (>= 0.5 is free) when binarize;
+// an unknown pixel (kOccupancyUnknown) becomes NaN, which the comparisons skip.
 inline NaiveImage naive_prepared(const LocalOccupancy& obs, bool binarize) {
   NaiveImage out(obs.size_px());
   for (int r = 0; r < out.n; ++r)
     for (int c = 0; c < out.n; ++c) {
       const double v = obs.at(r, c);
-      out.at(r, c) = binarize ? (v >= 0.5 ? 1.0 : 0.0) : std::clamp(v, 0.0, 1.0);
+      out.at(r, c) = obs.at(r, c) == kOccupancyUnknown ? std::nan("")
+                     : binarize                         ? (v >= 0.5 ? 1.0 : 0.0)
+                                                        : std::clamp(v, 0.0, 1.0);
     }
   return out;
 }
@@ -64,11 +67,12 @@ inline void naive_upscale_patch(const CoarseMap& map, CellIndex cell, NaiveImage
 
 // The likelihood from per-block squared errors of an n x n comparison: a block whose map cell is
 // occupied has its error replaced by the saturated one, area * max(0, 1 - occupied fraction /
-// saturation); then (1 - MSE)^gamma with the floor.
+// saturation); then (1 - MSE)^gamma with the floor, the MSE over the known pixels (1 if none).
 inline double naive_likelihood_of_blocks(std::vector<double> block_sse, const std::vector<double>& block_area,
-                                         const std::vector<bool>& block_occupied, int n,
-                                         const DbfParams& params) {
-  double sse = 0.0;
+                                         const std::vector<bool>& block_occupied, const DbfParams& params) {
+  double sse = 0.0, pixels = 0.0;
+  for (const double a : block_area) pixels += a;
+  if (pixels == 0.0) return 1.0;
   for (std::size_t b = 0; b < block_sse.size(); ++b) {
     if (block_occupied[b] && params.occupied_saturation < 1.0 && block_area[b] > 0.0) {
       // With u = 0 the squared error is sum o^2, so the occupied fraction is 1 - that / area.
@@ -77,7 +81,7 @@ inline double naive_likelihood_of_blocks(std::vector<double> block_sse, const st
     }
     sse += block_sse[b];
   }
-  const double mse = sse / (static_cast<double>(n) * n);
+  const double mse = sse / pixels;
   return std::max(params.likelihood_floor, std::pow(std::max(0.0, 1.0 - mse), params.gamma));
 }
 
@@ -91,12 +95,13 @@ inline double naive_cell_likelihood(const NaiveImage& rotated, const NaiveImage&
   for (int i = 0; i < rotated.n; ++i)
     for (int j = 0; j < rotated.n; ++j) {
       const auto b = static_cast<std::size_t>(k * (k * i / rotated.n) + k * j / rotated.n);
+      block_occupied[b] = patch.at(i, j) == 0.0;
+      if (std::isnan(rotated.at(i, j))) continue;
       const double d = rotated.at(i, j) - patch.at(i, j);
       block_sse[b] += d * d;
       block_area[b] += 1.0;
-      block_occupied[b] = patch.at(i, j) == 0.0;
     }
-  return naive_likelihood_of_blocks(block_sse, block_area, block_occupied, rotated.n, params);
+  return naive_likelihood_of_blocks(block_sse, block_area, block_occupied, params);
 }
 
 // The likelihood of every cell (row-major) for one heading.
@@ -210,12 +215,13 @@ inline double naive_subcell_likelihood(const CoarseMap& map, const NaiveImage& r
       const CellIndex m{cell.row - k / 2 + br, cell.col - k / 2 + bc};
       const double u = map.is_free(m) ? 1.0 : 0.0;
       const auto b = static_cast<std::size_t>(w * (br + 1) + bc + 1);
+      block_occupied[b] = u == 0.0;
+      if (std::isnan(rotated.at(i, j))) continue;
       const double d = rotated.at(i, j) - u;
       block_sse[b] += d * d;
       block_area[b] += 1.0;
-      block_occupied[b] = u == 0.0;
     }
-  return naive_likelihood_of_blocks(block_sse, block_area, block_occupied, n, params);
+  return naive_likelihood_of_blocks(block_sse, block_area, block_occupied, params);
 }
 
 // Every sub-cell state's likelihood for heading h, (rows s) x (cols s) row-major.
