@@ -21,8 +21,10 @@
 // Threads: one caller thread (the worker, or a cmn-sim trial), which also runs the channel.
 
 #include <cstdint>
+#include <numbers>
 
 #include "daemon/navigator.hpp"
+#include "estimators/pose.hpp"
 #include "estimators/scan.hpp"
 #include "rt/commands.hpp"
 
@@ -63,6 +65,14 @@ class ActionExecutor {
   // Returns what the alignment pivot did (command "" when the robot was aligned already).
   ExecutedAction align_with_walls(const Scan& scan, CommandChannel& channel);
   ExecutedAction execute(const Decision& d, CommandChannel& channel);
+  // The depth panorama (issue 13, seed §3.2.2): capture(0, 0) where the robot stands, then three
+  // left pivots to the keeper + 90, 180 and 270 degrees with capture(k, yaw) after each, yaw the
+  // odometry's turn since view 0; then back onto the keeper. The keeper does not move and the
+  // navigator is told nothing (the robot ends where it began). A pivot that does not complete ends
+  // the panorama there, back onto the keeper: the views captured so far are what there is.
+  // Returns the number of views captured (1..4) in `views`.
+  template <class Capture>
+  ExecutedAction panorama(CommandChannel& channel, Capture&& capture, int& views);
 
   double keeper_yaw_rad() const { return keeper_yaw_rad_; }
 
@@ -75,5 +85,21 @@ class ActionExecutor {
 };
 
 const char* outcome_text(const MotionOutcome& m);
+
+template <class Capture>
+ExecutedAction ActionExecutor::panorama(CommandChannel& channel, Capture&& capture, int& views) {
+  ExecutedAction e;
+  const double start = channel.odometry_yaw_rad();
+  capture(0, 0.0);
+  views = 1;
+  for (int k = 1; k < 4; ++k) {
+    const double target = wrap_angle_rad(keeper_yaw_rad_ + k * (std::numbers::pi / 2.0));
+    if (run(rt::Command::pivot_to(0, target), "pivot_panorama", channel, e).kind != rt::EventKind::kDone) break;
+    capture(k, wrap_angle_rad(channel.odometry_yaw_rad() - start));
+    views = k + 1;
+  }
+  run(rt::Command::pivot_to(0, keeper_yaw_rad_), "pivot_panorama", channel, e);
+  return e;
+}
 
 }  // namespace cmn

@@ -122,12 +122,14 @@ DiscreteNavigator::DiscreteNavigator(const CoarseMap& map, const NavigatorParams
                                      CellIndex goal)
     : map_(map.with_unknown_as(UnknownPolicy::kAsOccupied)),
       params_((validate(params), params)),
-      bank_(map_, params.filter, bank_params(params), params.grid, params.assumed_cell_m, params.rays),
+      bank_(map_, params.filter, bank_params(params), params.grid, params.assumed_cell_m,
+            ObservationDrawParams{params.rays, params.depth_corner_fill, params.corners}),
       forward_m_(params.step_m),
       plan_map_(map_),
       astar_(plan_map_),
       explorer_(map_, explorer_params(params)),
       grid_(params.grid),
+      drawer_(ObservationDrawParams{params.rays, params.depth_corner_fill, params.corners}),
       goal_(goal) {
   if (params_.policy.symmetry_agreement > 0.0) twins_ = find_map_twins(map_, params_.policy.symmetry_agreement);
   set_goal(goal);
@@ -361,7 +363,9 @@ Action DiscreteNavigator::break_turn_loop(Action a, bool wall) const {
   return turn_action(last_turn_);
 }
 
-Decision DiscreteNavigator::step(const Scan& scan) {
+Decision DiscreteNavigator::step(const Scan& scan) { return step(scan, Observation{&scan, {}}); }
+
+Decision DiscreteNavigator::step(const Scan& scan, const Observation& measurement) {
   Decision d;
   // The scale the policy works at: the estimate's along its heading (the last estimate's before
   // this measurement; the first time, the bank's prior).
@@ -370,7 +374,7 @@ Decision DiscreteNavigator::step(const Scan& scan) {
   rescale_grid(cell_m);
   // A known scale drives exactly step_m (no rounding through the estimate).
   forward_m_ = bank_.layers() == 1 ? params_.step_m : cell_m * params_.step_m / params_.assumed_cell_m;
-  scan_to_local_occupancy(scan, params_.rays, grid_);
+  drawer_.draw(measurement, 1.0, grid_);  // throws on a bad view before anything changed
   d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction, params_.filter.patch_cells) ||
                  !forward_clear(scan);
   age_blocked();
@@ -383,7 +387,7 @@ Decision DiscreteNavigator::step(const Scan& scan) {
     }
   }
   if (since_measure_m_ >= params_.measure_after_m) {
-    bank_.measure(scan);
+    bank_.measure(measurement);
     since_measure_m_ = 0.0;
     d.measured = true;
     d.log_evidence = bank_.last_log_evidence();

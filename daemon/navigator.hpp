@@ -111,6 +111,10 @@ struct NavigatorParams {
   // The local grid spans the filter's patch of cells of kDefaultCellM: 128 px, 2.13 m.
   LocalOccupancyParams grid{128, 5 * kDefaultCellM / 128};
   ScanOccupancyParams rays;
+  // A depth panorama measured without the LiDAR: the thesis's corner fill for the gaps between
+  // its views (estimators/observation.hpp).
+  bool depth_corner_fill = true;
+  CornerFillParams corners;
   PolicyParams policy;
   // How far one forward action drives, metres. The scale of the map is unknown; CMN assumes the
   // local grid spans the patch, so one cell is grid side / patch cells (0.427 m by default).
@@ -238,6 +242,15 @@ class DiscreteNavigator {
   DiscreteNavigator(const CoarseMap& map, const NavigatorParams& params, CellIndex goal);
 
   Decision step(const Scan& scan);
+  // The same with the filter's measurement given apart from the scan (issue 13: a depth panorama,
+  // or the LiDAR and the panorama fused): `measurement` is what the filter is told and what the
+  // wall-ahead test looks at; `scan` still guards the corridor ahead and trims the heading. Only
+  // a step that wants_measurement() applies it to the filter: the caller takes a panorama then,
+  // and otherwise passes what it sees now (the camera's forward view). Throws
+  // std::invalid_argument for a bad depth view, before the belief changed.
+  Decision step(const Scan& scan, const Observation& measurement);
+  // This step will measure (the robot has moved far enough since the last measurement).
+  bool wants_measurement() const { return since_measure_m_ >= params_.measure_after_m; }
   void executed(Action action, double travelled_m, bool blocked);
 
   void set_goal(CellIndex goal);
@@ -289,6 +302,7 @@ class DiscreteNavigator {
   std::vector<MapTwin> twins_;
   bool belief_planner_stale_ = true;  // the goal or the blocked cells changed
   LocalOccupancy grid_;
+  ObservationDrawer drawer_;  // grid_'s
   CellIndex goal_;
   std::vector<CellIndex> path_;
   Hypothesis estimate_;

@@ -23,9 +23,16 @@ namespace cmn {
 struct DepthIntrinsics {
   double fx_px = 0.0;   // focal lengths in pixels, > 0
   double fy_px = 0.0;
-  double ppx_px = 0.0;  // principal point, pixels from the left / top edge of pixel (0, 0)
+  double ppx_px = 0.0;  // principal point in pixels, pixel (u, v)'s centre at (u, v) (librealsense's)
   double ppy_px = 0.0;
 };
+
+// The intrinsics of a stream decimated by d (>= 1: librealsense's decimation filter, one output
+// pixel per d x d block): output pixel u's centre is native d u + (d - 1) / 2.
+inline DepthIntrinsics decimated(const DepthIntrinsics& in, int d) {
+  const double k = d;
+  return {in.fx_px / k, in.fy_px / k, (in.ppx_px - 0.5 * (k - 1)) / k, (in.ppy_px - 0.5 * (k - 1)) / k};
+}
 
 struct MountPose {
   double x_m = 0.0;

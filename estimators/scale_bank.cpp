@@ -45,11 +45,11 @@ std::vector<double> log_steps(double lo, double hi, double ratio) {
 }  // namespace
 
 ScaleBank::ScaleBank(const CoarseMap& map, const DbfParams& filter, const ScaleBankParams& params,
-                     const LocalOccupancyParams& grid, double grid_scale_m_per_cell, const ScanOccupancyParams& rays)
+                     const LocalOccupancyParams& grid, double grid_scale_m_per_cell, const ObservationDrawParams& draw)
     : params_((validate(params), params)),
       grid_(grid),
       grid_scale_m_per_cell_(grid_scale_m_per_cell),
-      rays_(rays) {
+      drawer_(draw) {
   if (!(grid_scale_m_per_cell > 0.0) || !std::isfinite(grid_scale_m_per_cell))
     throw std::invalid_argument("scale bank: the grid's cell size must be > 0");
   build_layers(map, filter);
@@ -187,45 +187,26 @@ void ScaleBank::normalise_weights() {
   marginal_stale_ = true;
 }
 
-// Draws the scan with the robot's forward axis at `forward_scale` and its left axis at
+// Draws the observation with the robot's forward axis at `forward_scale` and its left axis at
 // `side_scale` metres per cell into `out`, whose pixels span patch cells of the grid.
 // `out` is at forward_scale's metres per pixel already (Layer::grid_cols / grid_rows).
-void ScaleBank::draw(const Scan& scan, double forward_scale, double side_scale, LocalOccupancy& out) {
-  if (forward_scale == side_scale) {
-    scan_to_local_occupancy(scan, rays_, out);
-    return;
-  }
-  // In cell units of the forward axis: a point (x, y) m lands at (x, y * forward / side) / forward
-  // cells, so the grid is drawn at `ratio * forward_scale` m per pixel after stretching y. Rays
-  // stay rays under a linear map, so the free space behind each return maps correctly.
-  const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
-  scaled_scan_.angles_rad.resize(n);
-  scaled_scan_.ranges_m.resize(n);
-  scaled_scan_.range_min_m = 0.0f;
-  scaled_scan_.range_max_m = std::numeric_limits<float>::max();
-  const double stretch = forward_scale / side_scale;
-  for (std::size_t i = 0; i < n; ++i) {
-    const float r = scan.ranges_m[i];
-    const bool valid = std::isfinite(r) && r > 0.0f && r >= scan.range_min_m && r <= scan.range_max_m;
-    const double x = r * std::cos(scan.angles_rad[i]);
-    const double y = r * std::sin(scan.angles_rad[i]) * stretch;
-    scaled_scan_.angles_rad[i] = static_cast<float>(std::atan2(y, x));
-    scaled_scan_.ranges_m[i] = valid ? static_cast<float>(std::hypot(x, y)) : std::numeric_limits<float>::quiet_NaN();
-  }
-  scan_to_local_occupancy(scaled_scan_, rays_, out);
+void ScaleBank::draw(const Observation& obs, double forward_scale, double side_scale, LocalOccupancy& out) {
+  drawer_.draw(obs, forward_scale / side_scale, out);
 }
 
-void ScaleBank::measure(const Scan& scan) {
+void ScaleBank::measure(const Scan& scan) { measure(Observation{&scan, {}}); }
+
+void ScaleBank::measure(const Observation& obs) {
   // Every layer's evidence first, then the weights, which compare each layer with the best.
   const double beta = params_.evidence_exponent;
   double best = -std::numeric_limits<double>::infinity();
   for (Layer& l : layers_) {
     if (l.weight == 0.0) continue;
-    draw(scan, l.sx, l.sy, l.grid_cols);  // facing E/W: forward along the columns
+    draw(obs, l.sx, l.sy, l.grid_cols);  // facing E/W: forward along the columns
     if (l.sx == l.sy) {
       l.filter.measure(l.grid_cols);
     } else {
-      draw(scan, l.sy, l.sx, l.grid_rows);  // facing N/S: forward along the rows
+      draw(obs, l.sy, l.sx, l.grid_rows);  // facing N/S: forward along the rows
       l.filter.measure(l.grid_cols, l.grid_rows);
     }
     best = std::max(best, l.filter.last_log_evidence());

@@ -34,6 +34,7 @@
 #include "estimators/coarse_map.hpp"
 #include "estimators/discrete_bayes_filter.hpp"
 #include "estimators/local_occupancy.hpp"
+#include "estimators/observation.hpp"
 #include "estimators/scan.hpp"
 #include "estimators/scan_occupancy.hpp"
 
@@ -85,7 +86,7 @@ class ScaleBank {
   // (min <= 0, min > max, ratio <= 1, beta outside (0, 1], a negative drift, a prune threshold
   // outside [0, 0.1), or more than kMaxLayers layers), or what the filter throws.
   ScaleBank(const CoarseMap& map, const DbfParams& filter, const ScaleBankParams& params,
-            const LocalOccupancyParams& grid, double grid_scale_m_per_cell, const ScanOccupancyParams& rays);
+            const LocalOccupancyParams& grid, double grid_scale_m_per_cell, const ObservationDrawParams& draw);
 
   static constexpr int kMaxLayers = 64;
 
@@ -103,6 +104,10 @@ class ScaleBank {
   // the drawing (scan_to_local_occupancy), so each layer's grid holds only 0 and 1 and its filter
   // never refuses it.
   void measure(const Scan& scan);
+  // The same for any observation (estimators/observation.hpp): a depth panorama's grid holds
+  // unknown too, which the filters leave out. Throws std::invalid_argument for a bad depth view
+  // (the first layer's drawing does, before any belief has changed).
+  void measure(const Observation& obs);
   // log of the last measure()'s evidence with the scale summed out: log sum over layers of weight
   // x exp(the layer's last_log_evidence), the weights as they were before it; the average
   // likelihood of the scan under the belief. 0 before the first measurement, -inf if every layer
@@ -133,7 +138,7 @@ class ScaleBank {
   void build_layers(const CoarseMap& map, const DbfParams& filter);
   void end_search();
   bool search_settled() const;
-  void draw(const Scan& scan, double forward_scale, double side_scale, LocalOccupancy& out);
+  void draw(const Observation& obs, double forward_scale, double side_scale, LocalOccupancy& out);
   void drift(double rho);
   void drift_chain(const std::vector<int>& chain, double rho);
   void normalise_weights();
@@ -144,7 +149,7 @@ class ScaleBank {
   bool searching_ = false;  // layers hold one state per cell (search_without_subcells)
   LocalOccupancyParams grid_;
   double grid_scale_m_per_cell_;
-  ScanOccupancyParams rays_;
+  ObservationDrawer drawer_;
   std::vector<Layer> layers_;
   std::vector<std::vector<int>> chains_;  // neighbouring scales, in order, for the drift
   std::vector<double> old_weight_;
@@ -152,7 +157,6 @@ class ScaleBank {
   double log_evidence_ = 0.0;
   double log_uniform_evidence_ = 0.0;
   static constexpr double kDriftBatch = 0.02;  // drift once rho reaches this (2 m at the default)
-  Scan scaled_scan_;  // the scan in cell units for an anisotropic layer
   // Scratch for drift: the previous layer's belief before it was mixed, and the current one's.
   std::vector<DiscreteBayesFilter> drift_scratch_;
   mutable std::vector<DiscreteBayesFilter> marginal_;  // one, or none with a single layer

@@ -326,6 +326,8 @@ double WorldMap::fraction(Cell v) const {
 Eigen::Vector2d WorldMap::pixel_of(const Eigen::Vector2d& xy_m) const {
   const double yaw = meta.origin.z();
   const Eigen::Vector2d d = xy_m - meta.origin.head<2>();
+  // Nearly every map has no yaw, and the trig was half of a depth camera's rendering (perf).
+  if (yaw == 0.0) return {d.x() / meta.resolution_m, static_cast<double>(height) - d.y() / meta.resolution_m};
   // Rotate into the map frame (x right along the image, y up from its bottom edge).
   const double u_m = std::cos(yaw) * d.x() + std::sin(yaw) * d.y();
   const double v_m = -std::sin(yaw) * d.x() + std::cos(yaw) * d.y();

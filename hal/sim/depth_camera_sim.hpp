@@ -9,7 +9,9 @@
 //
 // Per image pixel the ray from the camera (robot pose, then the mount) is marched over the map in
 // steps of half a map pixel until it hits a wall, a table top, the floor or the ceiling; the depth
-// stored is along the optical axis, in mm. Artefacts of the D4xx (the tuning guide's figures):
+// stored is along the optical axis, in mm. A level camera (no pitch or roll) marches once per
+// image column instead, as all of a column's rays share one horizontal direction (the same scene
+// to the edges' bisection, tests compare the two). Artefacts of the D4xx (the tuning guide's figures):
 // depth nearer than MinZ = fx * B / 126 or beyond max_depth_m reads 0; with noise on, the depth
 // gets N(0, (Z^2 * 0.08 / (fx * B))^2) (3.8 mm at 1 m, 15 mm at 2 m at 848 x 480); each pixel is
 // lost (0) with hole_probability. The left-edge band and the occlusion shadows of a real stereo
@@ -19,6 +21,7 @@
 
 #include <cstdint>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "estimators/depth_camera.hpp"
@@ -39,6 +42,11 @@ struct SimDepthCameraParams {
   double table_top_m = 0.75;
   bool noise = true;
   double hole_probability = 0.0;  // [0, 1]
+  // 1..8: the frame is (width / decimation) x (height / decimation), as the librealsense
+  // decimation filter delivers it: every such pixel is one ray through the native intrinsics
+  // scaled by 1 / decimation. MinZ and the noise stay the native stream's (its disparity search
+  // and its error do not change with the filter's output size).
+  int decimation = 1;
 
   // Throws std::invalid_argument naming the field.
   void validate() const;
@@ -50,14 +58,24 @@ class SimDepthCamera {
   // `world` must outlive the camera. Throws std::invalid_argument on bad params.
   SimDepthCamera(const WorldSim& world, const SimDepthCameraParams& params, std::uint64_t seed);
 
-  // The frame at the robot's pose `robot` (world frame), into `z16` (resized to width * height * 2
-  // bytes, little-endian, stride 2 * width). Returns the view of it.
+  // The frame at the robot's pose `robot` (world frame), into `z16` (resized to out_width *
+  // out_height * 2 bytes, little-endian, stride 2 * out_width). Returns the view of it.
   Z16View render(const Pose2& robot, std::vector<std::uint8_t>& z16);
 
   const SimDepthCameraParams& params() const { return params_; }
+  // The frame's size and intrinsics after decimation: what a DepthOccupancy for it needs.
+  int out_width_px() const { return params_.width_px / params_.decimation; }
+  int out_height_px() const { return params_.height_px / params_.decimation; }
+  DepthIntrinsics out_intrinsics() const;
 
  private:
   double cast(double cx, double cy, double cz, double dx, double dy, double dz) const;
+  // A level camera (no pitch, no roll) sees one horizontal direction per image column: the map is
+  // marched once per column (march_column), and each pixel's depth is where its ray first meets
+  // what that march found (column_depth). The same scene as cast(), a column's worth faster.
+  void march_column(double cx, double cy, double dx, double dy);
+  double column_depth(double cz, double horizontal, double dz) const;
+  bool level() const;
 
   const WorldSim& world_;
   SimDepthCameraParams params_;
@@ -65,6 +83,11 @@ class SimDepthCamera {
   std::mt19937_64 rng_;
   std::normal_distribution<double> normal_{0.0, 1.0};
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
+  // march_column's result, in horizontal metres from the camera: the LiDAR-hidden stretches (table
+  // tops' footprints) in order, and the first wall (inf: none within range).
+  std::vector<std::pair<double, double>> hidden_;
+  double wall_s_ = 0.0;
+  std::vector<double> depth_;  // render()'s scene before the artefacts, row-major
 };
 
 }  // namespace cmn

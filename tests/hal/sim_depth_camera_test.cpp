@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "estimators/depth_occupancy.hpp"
@@ -58,6 +59,49 @@ TEST(SimDepthCamera, SeesTheFarWallUnderTheTableAndTheTableTopAtItsHeight) {
   EXPECT_NEAR(depth_at(v, 106, 15), 1.0, 0.005);
   // Looking down it meets the floor: row 110 is 25 degrees down, the floor 0.64 m ahead.
   EXPECT_NEAR(depth_at(v, 106, 110), 0.3 / (50.0 / 106.05), 0.005);
+}
+
+// The level camera's one march per column sees what the per-pixel march sees (a pitch of a
+// micro-radian takes the per-pixel path: a few micrometres at 3 m): every pixel within 2 mm but at
+// the scene's edges, where the two bisect to different sides.
+TEST(SimDepthCamera, TheColumnMarchSeesWhatThePixelMarchSees) {
+  const WorldSim world = room_with_table();
+  SimDepthCameraParams level = quarter_res(), tilted = quarter_res();
+  tilted.mount.pitch_rad = 1e-6;
+  SimDepthCamera a(world, level, 1), b(world, tilted, 1);
+  std::vector<std::uint8_t> ba, bb;
+  for (const Pose2& pose : {Pose2(1.0, 1.5, 0.0), Pose2(0.5, 0.5, 0.7), Pose2(3.0, 2.5, -2.0)}) {
+    const Z16View va = a.render(pose, ba), vb = b.render(pose, bb);
+    int differ = 0, seen = 0;
+    for (int v = 0; v < va.height_px; ++v)
+      for (int u = 0; u < va.width_px; ++u) {
+        seen += va.at(u, v) > 0 ? 1 : 0;
+        differ += std::abs(static_cast<int>(va.at(u, v)) - static_cast<int>(vb.at(u, v))) > 2 ? 1 : 0;
+      }
+    EXPECT_GT(seen, va.width_px * va.height_px / 2);
+    EXPECT_LT(differ, va.width_px * va.height_px / 200) << "at " << pose.x() << ", " << pose.y();
+  }
+}
+
+// A decimated frame is the native one's every 4th ray: the same scene at a quarter of the size.
+TEST(SimDepthCamera, ADecimatedFrameSeesTheNativeScene) {
+  const WorldSim world = room_with_table();
+  SimDepthCameraParams native;
+  native.noise = false;
+  SimDepthCameraParams dec = native;
+  dec.decimation = 4;
+  SimDepthCamera a(world, native, 1), b(world, dec, 1);
+  EXPECT_EQ(b.out_width_px(), 212);
+  EXPECT_EQ(b.out_height_px(), 120);
+  std::vector<std::uint8_t> ba, bb;
+  const Z16View va = a.render(Pose2(1.0, 1.5, 0.0), ba), vb = b.render(Pose2(1.0, 1.5, 0.0), bb);
+  ASSERT_EQ(vb.width_px, 212);
+  // Output pixel (u, v) is the ray of native pixel (4 u + 1.5, 4 v + 1.5): between natives 4u+1 and 4u+2.
+  for (const auto& [u, v] : {std::pair{53, 30}, std::pair{26, 3}, std::pair{26, 110}, std::pair{150, 60}}) {
+    const double d = vb.at(u, v), n1 = va.at(4 * u + 1, 4 * v + 1), n2 = va.at(4 * u + 2, 4 * v + 2);
+    EXPECT_GE(d, std::min(n1, n2) - 3) << u << ", " << v;
+    EXPECT_LE(d, std::max(n1, n2) + 3) << u << ", " << v;
+  }
 }
 
 // What the issue is for: the table is free to the LiDAR and occupied to the camera, and the
@@ -150,6 +194,8 @@ TEST(SimDepthCamera, RefusesBadParams) {
   EXPECT_NE(message([](auto& p) { p.mount.z_m = 3.0; }).find("mount.z_m"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.table_top_m = 0.5; }).find("table"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.hole_probability = 2.0; }).find("hole_probability"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.decimation = 0; }).find("decimation"), std::string::npos);
+  EXPECT_NE(message([](auto& p) { p.decimation = 9; }).find("decimation"), std::string::npos);
   EXPECT_EQ(message([](auto&) {}), "accepted");
 }
 

@@ -48,6 +48,7 @@ struct Options {
   double heading_trim_max_deg = 16.0;  // PolicyParams::heading_trim_max_rad
   MotionMode motion = MotionMode::kPhysics;
   NavigatorKind navigator = NavigatorKind::kDiscrete;
+  cmn::Perception perception = cmn::Perception::kLidar;
   double continuous_period_s = 0.2;
   int filter_threads = 1;
   int goals = 1;
@@ -140,6 +141,7 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   sc.budget = o.budget;
   sc.kidnap_at_step = o.kidnap_at_step;
   sc.motion = o.motion;
+  sc.perception = o.perception;
   sc.lockstep.control_rate_hz = o.control_rate_hz;
   sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
   sc.odom_distance_sigma_fraction = o.odom_distance_noise;
@@ -226,6 +228,16 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
   j["seed"] = o.seed;
   j["motion"] = motion_mode_name(sc.motion);
   j["navigator"] = navigator_kind_name(sc.navigator);
+  j["perception"] = cmn::perception_name(sc.perception);
+  if (sc.perception != cmn::Perception::kLidar) {
+    j["camera"] = {{"width_px", sc.camera.width_px / sc.camera.decimation},
+                   {"height_px", sc.camera.height_px / sc.camera.decimation},
+                   {"decimation", sc.camera.decimation},
+                   {"mount_height_m", sc.camera.mount.z_m},
+                   {"band_m", {sc.depth.min_height_m, sc.depth.max_height_m}},
+                   {"depth_m", {sc.depth.min_depth_m, sc.depth.max_depth_m}},
+                   {"corner_fill", sc.nav.depth_corner_fill && sc.perception == cmn::Perception::kDepth}};
+  }
   if (sc.navigator == NavigatorKind::kContinuous) {
     j["continuous_period_s"] = sc.continuous_period_s;
     j["goals"] = sc.goals;
@@ -411,6 +423,13 @@ int run(int argc, char** argv) {
                  "a twist every --continuous-period-s (seed 3.3; physics motion only)")
       ->check(CLI::IsMember({"discrete", "continuous"}))
       ->capture_default_str();
+  std::string perception = "lidar";
+  app.add_option("--perception", perception,
+                 "discrete: what the filter measures with. lidar: the scan; depth: a 4-pivot panorama of a simulated "
+                 "D435 (212 x 120, decimated) whenever the robot measures, with the corner fill; fused: both "
+                 "(LiDAR-hidden obstacles are table tops to the camera: see --invisible-fraction)")
+      ->check(CLI::IsMember({"lidar", "depth", "fused"}))
+      ->capture_default_str();
   app.add_option("--filter-threads", o.filter_threads,
                  "continuous: threads per trial weighing the particles (results do not depend on it; --jobs already "
                  "runs trials in parallel)")
@@ -551,6 +570,11 @@ int run(int argc, char** argv) {
     throw UsageError("give --registration (with or without --coarse), or --cell-size-m");
   o.motion = motion == "discrete" ? MotionMode::kDiscrete : MotionMode::kPhysics;
   o.navigator = navigator == "continuous" ? NavigatorKind::kContinuous : NavigatorKind::kDiscrete;
+  o.perception = perception == "depth"   ? cmn::Perception::kDepth
+                 : perception == "fused" ? cmn::Perception::kFused
+                                         : cmn::Perception::kLidar;
+  if (o.perception != cmn::Perception::kLidar && o.navigator == NavigatorKind::kContinuous)
+    throw UsageError("--perception " + perception + ": the depth panorama is the discrete navigator's (seed 3.2.2)");
   cnav.tracker.kind = tracker == "thesis" ? TrackerKind::kThesis : TrackerKind::kRegulatedPurePursuit;
   cnav.filter.measurement = measurement == "patch" ? ParticleMeasurement::kPatchMse : ParticleMeasurement::kLikelihoodField;
   if (particles > 0) cnav.filter.initial_particles = cnav.filter.max_particles = particles;

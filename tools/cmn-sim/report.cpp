@@ -24,8 +24,11 @@ Summary summarize(const std::vector<TrialResult>& results) {
   if (results.empty()) return s;
   int succ = 0, loc = 0, false_arr = 0, ambiguous = 0;
   double spl = 0.0, steps = 0.0;
+  long collisions = 0, forwards = 0;
   std::vector<int> converge;
   for (const TrialResult& r : results) {
+    collisions += r.collisions;
+    forwards += r.forward_actions;
     succ += r.success() ? 1 : 0;
     loc += r.localized ? 1 : 0;
     false_arr += (r.declared_arrival && !r.reached_goal) ? 1 : 0;
@@ -35,6 +38,7 @@ Summary summarize(const std::vector<TrialResult>& results) {
     if (r.steps_to_converge) converge.push_back(*r.steps_to_converge);
   }
   const double n = s.trials;
+  if (forwards > 0) s.collisions_per_1000_forward = 1000.0 * static_cast<double>(collisions) / static_cast<double>(forwards);
   s.scale_estimated = results.front().scale_estimated;
   if (s.scale_estimated) {
     int within = 0;
@@ -115,6 +119,8 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["steps_to_converge"] = r.steps_to_converge ? nlohmann::json(*r.steps_to_converge) : nlohmann::json();
   j["distance_m"] = r.distance_m;
   j["collisions"] = r.collisions;
+  j["forward_actions"] = r.forward_actions;
+  j["panoramas"] = r.panoramas;
   j["steps_off_map"] = r.steps_off_map;
   j["kidnapped_at_step"] = r.kidnapped_at_step ? nlohmann::json(*r.kidnapped_at_step) : nlohmann::json();
   j["sim_seconds"] = r.sim_seconds;
@@ -173,6 +179,12 @@ TrialResult trial_from_json(const nlohmann::json& j) {
   const nlohmann::json& c = need("steps_to_converge");
   if (!c.is_null()) r.steps_to_converge = static_cast<int>(number("steps_to_converge"));
   r.spl = number("spl");
+  // Older result files have neither: their collision rate is then unknown, not zero.
+  if (j.contains("forward_actions")) {
+    r.collisions = static_cast<int>(number("collisions"));
+    r.forward_actions = static_cast<int>(number("forward_actions"));
+  }
+  if (j.contains("panoramas")) r.panoramas = static_cast<int>(number("panoramas"));
   const nlohmann::json& k = j.contains("kidnapped_at_step") ? j["kidnapped_at_step"] : nlohmann::json();
   if (k.is_number()) r.kidnapped_at_step = k.get<int>();
   if (j.contains("recovered_after_steps") && !j["recovered_after_steps"].is_null())
@@ -204,6 +216,7 @@ nlohmann::json summary_json(const Summary& s) {
       s.median_steps_to_converge ? nlohmann::json(*s.median_steps_to_converge) : nlohmann::json();
   j["mean_spl"] = s.mean_spl;
   j["mean_steps"] = s.mean_steps;
+  if (s.collisions_per_1000_forward) j["collisions_per_1000_forward"] = *s.collisions_per_1000_forward;
   const auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
   if (s.median_position_error_cells) {
     j["median_position_error_cells"] = *s.median_position_error_cells;
@@ -237,6 +250,10 @@ std::string summary_line(const Summary& s) {
   std::string out = buf;
   if (s.ambiguous_rate > 0.0) {
     std::snprintf(buf, sizeof buf, "  ambiguous %.1f%%", 100 * s.ambiguous_rate);
+    out += buf;
+  }
+  if (s.collisions_per_1000_forward && *s.collisions_per_1000_forward > 0.0) {
+    std::snprintf(buf, sizeof buf, "  collisions %.1f per 1000 forward", *s.collisions_per_1000_forward);
     out += buf;
   }
   if (s.median_position_error_cells) {

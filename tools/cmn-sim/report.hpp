@@ -22,6 +22,8 @@ struct Summary {
   std::optional<double> median_steps_to_converge;
   double mean_spl = 0.0;
   double mean_steps = 0.0;
+  // Bumps per 1,000 forward actions, over every trial (none when no trial drove forward).
+  std::optional<double> collisions_per_1000_forward;
   bool scale_estimated = false;
   // Of the successful trials, the share whose final scale estimate is within 10% on both axes.
   std::optional<double> scale_within_10pct_rate;

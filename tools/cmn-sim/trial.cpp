@@ -111,6 +111,21 @@ class DiscreteExecutor {
 
   void finish(TrialResult&) const {}
 
+  // ActionExecutor::panorama's views, the pivots done by the simulator: capture(k, yaw) with yaw
+  // what odometry says the robot turned since view 0; then back onto the heading keeper.
+  template <class Capture>
+  int panorama(const Scan&, Capture&& capture) {
+    const double start = sim_.pose().yaw_rad + odom_error_rad_;
+    capture(0, 0.0);
+    for (int k = 1; k <= 4; ++k) {
+      odom_error_rad_ += std::normal_distribution<double>(0.0, sc_.odom_yaw_drift_sigma_rad)(rng_);
+      const double believed_yaw = sim_.pose().yaw_rad + odom_error_rad_;
+      sim_.pivot(wrap_angle_rad(target_yaw_rad_ + (k % 4) * std::numbers::pi / 2 - believed_yaw));
+      if (k < 4) capture(k, wrap_angle_rad(sim_.pose().yaw_rad + odom_error_rad_ - start));
+    }
+    return 4;
+  }
+
   // The robot was carried off and turned by this much: its odometry did not see it.
   void kidnapped(double turned_rad) { odom_error_rad_ -= turned_rad; }
 
@@ -171,6 +186,14 @@ class PhysicsExecutor final : private CommandChannel {
     return e;
   }
 
+  template <class Capture>
+  int panorama(const Scan& scan, Capture&& capture) {
+    robot_.use_scan(scan);
+    int views = 0;
+    timeouts_ += executor_.panorama(*this, capture, views).timeouts;
+    return views;
+  }
+
   // Nothing to do: the wheel odometry integrates the wheels, which did not turn while the
   // simulator moved the robot.
   void kidnapped(double) {}
@@ -194,6 +217,36 @@ class PhysicsExecutor final : private CommandChannel {
   ActionExecutor executor_;
   bool collided_ = false;  // the bumper pressed during this action
   int timeouts_ = 0;       // of the alignment
+};
+
+// The trial's depth camera (Scenario::perception depth or fused): frames rendered in the simulated
+// world, reduced to rays, placed as a panorama's views.
+class DepthRig {
+ public:
+  DepthRig(const Scenario& sc, const WorldSim& sim, std::uint64_t seed)
+      : sc_(sc), sim_(sim), camera_(sim, sc.camera, seed ^ 0xd435),
+        occupancy_(sc.depth, camera_.out_width_px(), camera_.out_height_px()) {}
+
+  // View k, seen from where the robot truly is now, placed at `yaw_rad` (what odometry says).
+  void capture(int k, double yaw_rad) {
+    const auto i = static_cast<std::size_t>(k);
+    occupancy_.extract(camera_.render(sim_.pose(), z16_), rays_[i]);
+    views_[i] = {&rays_[i], yaw_rad};
+  }
+  // The measurement of the first `views` views, with the LiDAR's scan when fused.
+  Observation observation(int views, const Scan& scan) const {
+    return {sc_.perception == Perception::kFused ? &scan : nullptr,
+            std::span<const PlacedDepthView>(views_.data(), static_cast<std::size_t>(views))};
+  }
+
+ private:
+  const Scenario& sc_;
+  const WorldSim& sim_;
+  SimDepthCamera camera_;
+  DepthOccupancy occupancy_;
+  std::vector<std::uint8_t> z16_;
+  std::array<DepthRays, 4> rays_;
+  std::array<PlacedDepthView, 4> views_{};
 };
 
 TrialFrame frame_of(int step, const WorldSim& sim, const Scenario& sc, const Decision& d,
@@ -300,6 +353,8 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
   DiscreteNavigator nav(sc.coarse, sc.nav, sg.goal);
   Scan scan;
   exec.align_with_walls(scan);
+  std::optional<DepthRig> rig;
+  if (sc.perception != Perception::kLidar) rig.emplace(sc, sim, res.seed);
 
   Decision d;
   int converged_since = -1;
@@ -313,7 +368,19 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
       converged_since = -1;
     }
     sim.scan(scan);  // the robot at rest: the last command has ended and the wheels settled
-    d = nav.step(scan);
+    if (rig) {
+      // A measurement is a panorama; otherwise the camera's forward view tells what is ahead.
+      int views = 1;
+      if (nav.wants_measurement()) {
+        views = exec.panorama(scan, [&](int k, double yaw_rad) { rig->capture(k, yaw_rad); });
+        ++res.panoramas;
+      } else {
+        rig->capture(0, 0.0);
+      }
+      d = nav.step(scan, rig->observation(views, scan));
+    } else {
+      d = nav.step(scan);
+    }
     const bool loc = localized_at(sc, d, sim.pose());
     res.steps_off_map += sc.coarse.is_free(sc.reg.cell_of(sim.pose().position_m)) ? 0 : 1;
     converged_since = loc ? (converged_since < 0 ? step : converged_since) : -1;
@@ -326,6 +393,7 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
     }
     if (step >= res.budget) break;
     const Executed e = exec.execute(d, scan);
+    res.forward_actions += d.action == Action::kForward ? 1 : 0;
     if (e.report) nav.executed(d.action, e.odometry_m, e.blocked);
     res.distance_m += e.true_m;
     res.collisions += e.collided ? 1 : 0;

@@ -21,6 +21,9 @@
 #include "daemon/navigator.hpp"
 #include "estimators/map_io/registration.hpp"
 #include "estimators/map_io/world_map.hpp"
+#include "estimators/depth_occupancy.hpp"
+#include "estimators/observation.hpp"
+#include "hal/sim/depth_camera_sim.hpp"
 #include "hal/sim/world_sim.hpp"
 #include "tools/cmn-sim/lockstep_robot.hpp"
 
@@ -35,6 +38,25 @@ enum class NavigatorKind : std::uint8_t { kDiscrete, kContinuous };
 const char* navigator_kind_name(NavigatorKind k);
 
 // Everything trials share; built once, read by every worker thread.
+// The trials' depth camera: a D435 at 848 x 480 level at 0.3 m, decimated by 4 (212 x 120, the
+// librealsense decimation filter: a sixteenth of the rays to render), rendered out to 3.5 m (past
+// the 3 m the occupancy trusts nothing is used).
+inline SimDepthCameraParams trial_camera() {
+  SimDepthCameraParams p;
+  p.decimation = 4;
+  p.max_depth_m = 3.5;
+  return p;
+}
+// Its frames to rays: azimuth bins as wide as its columns are apart (87 degrees over 212).
+inline DepthOccupancyParams trial_depth_occupancy() {
+  const SimDepthCameraParams c = trial_camera();
+  DepthOccupancyParams p;
+  p.intrinsics = decimated(c.intrinsics, c.decimation);
+  p.mount = c.mount;
+  p.bin_rad = 0.0075;
+  return p;
+}
+
 struct Scenario {
   WorldMap world;
   CoarseMap coarse;       // unknown cells already occupied
@@ -72,6 +94,12 @@ struct Scenario {
   // Before this step (> 0; 0: never) the robot is carried elsewhere without being told
   // (draw_kidnap_pose in trial.cpp): the filter must notice and recover.
   int kidnap_at_step = 0;
+  // Issue 13: what the discrete filter measures with. Depth and fused take a 4-view panorama
+  // (ActionExecutor::panorama) whenever the navigator measures, with `camera` in the simulated
+  // world (LiDAR-hidden obstacles are table tops to it) and `depth` to reduce its frames.
+  Perception perception = Perception::kLidar;
+  SimDepthCameraParams camera = trial_camera();
+  DepthOccupancyParams depth = trial_depth_occupancy();
   std::optional<CellIndex> fixed_goal;
   std::vector<int> fixed_goal_regions;  // the world regions with room inside the fixed goal cell
 };
@@ -123,6 +151,8 @@ struct TrialResult {
   std::optional<int> steps_to_converge;
   double distance_m = 0.0;
   int collisions = 0;
+  int forward_actions = 0;  // decisions to drive forward (collisions per 1,000 of them: issue 13)
+  int panoramas = 0;        // depth panoramas taken (Scenario::perception depth or fused)
   // Steps at which the robot stood in a cell the coarse map calls occupied (the filter cannot
   // hold it there): a measure of how well the coarse map fits the world.
   int steps_off_map = 0;
