@@ -180,6 +180,31 @@ DepthOccupancyStats DepthOccupancy::build(const Z16View& image, LocalOccupancy& 
   return stats;
 }
 
+int append_depth_obstacles(const PlacedDepthView& view, Scan& scan) {
+  if (view.rays == nullptr) fail("the view has no rays");
+  const DepthRays& rays = *view.rays;
+  const double c = std::cos(view.yaw_rad), s = std::sin(view.yaw_rad);
+  int added = 0;
+  const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
+  scan.angles_rad.resize(n);
+  scan.ranges_m.resize(n);
+  for (std::size_t i = 0; i < rays.bin.size(); ++i) {
+    if (!std::isfinite(rays.obstacle_m[i])) continue;
+    const double a = -kPi + (rays.bin[i] + 0.5) * rays.bin_rad;
+    const double vx = rays.origin_x_m + rays.obstacle_m[i] * std::cos(a);
+    const double vy = rays.origin_y_m + rays.obstacle_m[i] * std::sin(a);
+    const double x = c * vx - s * vy, y = s * vx + c * vy;
+    const auto range = static_cast<float>(std::hypot(x, y));
+    if (!(range > 0.0f)) continue;
+    scan.angles_rad.push_back(static_cast<float>(std::atan2(y, x)));
+    scan.ranges_m.push_back(range);
+    scan.range_min_m = std::min(scan.range_min_m, range);
+    scan.range_max_m = std::max(scan.range_max_m, range);
+    ++added;
+  }
+  return added;
+}
+
 void draw_depth_views(std::span<const PlacedDepthView> views, double stretch, bool clear, LocalOccupancy& out) {
   if (!(stretch > 0.0) || !std::isfinite(stretch)) fail("the stretch must be > 0, got " + std::to_string(stretch));
   for (std::size_t k = 0; k < views.size(); ++k) {

@@ -24,6 +24,7 @@
 
 #include "estimators/depth_camera.hpp"
 #include "estimators/local_occupancy.hpp"
+#include "estimators/scan.hpp"
 
 namespace cmn {
 
@@ -76,6 +77,12 @@ struct PlacedDepthView {
 // cells). Throws std::invalid_argument for a null view, a non-finite yaw or a stretch <= 0.
 // Allocates nothing.
 void draw_depth_views(std::span<const PlacedDepthView> views, double stretch, bool clear, LocalOccupancy& out);
+
+// Appends the view's obstacles to `scan` as returns from the robot's centre (angle, range) in the
+// view's placed frame (PlacedDepthView), so that what reads a scan (the reactive obstacle stop)
+// sees what the camera saw; the scan's range_min_m / range_max_m are widened to hold them.
+// Returns the number appended.
+int append_depth_obstacles(const PlacedDepthView& view, Scan& scan);
 
 struct DepthOccupancyStats {
   int valid_pixels = 0;     // depth within [min_depth_m, max_depth_m]

@@ -73,8 +73,41 @@ void LockstepRobot::take_scan() {
 }
 
 void LockstepRobot::use_scan(const Scan& scan) {
-  latest_scan_ = hal::to_sample(scan, now_ns_);
   next_scan_ns_ = now_ns_ + lidar_period_ns_;
+  const bool none = std::all_of(extra_odom_.begin(), extra_odom_.end(), [](const auto& v) { return v.empty(); });
+  if (none) {
+    latest_scan_ = hal::to_sample(scan, now_ns_);
+    return;
+  }
+  merged_ = scan;
+  const rt::PlanarPose& p = odometry_pose();
+  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+  for (const auto& set : extra_odom_)
+  for (const Eigen::Vector2d& w : set) {
+    const double dx = w.x() - p.x_m, dy = w.y() - p.y_m;
+    const double x = c * dx + s * dy, y = -s * dx + c * dy;  // into the robot frame now
+    const auto range = static_cast<float>(std::hypot(x, y));
+    if (!(range > 0.0f)) continue;
+    merged_.angles_rad.push_back(static_cast<float>(std::atan2(y, x)));
+    merged_.ranges_m.push_back(range);
+    merged_.range_min_m = std::min(merged_.range_min_m, range);
+  }
+  latest_scan_ = hal::to_sample(merged_, now_ns_);
+}
+
+void LockstepRobot::remember_returns(const Scan& returns) {
+  std::vector<Eigen::Vector2d>& kept = extra_odom_[extra_next_];
+  extra_next_ = (extra_next_ + 1) % kReturnsKept;
+  kept.clear();
+  const rt::PlanarPose& p = odometry_pose();
+  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+  const std::size_t n = std::min(returns.angles_rad.size(), returns.ranges_m.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = returns.ranges_m[i], a = returns.angles_rad[i];
+    if (!std::isfinite(r) || !(r > 0.0)) continue;
+    const double x = r * std::cos(a), y = r * std::sin(a);
+    kept.emplace_back(p.x_m + c * x - s * y, p.y_m + s * x + c * y);
+  }
 }
 
 rt::StepOutput LockstepRobot::tick(std::optional<rt::Command> cmd, bool lidar_on) {

@@ -16,8 +16,12 @@
 // Threads: a value-like owner of its control step and odometry; one thread at a time. The
 // WorldSim it drives is the caller's and must outlive it.
 
+#include <array>
 #include <cstdint>
 #include <optional>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "estimators/scan.hpp"
 #include "hal/sim/wheel_odometry.hpp"
@@ -72,6 +76,14 @@ class LockstepRobot {
   // The robot at rest took `scan` now (e.g. the navigator's measurement): it becomes the latest
   // scan, and the next one is due a LiDAR period later.
   void use_scan(const Scan& scan);
+  // Another sensor's returns (the depth camera's views, issue 13: append_depth_obstacles), robot
+  // frame at the pose now: kept where they are in the odometry frame and added to every scan the
+  // obstacle stop gets (each new LiDAR scan too, moved by the odometry since) for this call and
+  // the next kReturnsKept - 1. A memory, as a costmap's obstacle layer is: a level D435 at 0.3 m
+  // sees a table top at 0.7 m only from 0.72 m away, further than one step, so what stops the
+  // robot is what it saw from further off.
+  static constexpr std::size_t kReturnsKept = 6;
+  void remember_returns(const Scan& returns);
 
   // The control step's pose in the odometry frame (yaw 0 = the heading at construction).
   const rt::PlanarPose& odometry_pose() const { return control_.state().pose; }
@@ -99,6 +111,9 @@ class LockstepRobot {
   hal::TimeNs next_scan_ns_ = 0;
   Scan scan_;
   hal::ScanSample latest_scan_;
+  std::array<std::vector<Eigen::Vector2d>, kReturnsKept> extra_odom_;  // remember_returns', odometry frame
+  std::size_t extra_next_ = 0;                                          // the slot the next call fills
+  Scan merged_;                              // a scan with them
   bool bumper_ = false;  // the last drive step collided
   std::uint32_t last_id_ = 0;
   std::uint64_t ticks_ = 0;

@@ -1,6 +1,7 @@
 #include "tools/cmn-sim/trial.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -101,7 +102,9 @@ class DiscreteExecutor {
     target_yaw_rad_ = sim_.pose().yaw_rad;  // odometry frame reset: this is "east"
   }
 
-  Executed execute(const Decision& d, const Scan&) {
+  // `camera_returns` (the depth camera's, or null) has no use here: WorldSim's forward stops at a
+  // collision, there is no obstacle stop to feed.
+  Executed execute(const Decision& d, const Scan&, const Scan* /*camera_returns*/) {
     const MoveResult m = move(d);
     // The robot knows how far it went from its odometry, which has its own error.
     const double odometry_m =
@@ -170,8 +173,10 @@ class PhysicsExecutor final : private CommandChannel {
     timeouts_ += executor_.align_with_walls(scan, *this).timeouts;
   }
 
-  // `scan` is the navigator's measurement of this step, taken at rest just now.
-  Executed execute(const Decision& d, const Scan& scan) {
+  // `scan` is the navigator's measurement of this step, taken at rest just now; `camera_returns`
+  // the depth camera's forward view as returns (issue 13), which the obstacle stop sees too.
+  Executed execute(const Decision& d, const Scan& scan, const Scan* camera_returns) {
+    robot_.remember_returns(camera_returns ? *camera_returns : Scan{});
     robot_.use_scan(scan);
     const double distance_before = robot_.true_distance_m();
     collided_ = false;
@@ -233,6 +238,16 @@ class DepthRig {
     occupancy_.extract(camera_.render(sim_.pose(), z16_), rays_[i]);
     views_[i] = {&rays_[i], yaw_rad};
   }
+  // The obstacles of the views taken this step as returns from the robot's centre: the obstacle
+  // stop's share of the camera.
+  const Scan& returns() const { return returns_; }
+  void set_returns(int views) {
+    returns_.angles_rad.clear();
+    returns_.ranges_m.clear();
+    returns_.range_min_m = std::numeric_limits<float>::max();
+    returns_.range_max_m = 0.0f;
+    for (int k = 0; k < views; ++k) append_depth_obstacles(views_[static_cast<std::size_t>(k)], returns_);
+  }
   // The measurement of the first `views` views, with the LiDAR's scan when fused.
   Observation observation(int views, const Scan& scan) const {
     return {sc_.perception == Perception::kFused ? &scan : nullptr,
@@ -247,6 +262,7 @@ class DepthRig {
   std::vector<std::uint8_t> z16_;
   std::array<DepthRays, 4> rays_;
   std::array<PlacedDepthView, 4> views_{};
+  Scan returns_;
 };
 
 TrialFrame frame_of(int step, const WorldSim& sim, const Scenario& sc, const Decision& d,
@@ -377,6 +393,7 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
       } else {
         rig->capture(0, 0.0);
       }
+      rig->set_returns(views);
       d = nav.step(scan, rig->observation(views, scan));
     } else {
       d = nav.step(scan);
@@ -392,7 +409,7 @@ void navigate(const Scenario& sc, const StartGoal& sg, WorldSim& sim, Executor& 
       break;
     }
     if (step >= res.budget) break;
-    const Executed e = exec.execute(d, scan);
+    const Executed e = exec.execute(d, scan, rig ? &rig->returns() : nullptr);
     res.forward_actions += d.action == Action::kForward ? 1 : 0;
     if (e.report) nav.executed(d.action, e.odometry_m, e.blocked);
     res.distance_m += e.true_m;
