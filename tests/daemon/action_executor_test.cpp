@@ -119,3 +119,51 @@ TEST(ActionExecutor, ATurnMovesTheKeeperAQuarterTurnUnlessItFails) {
 
 }  // namespace
 }  // namespace cmn
+
+namespace cmn {
+namespace {
+
+// The depth panorama: a view where the robot stands, three left pivots onto the keeper + 90,
+// 180, 270 degrees with a view after each (placed at odometry's turn), and back onto the keeper.
+TEST(ActionExecutorPanorama, FourViewsAQuarterTurnApartThenBackOntoTheKeeper) {
+  ScriptedChannel ch;
+  ch.yaw = 0.3;
+  ActionExecutor ex(kTol, 0.4);
+  Scan walls;  // no walls: the keeper is where odometry says the robot faces
+  ex.align_with_walls(walls, ch);
+  std::vector<std::pair<int, double>> captured;
+  int views = 0;
+  const ExecutedAction e = ex.panorama(ch, [&](int k, double yaw) { captured.emplace_back(k, yaw); }, views);
+  EXPECT_EQ(views, 4);
+  ASSERT_EQ(captured.size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(captured[static_cast<std::size_t>(k)].first, k);
+    EXPECT_NEAR(std::abs(wrap_angle_rad(captured[static_cast<std::size_t>(k)].second - k * kPi / 2)), 0.0, 1e-12);
+  }
+  ASSERT_EQ(ch.sent.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(ch.sent[i].kind, rt::CommandKind::kPivotTo);
+    EXPECT_EQ(ch.names[i], "pivot_panorama");
+  }
+  EXPECT_NEAR(std::abs(wrap_angle_rad(ch.sent[3].yaw_rad - 0.3)), 0.0, 1e-12) << "back onto the keeper";
+  EXPECT_NEAR(ex.keeper_yaw_rad(), 0.3, 1e-12);
+  EXPECT_FALSE(e.tell_navigator) << "the robot ends where it began";
+}
+
+// A pivot that does not complete ends the panorama with the views so far, and the robot is sent
+// back onto the keeper.
+TEST(ActionExecutorPanorama, APivotThatFailsEndsItWithTheViewsSoFar) {
+  ScriptedChannel ch;
+  ch.script = {{rt::EventKind::kDone, 0, 0.0}, {rt::EventKind::kTimeout, 0, 0.0}};
+  ActionExecutor ex(kTol, 0.4);
+  int views = 0, captures = 0;
+  const ExecutedAction e = ex.panorama(ch, [&](int, double) { ++captures; }, views);
+  EXPECT_EQ(views, 2);
+  EXPECT_EQ(captures, 2);
+  ASSERT_EQ(ch.sent.size(), 3u);
+  EXPECT_NEAR(ch.sent[2].yaw_rad, 0.0, 1e-12);
+  EXPECT_EQ(e.timeouts, 1);
+}
+
+}  // namespace
+}  // namespace cmn

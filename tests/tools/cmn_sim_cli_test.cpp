@@ -285,6 +285,48 @@ TEST_F(CmnSimCli, PhysicsBumpsDoNotStallTheTrial) {
   EXPECT_GE(most, 3) << j["trials"].dump();
 }
 
+// Issue 13: the same posts are table tops to the depth camera. Measuring with its panorama, the
+// robot sees them and its obstacle stop does too: fewer bumps per forward action than with the
+// LiDAR alone, which cannot see them at all.
+TEST_F(CmnSimCli, TheDepthPanoramaSeesWhatTheLidarMisses) {
+  const int w = 80, h = 80;
+  std::string pgm = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      const bool border = r == 0 || c == 0 || r == h - 1 || c == w - 1;
+      const bool post = (r % 16 == 7 || r % 16 == 8) && (c % 16 == 7 || c % 16 == 8);
+      pgm.push_back(static_cast<char>(border || post ? 0 : 254));
+    }
+  std::ofstream(tmp_ / "posts.pgm", std::ios::binary) << pgm;
+  std::ofstream(tmp_ / "posts.yaml") << "image: posts.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
+                                         "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  const auto sim = [&](const std::string& perception) {
+    const fs::path out = tmp_ / (perception + ".json");
+    const Result r = run(kSim, "--world " + (tmp_ / "posts.yaml").string() +
+                                   " --cell-size-m 0.4 --occupied-fraction 0.5 --invisible-fraction 1 --trials 4 --seed 1"
+                                   " --budget 40 --quiet --perception " + perception + " --json " + out.string());
+    EXPECT_EQ(r.code, 0) << r.err;
+    return nlohmann::json::parse(slurp(out));
+  };
+  const nlohmann::json lidar = sim("lidar"), depth = sim("depth"), fused = sim("fused");
+  EXPECT_EQ(depth["config"]["perception"], "depth");
+  EXPECT_EQ(depth["config"]["camera"]["width_px"], 212);
+  EXPECT_FALSE(lidar["config"].contains("camera"));
+  int panoramas = 0;
+  for (const auto& t : depth["trials"]) panoramas += t["panoramas"].get<int>();
+  EXPECT_GT(panoramas, 4);
+  for (const auto& t : lidar["trials"]) EXPECT_EQ(t["panoramas"].get<int>(), 0);
+  const double bumps_lidar = lidar["summary"]["collisions_per_1000_forward"].get<double>();
+  EXPECT_GT(bumps_lidar, 0.0);
+  EXPECT_LT(depth["summary"]["collisions_per_1000_forward"].get<double>(), bumps_lidar);
+  EXPECT_LT(fused["summary"]["collisions_per_1000_forward"].get<double>(), bumps_lidar);
+  // The continuous navigator has no panorama.
+  const Result bad = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --trials 1 --navigator continuous"
+                               " --perception depth");
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  EXPECT_THAT(bad.err, HasSubstr("discrete navigator"));
+}
+
 TEST_F(CmnSimCli, RegistrationFromCmnMapDeriveWorks) {
   ASSERT_EQ(run(kMapTool, "derive " + kHouse.string() + " " + (tmp_ / "house.cmap").string() + " --cell-size-m 0.4").code, 0);
   const Result r = run(kSim, "--world " + kHouse.string() + " --coarse " + (tmp_ / "house.cmap").string() +
