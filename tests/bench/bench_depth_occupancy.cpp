@@ -8,10 +8,14 @@
 #include <benchmark/benchmark.h>
 
 #include <array>
+#include <random>
+#include <span>
 #include <vector>
 
 #include "estimators/depth_occupancy.hpp"
+#include "estimators/observation.hpp"
 #include "estimators/occupancy_fusion.hpp"
+#include "estimators/scale_bank.hpp"
 #include "hal/sim/depth_camera_sim.hpp"
 #include "tests/support/depth_render.hpp"
 #include "tests/support/walled_room.hpp"
@@ -95,21 +99,88 @@ void BM_PanoramaFuse(benchmark::State& state) {
 }
 BENCHMARK(BM_PanoramaFuse)->Unit(benchmark::kMillisecond);
 
-// The simulator's camera (hal/sim/depth_camera_sim.hpp): one frame rendered by marching every
-// pixel's ray over a 6 x 4 m room's map (5 cm pixels), the robot 2 m from the far wall. Arg: 1
-// full 848 x 480, 4 the same decimated (212 x 120, fx / 4).
+// The same four views as rays (DepthOccupancy::extract) drawn into one grid by the observation
+// drawer, as the scale bank does once per scale hypothesis: the baseline is BM_PanoramaFuse.
+void BM_PanoramaDrawFromRays(benchmark::State& state) {
+  const auto& frame = room_frame();
+  DepthOccupancy occ(camera(1), 848, 480);
+  std::array<DepthRays, 4> rays;
+  std::array<PlacedDepthView, 4> views;
+  for (std::size_t k = 0; k < 4; ++k) {
+    occ.extract(frame.view(), rays[k]);
+    views[k] = {&rays[k], static_cast<double>(k) * 1.5707963267948966};
+  }
+  ObservationDrawer drawer;
+  LocalOccupancy pano;
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  for (auto _ : state) {
+    drawer.draw(Observation{nullptr, views}, 1.0, pano);
+    benchmark::DoNotOptimize(pano.data().data());
+  }
+  state.counters["allocs_per_iter"] =
+      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_PanoramaDrawFromRays)->Unit(benchmark::kMillisecond);
+
+// One measurement of the navigator's scale bank (11 scales 0.2-0.8 m per cell, 5 x 5 patch, 3
+// sub-cells: the daemon's defaults) on a 40 x 40 room of random blocks. Arg: 0 the LiDAR's
+// 360-beam scan (the baseline), 1 the depth panorama (4 views from 848 x 480 frames: their
+// extraction included), 2 both fused. The panorama's processing is this plus nothing: it runs
+// while the robot pivots (seconds per CMN step: docs/benchmarks.md).
+void BM_ScaleBankPanoramaMeasure(benchmark::State& state) {
+  const int mode = static_cast<int>(state.range(0));
+  CoarseMap map(40, 40);
+  std::mt19937 rng(3);
+  for (int r = 0; r < 40; ++r)
+    for (int c = 0; c < 40; ++c)
+      map.set({r, c}, r == 0 || c == 0 || r == 39 || c == 39 || rng() % 9 == 0 ? Cell::kOccupied : Cell::kFree);
+  DbfParams fp;
+  fp.gamma = 3.0;
+  fp.patch_cells = 5;
+  fp.subcells = 3;
+  ScaleBankParams bp;
+  bp.min_m_per_cell = 0.2;
+  bp.max_m_per_cell = 0.8;
+  ScaleBank bank(map, fp, bp, LocalOccupancyParams{128, 5 * 0.4 / 128}, 0.4, {});
+  Scan scan;
+  for (int i = 0; i < 360; ++i) {
+    scan.angles_rad.push_back(static_cast<float>(i * 3.14159265358979 / 180.0));
+    scan.ranges_m.push_back(static_cast<float>(1.2 + 0.6 * ((i * 37) % 11) / 10.0));
+  }
+  const auto& frame = room_frame();
+  DepthOccupancy occ(camera(1), 848, 480);
+  std::array<DepthRays, 4> rays;
+  std::array<PlacedDepthView, 4> views;
+  for (std::size_t k = 0; k < 4; ++k) {
+    occ.extract(frame.view(), rays[k]);
+    views[k] = {&rays[k], static_cast<double>(k) * 1.5707963267948966};
+  }
+  const Observation obs{mode == 1 ? nullptr : &scan, mode == 0 ? std::span<const PlacedDepthView>{} : views};
+  for (auto _ : state) {
+    if (mode != 0)
+      for (std::size_t k = 0; k < 4; ++k) occ.extract(frame.view(), rays[k]);
+    bank.measure(obs);
+    bank.reset();  // every iteration the first measurement: all 11 scales and every state scored
+    benchmark::DoNotOptimize(bank.marginal().belief(0).data());
+  }
+  state.counters["layers"] = bank.layers();
+}
+BENCHMARK(BM_ScaleBankPanoramaMeasure)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+// The simulator's camera (hal/sim/depth_camera_sim.hpp) over a 6 x 4 m room's map (5 cm pixels),
+// the robot 2 m from the far wall. Args: decimation (1: 848 x 480, 4: 212 x 120), and 1 for a
+// level camera (one march per image column) or 0 for a micro-radian of pitch, which takes the
+// per-pixel march: the baseline in the same run.
 void BM_SimDepthCameraRender(benchmark::State& state) {
   const WorldSim world(testing::walled_room(6.0, 4.0), SimParams{}, 1);
   SimDepthCameraParams p;
-  const int d = static_cast<int>(state.range(0));
-  p.width_px = 848 / d;
-  p.height_px = 480 / d;
-  p.intrinsics = {424.2 / d, 424.2 / d, 423.4 / d, 240.0 / d};
+  p.decimation = static_cast<int>(state.range(0));
+  if (state.range(1) == 0) p.mount.pitch_rad = 1e-6;
   SimDepthCamera cam(world, p, 1);
   std::vector<std::uint8_t> z16;
   for (auto _ : state) benchmark::DoNotOptimize(cam.render(Pose2(4.0, 2.0, 0.3), z16).data);
 }
-BENCHMARK(BM_SimDepthCameraRender)->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SimDepthCameraRender)->Args({1, 1})->Args({1, 0})->Args({4, 1})->Args({4, 0})->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace cmn
