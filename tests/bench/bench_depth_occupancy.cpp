@@ -99,17 +99,24 @@ void BM_PanoramaFuse(benchmark::State& state) {
 }
 BENCHMARK(BM_PanoramaFuse)->Unit(benchmark::kMillisecond);
 
+// A panorama of four copies of `frame` a quarter turn apart, as rays.
+std::array<PlacedDepthView, 4> quarter_turn_views(DepthOccupancy& occ, const testing::DepthFrame& frame,
+                                                  std::array<DepthRays, 4>& rays) {
+  std::array<PlacedDepthView, 4> views;
+  for (std::size_t k = 0; k < 4; ++k) {
+    occ.extract(frame.view(), rays[k]);
+    views[k] = {&rays[k], static_cast<double>(k) * 1.5707963267948966};
+  }
+  return views;
+}
+
 // The same four views as rays (DepthOccupancy::extract) drawn into one grid by the observation
 // drawer, as the scale bank does once per scale hypothesis: the baseline is BM_PanoramaFuse.
 void BM_PanoramaDrawFromRays(benchmark::State& state) {
   const auto& frame = room_frame();
   DepthOccupancy occ(camera(1), 848, 480);
   std::array<DepthRays, 4> rays;
-  std::array<PlacedDepthView, 4> views;
-  for (std::size_t k = 0; k < 4; ++k) {
-    occ.extract(frame.view(), rays[k]);
-    views[k] = {&rays[k], static_cast<double>(k) * 1.5707963267948966};
-  }
+  const std::array<PlacedDepthView, 4> views = quarter_turn_views(occ, frame, rays);
   ObservationDrawer drawer;
   LocalOccupancy pano;
   const std::size_t before = testing::g_allocations_on_this_thread;
@@ -150,11 +157,7 @@ void BM_ScaleBankPanoramaMeasure(benchmark::State& state) {
   const auto& frame = room_frame();
   DepthOccupancy occ(camera(1), 848, 480);
   std::array<DepthRays, 4> rays;
-  std::array<PlacedDepthView, 4> views;
-  for (std::size_t k = 0; k < 4; ++k) {
-    occ.extract(frame.view(), rays[k]);
-    views[k] = {&rays[k], static_cast<double>(k) * 1.5707963267948966};
-  }
+  const std::array<PlacedDepthView, 4> views = quarter_turn_views(occ, frame, rays);
   const Observation obs{mode == 1 ? nullptr : &scan, mode == 0 ? std::span<const PlacedDepthView>{} : views};
   for (auto _ : state) {
     if (mode != 0)

@@ -260,10 +260,8 @@ TEST_F(CmnSimCli, RenderPerceptionDrawsTheLidarDepthAndFusedGrids) {
   EXPECT_NE(bad.err.find("/nonexistent-dir/grids.png"), std::string::npos) << bad.err;
 }
 
-TEST_F(CmnSimCli, PhysicsBumpsDoNotStallTheTrial) {
-  // A 4 x 4 m room with 0.1 m posts every 0.8 m that the LiDAR does not see (tables): the obstacle
-  // stop cannot help, the bumper latches a fault, and unless the trial clears it once the bumper
-  // releases, every later command is refused and the robot never moves again (one collision).
+// A 4 x 4 m room with 0.1 m posts every 0.8 m, as posts.yaml + posts.pgm in `dir`.
+void write_posts_world(const fs::path& dir) {
   const int w = 80, h = 80;
   std::string pgm = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
   for (int r = 0; r < h; ++r)
@@ -272,9 +270,16 @@ TEST_F(CmnSimCli, PhysicsBumpsDoNotStallTheTrial) {
       const bool post = (r % 16 == 7 || r % 16 == 8) && (c % 16 == 7 || c % 16 == 8);
       pgm.push_back(static_cast<char>(border || post ? 0 : 254));
     }
-  std::ofstream(tmp_ / "posts.pgm", std::ios::binary) << pgm;
-  std::ofstream(tmp_ / "posts.yaml") << "image: posts.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
+  std::ofstream(dir / "posts.pgm", std::ios::binary) << pgm;
+  std::ofstream(dir / "posts.yaml") << "image: posts.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
                                          "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+}
+
+TEST_F(CmnSimCli, PhysicsBumpsDoNotStallTheTrial) {
+  // A 4 x 4 m room with 0.1 m posts every 0.8 m that the LiDAR does not see (tables): the obstacle
+  // stop cannot help, the bumper latches a fault, and unless the trial clears it once the bumper
+  // releases, every later command is refused and the robot never moves again (one collision).
+  write_posts_world(tmp_.path());
   const Result r = run(kSim, "--world " + (tmp_ / "posts.yaml").string() +
                                  " --cell-size-m 0.4 --occupied-fraction 0.5 --invisible-fraction 1 --trials 4 --seed 1"
                                  " --budget 60 --quiet --json " + (tmp_ / "posts.json").string());
@@ -289,17 +294,7 @@ TEST_F(CmnSimCli, PhysicsBumpsDoNotStallTheTrial) {
 // robot sees them and its obstacle stop does too: fewer bumps per forward action than with the
 // LiDAR alone, which cannot see them at all.
 TEST_F(CmnSimCli, TheDepthPanoramaSeesWhatTheLidarMisses) {
-  const int w = 80, h = 80;
-  std::string pgm = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
-  for (int r = 0; r < h; ++r)
-    for (int c = 0; c < w; ++c) {
-      const bool border = r == 0 || c == 0 || r == h - 1 || c == w - 1;
-      const bool post = (r % 16 == 7 || r % 16 == 8) && (c % 16 == 7 || c % 16 == 8);
-      pgm.push_back(static_cast<char>(border || post ? 0 : 254));
-    }
-  std::ofstream(tmp_ / "posts.pgm", std::ios::binary) << pgm;
-  std::ofstream(tmp_ / "posts.yaml") << "image: posts.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
-                                         "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  write_posts_world(tmp_.path());
   const auto sim = [&](const std::string& perception) {
     const fs::path out = tmp_ / (perception + ".json");
     const Result r = run(kSim, "--world " + (tmp_ / "posts.yaml").string() +
