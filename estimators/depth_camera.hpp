@@ -29,7 +29,7 @@ struct DepthIntrinsics {
 
 // The intrinsics of a stream decimated by d (>= 1: librealsense's decimation filter, one output
 // pixel per d x d block): output pixel u's centre is native d u + (d - 1) / 2.
-inline DepthIntrinsics decimated(const DepthIntrinsics& in, int d) {
+inline DepthIntrinsics decimated_intrinsics(const DepthIntrinsics& in, int d) {
   const double k = d;
   return {in.fx_px / k, in.fy_px / k, (in.ppx_px - 0.5 * (k - 1)) / k, (in.ppy_px - 0.5 * (k - 1)) / k};
 }

@@ -68,7 +68,7 @@ double SimDepthCamera::cast(double cx, double cy, double cz, double dx, double d
   return limit < params_.max_depth_m ? limit : std::numeric_limits<double>::infinity();
 }
 
-DepthIntrinsics SimDepthCamera::out_intrinsics() const { return decimated(params_.intrinsics, params_.decimation); }
+DepthIntrinsics SimDepthCamera::out_intrinsics() const { return decimated_intrinsics(params_.intrinsics, params_.decimation); }
 
 bool SimDepthCamera::level() const {
   const auto& r = optical_to_robot_;

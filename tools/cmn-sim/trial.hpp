@@ -51,7 +51,7 @@ inline SimDepthCameraParams trial_camera() {
 inline DepthOccupancyParams trial_depth_occupancy() {
   const SimDepthCameraParams c = trial_camera();
   DepthOccupancyParams p;
-  p.intrinsics = decimated(c.intrinsics, c.decimation);
+  p.intrinsics = decimated_intrinsics(c.intrinsics, c.decimation);
   p.mount = c.mount;
   p.bin_rad = 0.0075;
   return p;
