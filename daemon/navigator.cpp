@@ -106,6 +106,9 @@ ScaleBankParams bank_params(const NavigatorParams& p) {
   return b;
 }
 
+// How an observation becomes a grid, for the bank's scales and the wall-ahead test alike.
+ObservationDrawParams draw_params(const NavigatorParams& p) { return {p.rays, p.depth_corner_fill, p.corners}; }
+
 }  // namespace
 
 const char* nav_mode_name(NavMode m) {
@@ -122,14 +125,13 @@ DiscreteNavigator::DiscreteNavigator(const CoarseMap& map, const NavigatorParams
                                      CellIndex goal)
     : map_(map.with_unknown_as(UnknownPolicy::kAsOccupied)),
       params_((validate(params), params)),
-      bank_(map_, params.filter, bank_params(params), params.grid, params.assumed_cell_m,
-            ObservationDrawParams{params.rays, params.depth_corner_fill, params.corners}),
+      bank_(map_, params.filter, bank_params(params), params.grid, params.assumed_cell_m, draw_params(params)),
       forward_m_(params.step_m),
       plan_map_(map_),
       astar_(plan_map_),
       explorer_(map_, explorer_params(params)),
       grid_(params.grid),
-      drawer_(ObservationDrawParams{params.rays, params.depth_corner_fill, params.corners}),
+      drawer_(draw_params(params)),
       goal_(goal) {
   if (params_.policy.symmetry_agreement > 0.0) twins_ = find_map_twins(map_, params_.policy.symmetry_agreement);
   set_goal(goal);
@@ -374,7 +376,7 @@ Decision DiscreteNavigator::step(const Scan& scan, const Observation& measuremen
   rescale_grid(cell_m);
   // A known scale drives exactly step_m (no rounding through the estimate).
   forward_m_ = bank_.layers() == 1 ? params_.step_m : cell_m * params_.step_m / params_.assumed_cell_m;
-  drawer_.draw(measurement, 1.0, grid_);  // throws on a bad view before anything changed
+  drawer_.draw(measurement, 1.0, grid_);  // throws on a bad view before the belief changed
   d.wall_ahead = wall_ahead(grid_, params_.policy.wall_ahead_fraction, params_.filter.patch_cells) ||
                  !forward_clear(scan);
   age_blocked();
