@@ -116,6 +116,7 @@ void ContinuousNavigator::set_goal(CellIndex goal) {
 
 void ContinuousNavigator::relocalize() {
   filter_.reset_uniform();
+  filter_.forget_scans();
   started_ = false;
   stuck_count_ = turning_away_ = held_count_ = 0;
 }
@@ -164,9 +165,24 @@ void ContinuousNavigator::update_filter(const Pose2& odometry, const Scan& scan,
     log_evidence_ = filter_.measure(scan).log_mean_likelihood;
     injected_ = filter_.resample().injected;
   }
+  filter_.remember_scan(scan, odometry);
   last_update_odom_ = odometry;
   d.filter_updated = true;
   estimate_ = filter_.estimate();
+}
+
+// The last word before an arrival (ParticleFilter::check_rivals): no other place explains the
+// recent scans better, by the margin. Contested, the filter draws a share of its particles where
+// the recent scans fit (rival_reseed_fraction), the step does not arrive, and the scans to come
+// weigh the rivals; the next step at the goal checks again.
+bool ContinuousNavigator::rivals_clear(ContinuousDecision& d) {
+  const RivalCheck r = filter_.check_rivals(estimate_, last_update_odom_, true);
+  d.rival = r;
+  if (!r.contested) return true;
+  estimate_ = filter_.estimate();
+  d.estimate = estimate_;
+  d.particles = filter_.size();
+  return false;
 }
 
 // The estimate (map metres: x east, y north) carried forward by what odometry saw since the
@@ -217,8 +233,10 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
   // estimate itself may be half a cell off, and nothing says what holds it); held for
   // held_steps, within held_goal_cells, only with returns in its way nearer than the goal's
   // centre (goal_blocked_ahead).
-  if (may_arrive && ((d.stuck && near_goal_facing_it(d, 1.0 / 3.0)) ||
-                      (d.held && near_goal_facing_it(d, params_.held_goal_cells) && goal_blocked_ahead(d, scan)))) {
+  if (may_arrive &&
+      ((d.stuck && near_goal_facing_it(d, 1.0 / 3.0)) ||
+       (d.held && near_goal_facing_it(d, params_.held_goal_cells) && goal_blocked_ahead(d, scan))) &&
+      rivals_clear(d)) {
     d.mode = ContinuousMode::kArrived;
     turning_away_ = 0;
     held_count_ = 0;
@@ -238,8 +256,14 @@ ContinuousDecision ContinuousNavigator::step(const Pose2& odometry, const Scan& 
     return d;
   }
   if (may_arrive && chebyshev(d.cell, goal_) <= params_.goal_radius_cells) {
-    d.mode = ContinuousMode::kArrived;
     planned_ = false;
+    if (rivals_clear(d)) {
+      d.mode = ContinuousMode::kArrived;
+      return d;
+    }
+    d.mode = ContinuousMode::kLocalizing;
+    explore(scan, d);
+    commanded_forward_ = d.linear_mps > 0.02;
     return d;
   }
   if (!plan_from(d.cell, s)) {

@@ -15,7 +15,8 @@
 // Arrival: the estimate's cell within goal_radius_cells of the goal while the filter is
 // confident, which also means no second cluster holds more than confident_second_mass (the same
 // honesty rule as the discrete mode: no arrival while two places explain the data), on a step
-// whose scan was measured and fits within lost_fit_nats of the long-term fit.
+// whose scan was measured and fits within lost_fit_nats of the long-term fit, and only when no
+// other place fits the recent scans better by its margin (ParticleFilter::check_rivals).
 
 #include <cstdint>
 #include <span>
@@ -88,6 +89,7 @@ struct ContinuousDecision {
   // particles its resample injected: what a trace needs to see a kidnapping recovered.
   double log_evidence = 0.0;
   std::size_t injected = 0;
+  RivalCheck rival;  // checked: this step would have arrived and checked for rivals first
 };
 
 class ContinuousNavigator {
@@ -119,6 +121,7 @@ class ContinuousNavigator {
   bool near_goal_facing_it(const ContinuousDecision& d, double within_cells) const;
   bool goal_blocked_ahead(const ContinuousDecision& d, const Scan& scan) const;
   void note_progress(const Pose2& odometry, const Scan& scan, ContinuousDecision& d);
+  bool rivals_clear(ContinuousDecision& d);
 
   CoarseMap map_;
   ContinuousNavigatorParams params_;

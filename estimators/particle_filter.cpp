@@ -121,6 +121,20 @@ void ParticleFilterParams::validate() const {
   require_pos(confident_position_std_cells, "confident_position_std_cells");
   require_pos(confident_yaw_std_rad, "confident_yaw_std_rad");
   if (!(confident_second_mass >= 0.0 && confident_second_mass < 1.0)) fail("confident_second_mass must be in [0, 1)");
+  if (rival_window_scans < 0 || rival_window_scans > 64) fail("rival_window_scans must be 0..64");
+  require_nonneg(rival_window_spacing_m, "rival_window_spacing_m");
+  require_nonneg(rival_window_spacing_rad, "rival_window_spacing_rad");
+  if (rival_beams_per_scan < 1 || rival_beams_per_scan > 4096) fail("rival_beams_per_scan must be 1..4096");
+  if (!std::isfinite(rival_margin_nats)) fail("rival_margin_nats must be finite");
+  require_nonneg(rival_margin_per_misfit, "rival_margin_per_misfit");
+  require_pos(rival_distinct_cells, "rival_distinct_cells");
+  require_pos(rival_distinct_yaw_rad, "rival_distinct_yaw_rad");
+  if (!(rival_scale_ratio >= 1.0) || !std::isfinite(rival_scale_ratio)) fail("rival_scale_ratio must be >= 1");
+  if (rival_candidates < 1 || rival_candidates > kMaxRivalCandidates) {
+    fail("rival_candidates must be 1.." + std::to_string(kMaxRivalCandidates));
+  }
+  if (!(rival_reseed_fraction >= 0.0 && rival_reseed_fraction <= 1.0)) fail("rival_reseed_fraction must be in [0, 1]");
+  if (rival_reseed_particles < 1) fail("rival_reseed_particles must be >= 1");
 }
 
 CellIndex ParticleEstimate::cell() const {
@@ -196,6 +210,12 @@ ParticleFilter::ParticleFilter(const CoarseMap& map, const ParticleFilterParams&
 
   plan_seed_grid();
   seed_log_.resize(seed_grid_.poses);
+  const auto window = static_cast<std::size_t>(params_.rival_window_scans);
+  const auto window_beams = window * static_cast<std::size_t>(params_.rival_beams_per_scan);
+  window_.resize(window);
+  window_beams_.resize(window_beams);
+  window_rays_.resize(window_beams);
+  window_ray_count_.resize(window);
 
   reset_uniform();
 }
@@ -232,31 +252,50 @@ void ParticleFilter::plan_seed_grid() {
   seed_grid_ = g;
 }
 
-// Scores the grid poses of free cells [begin, end): per cell, positions row-major, then
-// headings, then scales, innermost.
-void ParticleFilter::score_seed_range(std::size_t begin, std::size_t end, int beams) {
+// The grid's poses in order: per free cell, positions row-major, then headings, then scales,
+// innermost.
+ParticleFilter::Particle ParticleFilter::grid_pose(std::size_t index) const {
   const SeedGrid& g = seed_grid_;
+  const std::size_t per_cell = g.poses / free_cells_.size();
+  const std::int32_t cell = free_cells_[index / per_cell];
+  std::size_t r = index % per_cell;
+  const auto k = static_cast<int>(r % static_cast<std::size_t>(g.scale_steps));
+  r /= static_cast<std::size_t>(g.scale_steps);
+  const auto a = static_cast<int>(r % static_cast<std::size_t>(g.yaw_steps));
+  r /= static_cast<std::size_t>(g.yaw_steps);
+  const auto px = static_cast<int>(r % static_cast<std::size_t>(g.per_cell_side));
+  const auto py = static_cast<int>(r / static_cast<std::size_t>(g.per_cell_side));
+  const double lo = std::log(params_.scale_min_m_per_cell);
+  const double scale_step = (std::log(params_.scale_max_m_per_cell) - lo) / g.scale_steps;
+  Particle q;
+  q.x = static_cast<float>(cell % map_.cols() + (px + 0.5) / g.per_cell_side);
+  q.y = static_cast<float>(cell / map_.cols() + (py + 0.5) / g.per_cell_side);
+  q.yaw = static_cast<float>(-kPi + (a + 0.5) * (2.0 * kPi / g.yaw_steps));
+  q.log_s = static_cast<float>(lo + (k + 0.5) * scale_step);
+  return q;
+}
+
+// Low-variance sampling of the grid's weights; each particle uniform within its pose's box.
+void ParticleFilter::draw_from_grid(std::size_t first, std::size_t count, double total) {
+  const SeedGrid& g = seed_grid_;
+  const std::size_t poses = g.poses;
   const double lo = std::log(params_.scale_min_m_per_cell);
   const double scale_step = (std::log(params_.scale_max_m_per_cell) - lo) / g.scale_steps;
   const double yaw_step = 2.0 * kPi / g.yaw_steps;
-  const std::size_t per_cell = seed_grid_.poses / free_cells_.size();
-  for (std::size_t f = begin; f < end; ++f) {
-    const std::int32_t cell = free_cells_[f];
-    float* out = seed_log_.data() + f * per_cell;
-    for (int py = 0; py < g.per_cell_side; ++py) {
-      for (int px = 0; px < g.per_cell_side; ++px) {
-        Particle q;
-        q.x = static_cast<float>(cell % map_.cols() + (px + 0.5) / g.per_cell_side);
-        q.y = static_cast<float>(cell / map_.cols() + (py + 0.5) / g.per_cell_side);
-        for (int a = 0; a < g.yaw_steps; ++a) {
-          q.yaw = static_cast<float>(-kPi + (a + 0.5) * yaw_step);
-          for (int k = 0; k < g.scale_steps; ++k) {
-            q.log_s = static_cast<float>(lo + (k + 0.5) * scale_step);
-            *out++ = static_cast<float>(field_log_likelihood(q, beams_.data(), all_ends_.data(), beams));
-          }
-        }
-      }
-    }
+  const double side = 1.0 / g.per_cell_side;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double step = total / static_cast<double>(count);
+  double u = unit(rng_) * step;
+  double cumulative = seed_log_[0];
+  std::size_t src = 0;
+  for (std::size_t j = first; j < first + count; ++j, u += step) {
+    while (u > cumulative && src + 1 < poses) cumulative += seed_log_[++src];
+    const Particle c = grid_pose(src);
+    x_[j] = static_cast<float>(c.x + (unit(rng_) - 0.5) * side);
+    y_[j] = static_cast<float>(c.y + (unit(rng_) - 0.5) * side);
+    yaw_[j] = static_cast<float>(wrap_angle_rad(c.yaw + (unit(rng_) - 0.5) * yaw_step));
+    log_s_[j] = static_cast<float>(clamp_log_scale(c.log_s + (unit(rng_) - 0.5) * scale_step));
+    injected_[j] = 0;
   }
 }
 
@@ -272,20 +311,8 @@ MeasureResult ParticleFilter::seed_from_scan(const Scan& scan) {
     out.effective_sample_size = static_cast<double>(n_);
     return out;
   }
-  if (pool_ == nullptr) {
-    score_seed_range(0, free_cells_.size(), out.beams_used);
-  } else {
-    struct Job {
-      ParticleFilter* pf;
-      int beams;
-    } job{this, out.beams_used};
-    pool_->run(
-        free_cells_.size(),
-        [](void* c, std::size_t b, std::size_t e) {
-          static_cast<Job*>(c)->pf->score_seed_range(b, e, static_cast<Job*>(c)->beams);
-        },
-        &job);
-  }
+  const int beams = out.beams_used;
+  score_grid([this, beams](const Particle& q) { return field_log_likelihood(q, beams_.data(), all_ends_.data(), beams); });
   const std::size_t poses = seed_grid_.poses;
   float max_log = -std::numeric_limits<float>::infinity();
   for (std::size_t i = 0; i < poses; ++i) max_log = std::max(max_log, seed_log_[i]);
@@ -303,33 +330,7 @@ MeasureResult ParticleFilter::seed_from_scan(const Scan& scan) {
   fit_started_ = true;
   last_beams_ = out.beams_used;
 
-  // Low-variance sampling of the grid; each particle uniform within its pose's grid box.
-  const SeedGrid& g = seed_grid_;
-  const std::size_t per_cell = poses / free_cells_.size();
-  const double lo = std::log(params_.scale_min_m_per_cell);
-  const double scale_step = (std::log(params_.scale_max_m_per_cell) - lo) / g.scale_steps;
-  const double yaw_step = 2.0 * kPi / g.yaw_steps;
-  const double side = 1.0 / g.per_cell_side;
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const double step = total / static_cast<double>(n_);
-  double u = unit(rng_) * step;
-  double cumulative = seed_log_[0];
-  std::size_t src = 0;
-  for (std::size_t j = 0; j < n_; ++j, u += step) {
-    while (u > cumulative && src + 1 < poses) cumulative += seed_log_[++src];
-    const std::int32_t cell = free_cells_[src / per_cell];
-    std::size_t r = src % per_cell;
-    const auto k = static_cast<int>(r % static_cast<std::size_t>(g.scale_steps));
-    r /= static_cast<std::size_t>(g.scale_steps);
-    const auto a = static_cast<int>(r % static_cast<std::size_t>(g.yaw_steps));
-    r /= static_cast<std::size_t>(g.yaw_steps);
-    const auto px = static_cast<int>(r % static_cast<std::size_t>(g.per_cell_side));
-    const auto py = static_cast<int>(r / static_cast<std::size_t>(g.per_cell_side));
-    x_[j] = static_cast<float>(cell % map_.cols() + (px + unit(rng_)) * side);
-    y_[j] = static_cast<float>(cell / map_.cols() + (py + unit(rng_)) * side);
-    yaw_[j] = static_cast<float>(wrap_angle_rad(-kPi + (a + unit(rng_)) * yaw_step));
-    log_s_[j] = static_cast<float>(clamp_log_scale(lo + (k + unit(rng_)) * scale_step));
-  }
+  draw_from_grid(0, n_, total);
   out.effective_sample_size = static_cast<double>(n_);
   return out;
 }
@@ -461,7 +462,9 @@ double ParticleFilter::scan_log_likelihood(const Scan& scan, double x_cells, dou
   return field_log_likelihood(q, beams.data(), all_ends_.data(), n);
 }
 
-int ParticleFilter::prepare_beams(const Scan& scan, Beam* out) const {
+int ParticleFilter::prepare_beams(const Scan& scan, Beam* out) const { return prepare_beams(scan, out, beams_.size()); }
+
+int ParticleFilter::prepare_beams(const Scan& scan, Beam* out, std::size_t most) const {
   const std::size_t n = std::min(scan.angles_rad.size(), scan.ranges_m.size());
   auto valid = [&](std::size_t k) {
     const float r = scan.ranges_m[k];
@@ -471,7 +474,7 @@ int ParticleFilter::prepare_beams(const Scan& scan, Beam* out) const {
   std::size_t count = 0;
   for (std::size_t k = 0; k < n; ++k) count += valid(k) ? 1 : 0;
   if (count == 0) return 0;
-  const std::size_t want = std::min(count, beams_.size());
+  const std::size_t want = std::min(count, most);
   // Take the valid beams numbered floor(j * count / want), j = 0 .. want-1: evenly spread.
   std::size_t seen = 0, taken = 0;
   for (std::size_t k = 0; k < n && taken < want; ++k) {
@@ -761,11 +764,7 @@ ResampleResult ParticleFilter::resample(bool force) {
     nlog_s_[j] = static_cast<float>(std::clamp(log_s_[src] + params_.roughen_log_scale * g(rng_), lo, hi));
     ninjected_[j] = 0;
   }
-  x_.swap(nx_);
-  y_.swap(ny_);
-  yaw_.swap(nyaw_);
-  log_s_.swap(nlog_s_);
-  injected_.swap(ninjected_);
+  swap_in_targets();
   for (std::size_t j = kept; j < m; ++j) {
     draw_injected(j);
     injected_[j] = 1;
@@ -778,6 +777,15 @@ ResampleResult ParticleFilter::resample(bool force) {
   out.particles = n_;
   out.injected = inject;
   return out;
+}
+
+// The resampling targets (nx_ ...) become the particles; the old arrays the next targets.
+void ParticleFilter::swap_in_targets() {
+  x_.swap(nx_);
+  y_.swap(ny_);
+  yaw_.swap(nyaw_);
+  log_s_.swap(nlog_s_);
+  injected_.swap(ninjected_);
 }
 
 ParticleEstimate ParticleFilter::estimate() const {

@@ -39,6 +39,8 @@ enum class ParticleMeasurement : std::uint8_t {
   kPatchMse,
 };
 
+inline constexpr int kMaxRivalCandidates = 64;
+
 struct ParticleFilterParams {
   // Particle counts: the filter starts with initial_particles and KLD sampling keeps the count
   // in [min_particles, max_particles] afterwards. A start with no pose and no scale needs many:
@@ -154,6 +156,44 @@ struct ParticleFilterParams {
   double confident_yaw_std_rad = 0.1745;
   double confident_second_mass = 0.1;      // no other cluster above this share
 
+  // The check of rivals before an arrival (check_rivals). A particle set that settled on a wrong
+  // place early keeps no particle at the true one, so the clustering cannot see the rival the
+  // data favour: on aws_bookstore 14% of trials arrived at a wrong place while "confident"
+  // (docs/accuracy.md §6). The check scores the last rival_window_scans scans, placed by
+  // odometry, at every pose of the seeding grid, refines the best poses away from the estimate
+  // and the estimate itself, and calls the estimate contested when a rival fits the window better
+  // by more than rival_margin_nats + rival_margin_per_misfit x (the estimate's misfit, minus its
+  // log likelihood). 0 scans: no check.
+  int rival_window_scans = 8;
+  double rival_window_spacing_m = 0.3;     // a scan joins the window this far from the last one
+  double rival_window_spacing_rad = 0.5;   // ... or turned this much
+  int rival_beams_per_scan = 24;
+  double rival_margin_nats = 0.0;  // negative: a rival nearly as good contests too
+  // Where the window fits the estimate badly (clutter the map does not draw, odometry drifting
+  // over the window) two places' fits differ by more noise. On aws_bookstore (scale given, 50
+  // trials) right estimates fitted the window at -20 to -45 nats and a rival fitted 0.3-8 nats
+  // better in 14 of 63 checks; the one wrong estimate caught on nav2_depot fitted at -0.85, its
+  // rival 0.83 nats better.
+  double rival_margin_per_misfit = 0.25;
+  double rival_distinct_cells = 1.5;       // a rival is this far from the estimate ...
+  double rival_distinct_yaw_rad = 0.5236;  // ... or turned this much from it (30 degrees)
+  // Rivals are sought within this factor of the estimate's scale. A scan laid on the map at a
+  // much larger scale fits loosely, its clutter inside the fatter walls: on nav2_depot with the
+  // scale unknown (50 trials) 75 of 116 checks found such a rival, at 1.5-2.5 times the
+  // estimate's scale, against an estimate that was right; the one wrong estimate was 1.2 times
+  // the truth's scale. The filter's own scale estimate is within 10% in every success there.
+  double rival_scale_ratio = 1.3;
+  int rival_candidates = 8;                // grid poses refined as rivals
+  // A contested estimate: the particles are resampled and this share of them is drawn from the
+  // window's grid likelihood (tempered by seed_temper), at least rival_reseed_particles in all.
+  // The window is short and can be wrong where the filter's longer memory is right: on
+  // nav2_warehouse (cmn-sim --seed 37) a right estimate was contested twice, and at 0.5 the drawn
+  // half took the filter to the wrong aisle, which then arrived; at 0.1 both that trial and the
+  // wrong estimate caught on nav2_depot (--seed 32, scale unknown) end at the goal. At 0 the
+  // depot one is never corrected and arrives wrong after 93 checks.
+  double rival_reseed_fraction = 0.1;
+  std::size_t rival_reseed_particles = 2000;
+
   // Throws std::invalid_argument naming the first bad field.
   void validate() const;
 };
@@ -179,6 +219,16 @@ struct ParticleEstimate {
   // they have been fitting (ParticleFilterParams::lost_fit_nats).
   bool confident = false;
   CellIndex cell() const;
+};
+
+struct RivalCheck {
+  bool checked = false;    // false: no window yet, no seeding grid, or the check is off
+  bool contested = false;  // a rival fits the window better than the estimate, by the margin
+  double estimate_log = 0.0;  // the window's log likelihood at the refined estimate
+  double rival_log = 0.0;     // ... at the best refined rival (-inf when none was distinct)
+  double rival_x_cells = 0.0, rival_y_cells = 0.0, rival_yaw_rad = 0.0, rival_scale_m_per_cell = 0.0;
+  int scans = 0;              // in the window
+  std::size_t reseeded = 0;   // particles drawn from the window's grid likelihood
 };
 
 struct MeasureResult {
@@ -229,6 +279,20 @@ class ParticleFilter {
 
   ParticleEstimate estimate() const;
 
+  // The window of recent scans that check_rivals scores: `scan` taken at `odometry` (the base's
+  // odometry frame). It replaces the newest entry until the robot has moved
+  // rival_window_spacing_m or turned rival_window_spacing_rad from the one before, so the
+  // window holds the latest scan and older ones spread along the way. Allocation-free.
+  void remember_scan(const Scan& scan, const Pose2& odometry);
+  void forget_scans() { window_count_ = 0; }
+  // Is there a place other than `estimate` that explains the window better (by the margin)?
+  // `odometry` is the base's odometry at the estimate (the newest scan's, normally). When
+  // contested and `reseed`, the particles are resampled and a share replaced by draws from the
+  // window's grid likelihood, so the filter weighs the rivals with the scans to come. Costs one
+  // window likelihood per grid pose in the scale band (0.85 s for the 1M poses of a 128 x 128
+  // cell map with the scale known), spread over the parallel pool: not for every update.
+  RivalCheck check_rivals(const ParticleEstimate& estimate, const Pose2& odometry, bool reseed);
+
   // The likelihood field's log likelihood of `scan` at one pose (what a particle there would
   // score, before its prior weight): for traces that compare the truth with the estimate.
   // Allocates; not for the update path. 0 when the scan has no valid return.
@@ -278,12 +342,24 @@ class ParticleFilter {
   double clamp_log_scale(double ls) const;
   int prepare_beams(const Scan& scan);
   int prepare_beams(const Scan& scan, Beam* out) const;  // out: room for max_beams
+  int prepare_beams(const Scan& scan, Beam* out, std::size_t most) const;
+  // The seeding grid's pose `index` (the centre of its box) and the sampling of particles
+  // [first, first + count) from the grid's weights in seed_log_ (summing to `total`).
+  Particle grid_pose(std::size_t index) const;
+  void draw_from_grid(std::size_t first, std::size_t count, double total);
+  template <class Score>
+  void score_grid(Score score);  // seed_log_[pose] = score(pose's particle), over the pool
+  void place_window(const Pose2& odometry);  // window_rays_ in the frame of `odometry`
+  double window_log_likelihood(const Particle& q) const;
+  // Hill climb from q, log scale kept in [lo, hi]; returns its score.
+  double refine_on_window(Particle& q, double log_scale_lo, double log_scale_hi) const;
+  std::size_t reseed_from_window();
+  void swap_in_targets();
   void measure_likelihood_field(int beams);
   void measure_patch(const Scan& scan);
   void weigh_field_range(std::size_t begin, std::size_t end, int beams);
   void weigh_patch_range(std::size_t begin, std::size_t end);
   void plan_seed_grid();
-  void score_seed_range(std::size_t begin, std::size_t end, int beams);  // free cells [begin, end)
   std::size_t kld_bins();
   std::size_t kld_bound(std::size_t bins) const;
 
@@ -313,6 +389,20 @@ class ParticleFilter {
   std::vector<double> kld_mass_;
   SeedGrid seed_grid_;
   std::vector<float> seed_log_;  // per grid pose: its log likelihood, then its tempered weight
+  // check_rivals' window: a ring of rival_window_scans scans (beams and odometry), the newest
+  // at window_head_ - 1, and the rays of all of them placed in the newest one's frame.
+  struct WindowScan {
+    Pose2 odometry;
+    int beams = 0;
+  };
+  struct WindowRay {
+    float ox, oy, ex, ey;  // origin and end, metres, frame of the pose checked
+  };
+  std::vector<WindowScan> window_;
+  std::vector<Beam> window_beams_;  // rival_window_scans x rival_beams_per_scan
+  int window_head_ = 0, window_count_ = 0;
+  std::vector<WindowRay> window_rays_;
+  std::vector<int> window_ray_count_;  // per placed scan, oldest first
   bool fit_started_ = false;
   double fit_slow_ = 0.0;
   double fit_fast_ = 0.0;
@@ -323,5 +413,22 @@ class ParticleFilter {
   mutable std::vector<std::int32_t> slot_bin_, slot_cluster_, particle_slot_, queue_;
   mutable std::vector<double> slot_mass_, cluster_mass_;
 };
+
+template <class Score>
+void ParticleFilter::score_grid(Score score) {
+  struct Job {
+    ParticleFilter* pf;
+    Score* score;
+  } job{this, &score};
+  const ParallelFor::Body range = [](void* c, std::size_t begin, std::size_t end) {
+    auto* j = static_cast<Job*>(c);
+    for (std::size_t i = begin; i < end; ++i) j->pf->seed_log_[i] = static_cast<float>((*j->score)(j->pf->grid_pose(i)));
+  };
+  if (pool_ == nullptr) {
+    range(&job, 0, seed_grid_.poses);
+  } else {
+    pool_->run(seed_grid_.poses, range, &job);
+  }
+}
 
 }  // namespace cmn

@@ -106,6 +106,38 @@ void BM_ParticleFilterSeed(benchmark::State& state) {
 }
 BENCHMARK(BM_ParticleFilterSeed)->ArgsProduct({{0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// The check for rivals before an arrival (ParticleFilter::check_rivals): eight scans of a drive
+// scored at every pose of the seeding grid, the best refined, no reseeding. Args as
+// BM_ParticleFilterSeed; the seeding is the baseline (one scan of 60 beams per pose against eight
+// of 24 here).
+void BM_ParticleFilterRivalCheck(benchmark::State& state) {
+  const CoarseMap map = rooms_map(128);
+  ParticleFilterParams p;
+  if (state.range(0) == 0) p.scale_min_m_per_cell = p.scale_max_m_per_cell = 0.3;
+  ParticleFilter pf(map, p, 1);
+  WorkerPool pool(static_cast<int>(state.range(1)));
+  pf.set_parallel(&pool);
+  Pose2 odometry;
+  for (int k = 0; k < p.rival_window_scans; ++k) {
+    const double x_cells = 36.5 + k * 1.2;
+    odometry = Pose2(x_cells * 0.3, -41.5 * 0.3, 0.3);
+    pf.remember_scan(testing::raycast_scan(map, x_cells, 41.5, 0.3, 0.3, 360), odometry);
+  }
+  ParticleEstimate at;
+  at.best.x_cells = 36.5 + (p.rival_window_scans - 1) * 1.2;
+  at.best.y_cells = 41.5;
+  at.best.yaw_rad = 0.3;
+  at.best.scale_m_per_cell = 0.3;
+  const std::size_t before = testing::g_allocations_on_this_thread;
+  RivalCheck r;
+  for (auto _ : state) benchmark::DoNotOptimize(r = pf.check_rivals(at, odometry, false));
+  state.counters["allocs_per_iter"] =
+      static_cast<double>(testing::g_allocations_on_this_thread - before) / static_cast<double>(state.iterations());
+  state.counters["poses"] = static_cast<double>(pf.seed_grid().poses);
+  state.counters["contested"] = r.contested ? 1 : 0;
+}
+BENCHMARK(BM_ParticleFilterRivalCheck)->ArgsProduct({{0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMillisecond);
+
 // estimate() on the same spread-out set: the clustering the navigator runs once per update.
 void BM_ParticleFilterEstimate(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));

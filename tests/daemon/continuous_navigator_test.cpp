@@ -28,6 +28,7 @@ struct DriveResult {
   int arrived_at = -1;
   CellIndex true_cell;
   int collisions = 0;
+  int rivals_found = 0;  // steps whose check for rivals contested the estimate
 };
 DriveResult drive(ContinuousNavigator& nav, const CoarseMap& map, double x, double y, double yaw, double m_per_cell,
           int steps, std::uint64_t seed) {
@@ -39,6 +40,7 @@ DriveResult drive(ContinuousNavigator& nav, const CoarseMap& map, double x, doub
   for (int k = 0; k < steps; ++k) {
     const Scan scan = raycast_scan(map, x, y, yaw, m_per_cell, 180, 8.0, 0.02, &rng);
     const ContinuousDecision d = nav.step(odom, scan);
+    run.rivals_found += d.rival.contested ? 1 : 0;
     run.true_cell = {static_cast<int>(std::floor(y)), static_cast<int>(std::floor(x))};
     if (d.mode == ContinuousMode::kArrived) {
       run.arrived_at = k;
@@ -219,6 +221,37 @@ TEST(ContinuousNavigator, ArrivesOnlyWhenTheScanOfThatStepAgrees) {
     d = nav.step(odom, scan);
     EXPECT_TRUE(d.filter_updated) << carried_off;
     EXPECT_EQ(d.mode == ContinuousMode::kArrived, !carried_off) << continuous_mode_name(d.mode);
+    // The arrival came after the check for rivals, which found none.
+    EXPECT_EQ(d.rival.checked, !carried_off);
+    EXPECT_FALSE(d.rival.contested);
+  }
+}
+
+// A room that looks the same turned half round, with the clustering's honesty rule loosened so
+// that the filter calls one of the two places confident: the check of rivals still holds the
+// arrival back, because the mirror place fits the recent scans as well. Without it the robot
+// arrives, at the goal or at its mirror.
+TEST(ContinuousNavigator, NoArrivalWhileAMirrorPlaceFitsTheRecentScansAsWell) {
+  const CoarseMap map = cmn::testing::mirror_room();
+  const CellIndex goal{2, 3};
+  for (const bool check : {false, true}) {
+    int arrivals = 0, rivals_found = 0;
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      ContinuousNavigatorParams p;
+      p.filter.scale_min_m_per_cell = p.filter.scale_max_m_per_cell = 0.4;
+      p.filter.confident_mass = 0.3;
+      p.filter.confident_second_mass = 0.99;
+      p.filter.rival_window_scans = check ? 8 : 0;
+      p.filter.rival_margin_nats = -1.0;  // a mirror fits exactly as well, up to noise
+      ContinuousNavigator nav(map, p, goal, seed);
+      const DriveResult r = drive(nav, map, 8.5, 4.5, 2.5, 0.4, 400, seed);
+      arrivals += r.arrived_at >= 0 ? 1 : 0;
+      rivals_found += r.rivals_found;
+    }
+    EXPECT_EQ(arrivals, check ? 0 : 3) << "check " << check;
+    if (check) {
+      EXPECT_GT(rivals_found, 3);  // it reached the goal, or its mirror, and was held back
+    }
   }
 }
 

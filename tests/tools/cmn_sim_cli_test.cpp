@@ -373,8 +373,13 @@ TEST_F(CmnSimCli, TheContinuousNavigatorDrivesOnTwistsAndReportsItsPoseError) {
     EXPECT_LT(t["median_position_error_cells"].get<double>(), 1.0) << t.dump();
     EXPECT_GT(t["sim_seconds"].get<double>(), 0.0);
     arrived_right += t["success"].get<bool>() ? 1 : 0;
+    // An arrival is preceded by the check for rivals.
+    if (t["declared_arrival"].get<bool>()) {
+      EXPECT_GE(t.value("rival_checks", 0), 1) << t.dump();
+    }
   }
   EXPECT_GE(arrived_right, 2);
+  EXPECT_EQ(j["config"]["rival_window_scans"], 8);
   EXPECT_TRUE(j["summary"].contains("median_position_error_cells"));
   // --render draws the particles' mass per cell as the belief panel.
   const Result drawn = run(kSim, "--world " + kHouse.string() + " --cell-size-m 0.4 --scale-hint --trials 1 --seed 4 "
@@ -419,7 +424,7 @@ TEST_F(CmnSimCli, TheContinuousNavigatorRefusesWhatItCannotDo) {
                         Case{"--particles 100 --min-particles 500", "min-particles"},
                         Case{"--tracker pid", "tracker"},
                         Case{"--budget 20 --kidnap-at-step 50", "past the --budget"},
-                        Case{"--scale-range 0.5 0.2", "MIN"}}) {
+                        Case{"--scale-range 0.5 0.2", "MIN"}, Case{"--rival-window 65", "rival-window"}}) {
     const Result bad = run(kSim, base + c.args);
     EXPECT_EQ(bad.code, 2) << c.args << ": " << bad.err;
     EXPECT_NE(bad.err.find(c.says), std::string::npos) << c.args << ": " << bad.err;

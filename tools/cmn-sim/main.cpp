@@ -245,6 +245,7 @@ nlohmann::json config_json(const Options& o, const Scenario& sc) {
     j["measurement"] = sc.cnav.filter.measurement == ParticleMeasurement::kLikelihoodField ? "field" : "patch";
     j["initial_particles"] = sc.cnav.filter.initial_particles;
     j["min_particles"] = sc.cnav.filter.min_particles;
+    j["rival_window_scans"] = sc.cnav.filter.rival_window_scans;
     j["max_particles"] = sc.cnav.filter.max_particles;
     j["particle_scale_range_m_per_cell"] = {sc.cnav.filter.scale_min_m_per_cell, sc.cnav.filter.scale_max_m_per_cell};
   }
@@ -452,6 +453,11 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(1, 10000000));
   app.add_option("--min-particles", cnav.filter.min_particles, "continuous: fewest particles KLD sampling keeps")
       ->check(CLI::Range(1, 10000000))
+      ->capture_default_str();
+  app.add_option("--rival-window", cnav.filter.rival_window_scans,
+                 "continuous: recent scans scored over the whole map before an arrival; a place that fits them "
+                 "as well stops it (0: no check)")
+      ->check(CLI::Range(0, 64))
       ->capture_default_str();
   std::string motion = "physics";
   app.add_option("--motion", motion,

@@ -29,6 +29,9 @@ Summary summarize(const std::vector<TrialResult>& results) {
   for (const TrialResult& r : results) {
     collisions += r.collisions;
     forwards += r.forward_actions;
+    s.rival_checks += r.rival_checks;
+    s.rivals_found += r.rivals_found;
+    s.rivals_found_when_right += r.rivals_found_when_right;
     succ += r.success() ? 1 : 0;
     loc += r.localized ? 1 : 0;
     false_arr += (r.declared_arrival && !r.reached_goal) ? 1 : 0;
@@ -121,6 +124,11 @@ nlohmann::json trial_json(const TrialResult& r) {
   j["collisions"] = r.collisions;
   j["forward_actions"] = r.forward_actions;
   j["panoramas"] = r.panoramas;
+  if (r.rival_checks > 0) {
+    j["rival_checks"] = r.rival_checks;
+    j["rivals_found"] = r.rivals_found;
+    j["rivals_found_when_right"] = r.rivals_found_when_right;
+  }
   j["steps_off_map"] = r.steps_off_map;
   j["kidnapped_at_step"] = r.kidnapped_at_step ? nlohmann::json(*r.kidnapped_at_step) : nlohmann::json();
   j["sim_seconds"] = r.sim_seconds;
@@ -185,6 +193,11 @@ TrialResult trial_from_json(const nlohmann::json& j) {
     r.forward_actions = static_cast<int>(number("forward_actions"));
   }
   if (j.contains("panoramas")) r.panoramas = static_cast<int>(number("panoramas"));
+  if (j.contains("rival_checks")) {
+    r.rival_checks = static_cast<int>(number("rival_checks"));
+    r.rivals_found = static_cast<int>(number("rivals_found"));
+    r.rivals_found_when_right = static_cast<int>(number("rivals_found_when_right"));
+  }
   const nlohmann::json& k = j.contains("kidnapped_at_step") ? j["kidnapped_at_step"] : nlohmann::json();
   if (k.is_number()) r.kidnapped_at_step = k.get<int>();
   if (j.contains("recovered_after_steps") && !j["recovered_after_steps"].is_null())
@@ -217,6 +230,11 @@ nlohmann::json summary_json(const Summary& s) {
   j["mean_spl"] = s.mean_spl;
   j["mean_steps"] = s.mean_steps;
   if (s.collisions_per_1000_forward) j["collisions_per_1000_forward"] = *s.collisions_per_1000_forward;
+  if (s.rival_checks > 0) {
+    j["rival_checks"] = s.rival_checks;
+    j["rivals_found"] = s.rivals_found;
+    j["rivals_found_when_right"] = s.rivals_found_when_right;
+  }
   const auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
   if (s.median_position_error_cells) {
     j["median_position_error_cells"] = *s.median_position_error_cells;
@@ -254,6 +272,11 @@ std::string summary_line(const Summary& s) {
   }
   if (s.collisions_per_1000_forward && *s.collisions_per_1000_forward > 0.0) {
     std::snprintf(buf, sizeof buf, "  collisions %.1f per 1000 forward", *s.collisions_per_1000_forward);
+    out += buf;
+  }
+  if (s.rivals_found > 0) {
+    std::snprintf(buf, sizeof buf, "  rivals found %d of %d checks (%d with the estimate right)", s.rivals_found,
+                  s.rival_checks, s.rivals_found_when_right);
     out += buf;
   }
   if (s.median_position_error_cells) {

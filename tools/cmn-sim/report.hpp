@@ -24,6 +24,7 @@ struct Summary {
   double mean_steps = 0.0;
   // Bumps per 1,000 forward actions, over every trial (none when no trial drove forward).
   std::optional<double> collisions_per_1000_forward;
+  int rival_checks = 0, rivals_found = 0, rivals_found_when_right = 0;  // summed over the trials
   bool scale_estimated = false;
   // Of the successful trials, the share whose final scale estimate is within 10% on both axes.
   std::optional<double> scale_within_10pct_rate;

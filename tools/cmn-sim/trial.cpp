@@ -566,6 +566,11 @@ void navigate_continuous(const Scenario& sc, const StartGoal& sg, WorldSim& sim,
       res.recovered_after_steps = step - *res.kidnapped_at_step;
     }
     res.steps_off_map += sc.coarse.is_free(truth_cell) ? 0 : 1;
+    if (d.rival.checked) {
+      ++res.rival_checks;
+      res.rivals_found += d.rival.contested ? 1 : 0;
+      res.rivals_found_when_right += d.rival.contested && pe <= 1.0 && ye <= 15.0 ? 1 : 0;
+    }
     if (frames) frames->push_back(continuous_frame(step, sim, sc, d, nav, scan));
     if (d.mode == ContinuousMode::kArrived) {
       const bool there = chebyshev(truth_cell, goal) <= 1;

@@ -153,6 +153,11 @@ struct TrialResult {
   int collisions = 0;
   int forward_actions = 0;  // decisions to drive forward (collisions per 1,000 of them: issue 13)
   int panoramas = 0;        // depth panoramas taken (Scenario::perception depth or fused)
+  // The continuous navigator's checks for rivals before an arrival (ParticleFilter::check_rivals):
+  // made, contested, and contested while the estimate was within a cell of the truth after all.
+  int rival_checks = 0;
+  int rivals_found = 0;
+  int rivals_found_when_right = 0;
   // Steps at which the robot stood in a cell the coarse map calls occupied (the filter cannot
   // hold it there): a measure of how well the coarse map fits the world.
   int steps_off_map = 0;
