@@ -126,6 +126,14 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
         std::to_string(cfg.continuous.period_s) + " s)");
   }
   wp.pivot_tolerance_rad = cfg.control.pivot_tolerance_rad;
+  wp.perception = perception_for(cfg);
+  wp.depth_band = depth_band_for(cfg);
+  wp.depth_frame_timeout_s = cfg.perception.frame_timeout_s;
+  wp.depth_obstacle_memory_s = cfg.perception.obstacle_memory_s;
+  if (wp.perception != Perception::kLidar && devices.depth() != nullptr) {
+    say(std::string("perception: ") + cfg.perception.mode + " (a four-view depth panorama from the " +
+        devices.depth()->name() + (wp.perception == Perception::kFused ? ", with the LiDAR" : "") + ")");
+  }
   const auto devices_alive = [&] { return devices.watchdog_ok(); };
   daemon::WorkerContext context{[&] { return loop_clock.now_ns(); },
                                 lidar,
@@ -141,6 +149,7 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
                                 truth,
                                 [&] { return devices.fault(); },
                                 [&] { devices.clear_faults(); }};
+  context.depth = devices.depth();
   daemon::Worker worker(map, wp, std::move(context));
   if (o.goal.size() == 2) {
     const status::CommandResult r = worker.set_goal(o.goal[0], o.goal[1]);

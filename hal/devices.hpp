@@ -85,10 +85,14 @@ class Lidar : public Device {
   virtual bool rt_latest_scan(ScanSample& out) noexcept = 0;
 };
 
-// A depth camera (worker thread only: a cloud is large and allocates).
+// A depth camera (worker thread only: a frame is large and copying it allocates).
 class DepthCamera : public Device {
  public:
-  virtual bool latest_cloud(PointCloudSample& out) = 0;
+  // Worker thread: copies the newest complete frame into `out`; false before the first one or
+  // while not streaming (`out` is then as it was). The frame's stamp says how old it is.
+  virtual bool latest_depth(DepthFrameSample& out) = 0;
+  // Any thread: the frames' size, intrinsics, mount and units.
+  virtual DepthGeometry geometry() const = 0;
 };
 
 // A colour camera (worker or status thread only).

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "estimators/depth_camera.hpp"
 #include "estimators/scan.hpp"
 
 namespace cmn::hal {
@@ -69,6 +70,27 @@ ScanSample to_sample(const Scan& scan, TimeNs stamp_ns);
 struct PointCloudSample {
   TimeNs stamp_ns = 0;
   std::vector<std::array<float, 3>> points_m;
+};
+
+// A depth frame as the camera streams it: Z16 (little-endian u16 counts of depth_units_m, 0 = no
+// depth), rows stride_bytes apart, and where it was taken from.
+struct DepthFrameSample {
+  TimeNs stamp_ns = 0;
+  int width_px = 0;
+  int height_px = 0;
+  std::size_t stride_bytes = 0;
+  std::vector<std::uint8_t> z16;  // stride_bytes * height_px bytes
+  Z16View view() const { return {z16.data(), width_px, height_px, stride_bytes}; }
+};
+
+// What a depth frame means: the intrinsics at the frame's size, the camera's mount on the robot,
+// metres per count. Fixed while the camera is open.
+struct DepthGeometry {
+  int width_px = 0;
+  int height_px = 0;
+  DepthIntrinsics intrinsics;
+  MountPose mount;
+  double depth_units_m = 0.001;
 };
 
 // A colour image, 8-bit RGB, row-major.

@@ -31,6 +31,10 @@ struct SimHalConfig {
   // for reporting the robot's true cell in `metrics`, never read by the navigation.
   std::filesystem::path registration;
   SimParams params;             // params.robot_radius_m comes from RobotConfig
+  // A D435-like depth camera on the simulated robot (hal/sim SimDepth), level, facing forward,
+  // decimated to 212 x 120, at camera_height_m; the LiDAR-hidden obstacles are table tops to it.
+  bool depth_camera = false;
+  double camera_height_m = 0.3;
 };
 
 // The real drivers (hal.kind devices, docs/hardware.md). Ports and sockets are resolved against
@@ -203,6 +207,19 @@ struct ContinuousConfig {
   double update_min_d_m = 0.05;     // the filter updates after this much travel...
   double update_min_a_rad = 0.1;    // ...or this much turn
   int filter_threads = 1;           // the particle filter's measurement, the worker's thread included
+  int rival_window_scans = 8;       // scans checked for a rival place before an arrival; 0: no check
+};
+
+// What the discrete navigator measures (issue 13): the LiDAR's scan, a four-pivot depth panorama,
+// or both; and how a depth frame becomes occupancy.
+struct PerceptionConfig {
+  std::string mode = "lidar";      // lidar | depth | fused
+  bool corner_fill = true;         // depth alone: the thesis's corner fill
+  double min_height_m = 0.08;      // the obstacle band over the floor
+  double max_height_m = 1.2;
+  double max_depth_m = 3.0;        // depths trusted
+  double frame_timeout_s = 1.0;    // a view waits this long for a frame taken after the pivot
+  double obstacle_memory_s = 10.0;  // the views' obstacles stay in the obstacle stop this long
 };
 
 struct DaemonConfig {
@@ -216,6 +233,7 @@ struct DaemonConfig {
   // assumed_cell_m, the scale hint and the robot radius already applied.
   NavigatorParams navigation;
   ContinuousConfig continuous;
+  PerceptionConfig perception;
   StatusConfig status;
   SupervisorConfig supervisor;
 };

@@ -252,6 +252,17 @@ class Loader {
     one_of("navigation.mode", c.continuous.mode, {"discrete", "continuous"});
     one_of("navigation.continuous.tracker", c.continuous.tracker, {"rpp", "thesis"});
     one_of("navigation.continuous.measurement", c.continuous.measurement, {"field", "patch"});
+    one_of("perception.mode", c.perception.mode, {"lidar", "depth", "fused"});
+    if (c.perception.mode != "lidar") {
+      const bool camera = c.hal.kind == HalKind::kSim ? c.hal.sim.depth_camera : c.hal.realsense.enabled;
+      if (!camera)
+        fail("perception.mode", "is " + c.perception.mode + ", but there is no depth camera: set " +
+                                    (c.hal.kind == HalKind::kSim ? "hal.sim.depth_camera" : "hal.realsense.enabled") + " true");
+      if (c.continuous.mode == "continuous")
+        fail("perception.mode", "is " + c.perception.mode + ": the depth panorama is the discrete mode's (navigation.mode)");
+    }
+    if (!(c.perception.min_height_m < c.perception.max_height_m))
+      fail("perception.min_height_m", "must be below perception.max_height_m");
     if (c.continuous.min_particles > c.continuous.max_particles)
       fail("navigation.continuous.min_particles", "must not exceed navigation.continuous.max_particles");
     if (c.map.scale == "known" && !c.map.cell_size_hint_m && !given("navigation.assumed_cell_m"))
@@ -292,6 +303,7 @@ class Loader {
     DaemonConfig& c = config_;
     c.navigation.robot_radius_m = c.robot.radius_m;
     c.navigation.coverage = scan_coverage(c.safety);
+    c.navigation.depth_corner_fill = c.perception.corner_fill;
     c.hal.sim.params.robot_radius_m = c.robot.radius_m;
     NavigatorParams& nav = c.navigation;
     nav.grid.m_per_px = nav.filter.patch_cells * nav.assumed_cell_m / nav.grid.size_px;
@@ -346,6 +358,22 @@ ContinuousNavigatorParams continuous_for(const DaemonConfig& cfg, const Navigato
   p.filter.min_particles = static_cast<std::size_t>(c.min_particles);
   p.update_min_d_m = c.update_min_d_m;
   p.update_min_a_rad = c.update_min_a_rad;
+  p.filter.rival_window_scans = c.rival_window_scans;
+  return p;
+}
+
+Perception perception_for(const DaemonConfig& cfg) {
+  if (cfg.perception.mode == "depth") return Perception::kDepth;
+  if (cfg.perception.mode == "fused") return Perception::kFused;
+  return Perception::kLidar;
+}
+
+DepthOccupancyParams depth_band_for(const DaemonConfig& cfg) {
+  DepthOccupancyParams p;
+  p.min_height_m = cfg.perception.min_height_m;
+  p.max_height_m = cfg.perception.max_height_m;
+  p.max_depth_m = cfg.perception.max_depth_m;
+  p.decimation = cfg.hal.kind == HalKind::kSim ? 1 : cfg.hal.realsense.decimation;
   return p;
 }
 

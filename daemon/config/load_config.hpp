@@ -14,6 +14,8 @@
 #include "daemon/config/config_error.hpp"
 #include "daemon/config/daemon_config.hpp"
 #include "daemon/continuous_navigator.hpp"
+#include "estimators/depth_occupancy.hpp"
+#include "estimators/observation.hpp"
 
 namespace cmn {
 
@@ -33,5 +35,9 @@ NavigatorParams navigation_for_map(const DaemonConfig& cfg, const CoarseMap& map
 // The continuous navigator's parameters (navigation.continuous.*), its scale prior the one
 // `navigation` (navigation_for_map's result) settled on.
 ContinuousNavigatorParams continuous_for(const DaemonConfig& cfg, const NavigatorParams& navigation);
+// perception.mode as the worker takes it, and the depth band (heights, depths; the decimation of
+// the RealSense's frames, 1 for the simulated camera's, which come decimated).
+Perception perception_for(const DaemonConfig& cfg);
+DepthOccupancyParams depth_band_for(const DaemonConfig& cfg);
 
 }  // namespace cmn

@@ -100,7 +100,7 @@ const KeySpec kSchema[] = {
      [](C& c) -> auto& { return c.hal.odrive_can.endpoint_watchdog_timeout; }, "", closed(0, 65535),
      "FW 0.6: endpoint id of axis0.config.watchdog_timeout"},
     {"hal.realsense.enabled", [](C& c) -> auto& { return c.hal.realsense.enabled; }, "", {},
-     "stream the RealSense depth camera (its cloud is for the depth perception of issue 13)"},
+     "stream the RealSense depth camera (its frames feed perception.mode depth and fused)"},
     {"hal.realsense.serial", [](C& c) -> auto& { return c.hal.realsense.serial; }, "", {},
      "the camera's serial number; empty: the only RealSense attached"},
     {"hal.realsense.width_px", [](C& c) -> auto& { return c.hal.realsense.width_px; }, "px", closed(320, 1280),
@@ -174,6 +174,10 @@ const KeySpec kSchema[] = {
     {"hal.sim.noise.yaw_drift_sigma_rad_per_m",
      [](C& c) -> auto& { return c.hal.sim.params.noise.yaw_drift_sigma_rad_per_m; }, "rad", closed(0, 1),
      "heading random walk while driving, sigma after 1 m"},
+    {"hal.sim.depth_camera", [](C& c) -> auto& { return c.hal.sim.depth_camera; }, "", {},
+     "a simulated D435 depth camera (212 x 120 after decimation) that sees the invisible obstacles as table tops"},
+    {"hal.sim.camera_height_m", [](C& c) -> auto& { return c.hal.sim.camera_height_m; }, "m", closed(0.1, 2),
+     "the simulated depth camera's height over the floor (level, facing forward)"},
     {"hal.sim.invisible_fraction", [](C& c) -> auto& { return c.hal.sim.params.invisible_fraction; }, "",
      closed(0, 1), "share of small obstacles the LiDAR misses but the robot hits (table tops)"},
     {"hal.sim.invisible_max_area_m2", [](C& c) -> auto& { return c.hal.sim.params.invisible_max_area_m2; },
@@ -337,6 +341,26 @@ const KeySpec kSchema[] = {
      closed(0, 90), "continuous: ...or this much turn (AMCL's update_min_a)", kDegToRad},
     {"navigation.continuous.filter_threads", [](C& c) -> auto& { return c.continuous.filter_threads; }, "",
      closed(1, 64), "continuous: threads weighing the particles, the worker's own included (same results for any)"},
+    {"navigation.continuous.rival_window_scans", [](C& c) -> auto& { return c.continuous.rival_window_scans; }, "",
+     closed(0, 64), "continuous: before an arrival, these recent scans are scored over the whole map, and a place "
+     "that fits them as well stops the arrival (0: no check; under a second on a 128 x 128 cell map)"},
+    // perception (issue 13)
+    {"perception.mode", [](C& c) -> auto& { return c.perception.mode; }, "", {},
+     "discrete mode's measurement: lidar (the scan), depth (a four-pivot depth panorama) or fused (both); "
+     "depth and fused need a depth camera (hal.sim.depth_camera or hal.realsense.enabled)"},
+    {"perception.corner_fill", [](C& c) -> auto& { return c.perception.corner_fill; }, "", {},
+     "depth alone: fill a grid corner that is more than 20% occupied (the thesis's corner fill)"},
+    {"perception.min_height_m", [](C& c) -> auto& { return c.perception.min_height_m; }, "m", closed(0, 1),
+     "depth: a point this high over the floor or higher is an obstacle (lower is floor)..."},
+    {"perception.max_height_m", [](C& c) -> auto& { return c.perception.max_height_m; }, "m", closed(0.1, 3),
+     "...up to this height (higher passes over the robot)"},
+    {"perception.max_depth_m", [](C& c) -> auto& { return c.perception.max_depth_m; }, "m", closed(0.5, 10),
+     "depth: the farthest depth trusted (a D435's error grows with the square of the distance)"},
+    {"perception.frame_timeout_s", [](C& c) -> auto& { return c.perception.frame_timeout_s; }, "s", closed(0.05, 10),
+     "depth: a view waits this long for a frame taken after its pivot; none, and the iteration uses the LiDAR alone"},
+    {"perception.obstacle_memory_s", [](C& c) -> auto& { return c.perception.obstacle_memory_s; }, "s", closed(0, 600),
+     "depth: what the views saw in the way joins the LiDAR in the control loop's obstacle stop this long "
+     "(each iteration's views replace it; 0: the camera does not feed the stop)"},
     // status socket and supervisor
     {"status.socket", [](C& c) -> auto& { return c.status.socket; }, "", {},
      "Unix socket of the status server; a relative path is relative to this file's folder (cmnd --socket "

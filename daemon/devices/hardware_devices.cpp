@@ -130,10 +130,7 @@ class HardwareDevices final : public RobotDevices {
 
   hal::Base& base() override { return kobuki_ ? static_cast<hal::Base&>(*kobuki_) : *odrive_; }
   hal::Lidar& lidar() override { return *rplidar_; }
-  std::vector<const hal::Device*> watched() const override {
-    if (depth_) return {depth_.get()};
-    return {};
-  }
+  hal::DepthCamera* depth() override { return depth_.get(); }
 
   void open_and_start() override {
     // Base first: the robot is held still before anything else streams.
@@ -249,8 +246,7 @@ class HardwareDevices final : public RobotDevices {
     if (kobuki_) v.push_back(kobuki_.get());
     if (odrive_) v.push_back(odrive_.get());
     v.push_back(rplidar_.get());
-    if (depth_) v.push_back(depth_.get());
-    return v;
+    return v;  // not the depth camera: without it the robot goes on with the LiDAR (the worker says so)
   }
 
  private:

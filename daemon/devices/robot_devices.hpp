@@ -22,8 +22,12 @@ class RobotDevices {
   virtual ~RobotDevices() = default;
   virtual hal::Base& base() = 0;
   virtual hal::Lidar& lidar() = 0;
-  // Devices beside the base and the LiDAR whose state gates motion (a depth camera).
+  // Devices beside the base and the LiDAR whose state gates motion (none today: a depth camera
+  // that delivers nothing leaves the robot on its LiDAR, perception.mode's fallback).
   virtual std::vector<const hal::Device*> watched() const { return {}; }
+  // The depth camera, or nullptr when there is none. Its lifecycle is the devices'; frames from
+  // the worker thread (hal/devices.hpp).
+  virtual hal::DepthCamera* depth() { return nullptr; }
 
   // Claims and starts every device. Throws hal::HalError naming the device and the reason (cmnd
   // then exits 2: a missing port at start-up is a configuration problem, not a fault to wait out).

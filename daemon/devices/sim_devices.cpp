@@ -20,6 +20,7 @@ SimDevices::SimDevices(const DaemonConfig& cfg)
       robot_(world_, sim_params(cfg), cfg.hal.sim.seed),
       base_(robot_),
       lidar_(robot_) {
+  if (cfg.hal.sim.depth_camera) depth_ = std::make_unique<hal::sim::SimDepth>(robot_, decimated_d435(cfg.hal.sim.camera_height_m), cfg.hal.sim.seed ^ 0xd435);
   if (cfg.hal.sim.start) {
     robot_.set_true_pose(*cfg.hal.sim.start);
   } else {
@@ -33,9 +34,14 @@ void SimDevices::open_and_start() {
   lidar_.open();
   base_.start();
   lidar_.start();
+  if (depth_) {
+    depth_->open();
+    depth_->start();
+  }
 }
 
 void SimDevices::stop_and_close() noexcept {
+  if (depth_) depth_->close();
   base_.stop();
   lidar_.stop();
   base_.close();
@@ -43,7 +49,9 @@ void SimDevices::stop_and_close() noexcept {
 }
 
 std::map<std::string, std::string> SimDevices::states() const {
-  return {{base_.name(), state_text(base_)}, {lidar_.name(), state_text(lidar_)}};
+  std::map<std::string, std::string> s{{base_.name(), state_text(base_)}, {lidar_.name(), state_text(lidar_)}};
+  if (depth_) s[depth_->name()] = state_text(*depth_);
+  return s;
 }
 
 nlohmann::json SimDevices::metrics() const {

@@ -18,12 +18,14 @@ class SimDevices final : public RobotDevices {
 
   hal::Base& base() override { return base_; }
   hal::Lidar& lidar() override { return lidar_; }
+  hal::DepthCamera* depth() override { return depth_.get(); }
   void open_and_start() override;
   void stop_and_close() noexcept override;
   std::map<std::string, std::string> states() const override;
   nlohmann::json metrics() const override;
 
   hal::sim::SimRobot& robot() { return robot_; }
+  hal::sim::SimDepth* sim_depth() { return depth_.get(); }  // tests: blind it
 
  protected:
   std::vector<const hal::Device*> all() const override { return {&base_, &lidar_}; }
@@ -33,6 +35,7 @@ class SimDevices final : public RobotDevices {
   hal::sim::SimRobot robot_;
   hal::sim::SimBase base_;
   hal::sim::SimLidar lidar_;
+  std::unique_ptr<hal::sim::SimDepth> depth_;  // hal.sim.depth_camera
 };
 
 }  // namespace cmn::daemon

@@ -10,8 +10,10 @@
 // Threads: construction, start() and stop() from the daemon's main thread; the rest is the
 // control thread's own (or, with rt_run_ticks, the caller's). heartbeat() and read_stats() from any thread.
 
+#include <algorithm>
 #include <array>
 #include <atomic>
+#include <cmath>
 #include <span>
 #include <stdexcept>
 #include <cstdint>
@@ -93,13 +95,14 @@ class ControlThread {
     hal::BaseState fresh;
     if (base_.rt_read(fresh)) base_state_ = fresh;
     have_scan_ = lidar_.rt_latest_scan(scan_) || have_scan_;
+    (void)channels_.camera_obstacles.read(camera_, camera_version_);  // kept until a newer one
     std::optional<rt::Command> command;
     rt::Command popped;
     if (channels_.commands.try_pop(popped)) command = popped;
     tick.rt_end_phase(rt::LoopPhase::kRead);
 
     const std::uint32_t stop_flags = channels_.stop.flags() | rt_device_flags();
-    const rt::StepOutput out = step_.rt_step(now, base_state_, have_scan_ ? &scan_ : nullptr, command, stop_flags);
+    const rt::StepOutput out = step_.rt_step(now, base_state_, have_scan_ ? rt_scan_with_camera(now) : nullptr, command, stop_flags);
     tick.rt_end_phase(rt::LoopPhase::kCompute);
 
     base_.rt_send_twist(out.twist);
@@ -113,6 +116,33 @@ class ControlThread {
     channels_.report.write(report_);
     heartbeat_.fetch_add(1, std::memory_order_release);
     tick.rt_end_phase(rt::LoopPhase::kPublish);
+  }
+
+  // The LiDAR's scan, with the camera's obstacles added as returns from where the robot now
+  // stands (controllers' odometry pose) while they are valid. A return nearer than the scan's
+  // range_min_m could not be told from no return: it is put at range_min_m, still in the way.
+  const hal::ScanSample* rt_scan_with_camera(hal::TimeNs now) {
+    if (camera_.count == 0 || now > camera_.valid_until_ns) return &scan_;
+    // The scan's header and beams only (not its whole 16 KiB capacity).
+    with_camera_.stamp_ns = scan_.stamp_ns;
+    with_camera_.range_min_m = scan_.range_min_m;
+    with_camera_.range_max_m = scan_.range_max_m;
+    with_camera_.beams = std::min<std::uint32_t>(scan_.beams, static_cast<std::uint32_t>(hal::kMaxScanBeams));
+    std::copy_n(scan_.angles_rad.begin(), with_camera_.beams, with_camera_.angles_rad.begin());
+    std::copy_n(scan_.ranges_m.begin(), with_camera_.beams, with_camera_.ranges_m.begin());
+    const rt::PlanarPose p = step_.state().pose;
+    const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+    for (std::uint32_t i = 0; i < camera_.count && with_camera_.beams < hal::kMaxScanBeams; ++i) {
+      const double dx = camera_.x_m[i] - p.x_m, dy = camera_.y_m[i] - p.y_m;
+      const double fx = c * dx + s * dy, fy = -s * dx + c * dy;  // robot frame: forward, left
+      const double r = std::hypot(fx, fy);
+      if (!(r <= with_camera_.range_max_m)) continue;
+      with_camera_.angles_rad[with_camera_.beams] = static_cast<float>(std::atan2(fy, fx));
+      with_camera_.ranges_m[with_camera_.beams] = static_cast<float>(std::max(r, static_cast<double>(with_camera_.range_min_m)));
+      ++with_camera_.beams;
+    }
+    ++report_.camera_merged_periods;
+    return &with_camera_;
   }
 
   // kDeviceFault when any watched device is not running (and then which one, for the report).
@@ -139,6 +169,9 @@ class ControlThread {
   hal::BaseState base_state_;
   hal::ScanSample scan_;  // 16 KiB: a member, not on the control thread's stack
   bool have_scan_ = false;
+  CameraObstacles camera_;     // the latest the worker published
+  std::uint64_t camera_version_ = hal::LatestSlot<CameraObstacles>::kNoVersion;
+  hal::ScanSample with_camera_;  // scan_ with camera_ added
   ControlReport report_;
 
   std::thread thread_;

@@ -63,6 +63,14 @@ Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params,
   if (params_.continuous && params_.continuous_filter_threads > 1) {
     filter_pool_ = std::make_unique<WorkerPool>(params_.continuous_filter_threads);
   }
+  perception_.mode = perception_name(params_.perception);
+  if (params_.perception != Perception::kLidar) {
+    if (params_.continuous) throw std::invalid_argument("worker: the depth panorama is the discrete mode's");
+    if (ctx_.depth == nullptr) {
+      throw std::invalid_argument(std::string("worker: perception ") + perception_.mode + " needs a depth camera");
+    }
+    depth_views_.emplace(ctx_.depth->geometry(), params_.depth_band);
+  }
   // Validate the navigation parameters now (the navigator itself is built with the first goal).
   for (int r = 0; r < map_->rows(); ++r)
     for (int c = 0; c < map_->cols(); ++c)
@@ -191,7 +199,7 @@ void Worker::iterate(const Scan& scan) {
     aligned_ = true;
     if (align_with_walls(scan)) return;  // measure from the new heading next iteration
   }
-  const Decision d = nav_->step(scan);
+  const Decision d = depth_views_ ? step_with_depth(scan) : nav_->step(scan);
   last_decision_ = d;
   ++iterations_;
   if (d.mode == NavMode::kArrived) {
@@ -301,6 +309,7 @@ void Worker::publish_common(status::StatusSnapshot& s, const Scan* scan) {
   if (arrived_) s.mode = status::Mode::kArrived;
   if (scan) s.obstacle.scan_age_s = static_cast<double>(ctx_.now_ns()) * 1e-9 - scan->stamp_s;
   s.last_command = last_command_;
+  s.perception = perception_;
   s.faults.latched = latched_flags_ != 0;
   if (latched_flags_) s.faults.active.push_back(fault_text(latched_flags_));
   if (no_answer_) s.faults.active.push_back("the control loop did not answer a command");
@@ -326,6 +335,68 @@ double Worker::odometry_yaw_rad() {
   std::uint64_t version = 0;
   if (ctx_.channels.report.read(report, version) == rt::SlotRead::kNew) return report.controller.pose.yaw_rad;
   return executor_.keeper_yaw_rad();
+}
+
+// perception depth or fused: a measurement is a four-pivot panorama of depth views (the
+// executor's pivots, as cmn-sim measures it); any other step passes the camera's forward view,
+// which the wall-ahead test reads. No view at all, and the step is the LiDAR's alone.
+Decision Worker::step_with_depth(const Scan& scan) {
+  depth_views_->clear();
+  std::string why;
+  // Each view waits up to depth_frame_timeout_s from its own start for a frame taken after the
+  // robot came to rest.
+  const auto capture = [&](int k, double yaw_rad) {
+    if (k == 0 && depth_views_->count() > 0) return;  // taken before the panorama began
+    if (!why.empty()) return;                          // the camera failed once: no more waiting
+    const hal::TimeNs deadline = ctx_.now_ns() + static_cast<hal::TimeNs>(params_.depth_frame_timeout_s * 1e9);
+    why = depth_views_->capture(*ctx_.depth, rest_since_ns_, yaw_rad, [&] {
+      beat();
+      if (ctx_.now_ns() >= deadline || shutting_down()) return false;
+      std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));
+      return true;
+    });
+  };
+  ControlReport report;
+  std::uint64_t version = 0;
+  const bool have_pose = ctx_.channels.report.read(report, version) == rt::SlotRead::kNew;
+  // The forward view first: a camera that gives none costs no pivots.
+  capture(0, 0.0);
+  if (depth_views_->count() > 0 && nav_->wants_measurement()) {
+    int views = 0;
+    const ExecutedAction e = executor_.panorama(*this, capture, views);
+    last_command_ = {"panorama", e.result};
+  }
+  perception_.views = depth_views_->count();
+  if (have_pose && depth_views_->count() > 0) publish_camera_obstacles(report.controller.pose);
+  if (depth_views_->count() == 0) {
+    perception_.using_now = "lidar";
+    perception_.note = ctx_.depth->name() + ": " + why + "; measuring with the LiDAR alone";
+    return nav_->step(scan);
+  }
+  perception_.using_now = perception_.mode;
+  perception_.note = why.empty() ? "" : ctx_.depth->name() + ": " + why + "; the views before it are used";
+  const Observation seen{params_.perception == Perception::kFused ? &scan : nullptr, depth_views_->views()};
+  return nav_->step(scan, seen);
+}
+
+// The views' obstacles, seen from `at` (the pose at the first view; the others are turns in
+// place), into the odometry frame for the control loop's obstacle stop. More than it holds:
+// evenly thinned.
+void Worker::publish_camera_obstacles(const rt::PlanarPose& at) {
+  Scan seen;
+  for (const PlacedDepthView& v : depth_views_->views()) append_depth_obstacles(v, seen);
+  auto c = std::make_unique<CameraObstacles>();
+  c->valid_until_ns = ctx_.now_ns() + static_cast<hal::TimeNs>(params_.depth_obstacle_memory_s * 1e9);
+  const std::size_t n = seen.ranges_m.size();
+  const std::size_t take = std::min(n, kMaxCameraObstacles);
+  for (std::size_t j = 0; j < take; ++j) {
+    const std::size_t i = j * n / take;
+    const double a = at.yaw_rad + seen.angles_rad[i];
+    c->x_m[j] = static_cast<float>(at.x_m + seen.ranges_m[i] * std::cos(a));
+    c->y_m[j] = static_cast<float>(at.y_m + seen.ranges_m[i] * std::sin(a));
+  }
+  c->count = static_cast<std::uint32_t>(take);
+  ctx_.channels.camera_obstacles.write(*c);
 }
 
 // One action through the executor (the same rules cmn-sim measures).

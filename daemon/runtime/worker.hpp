@@ -30,9 +30,11 @@
 #include "daemon/action_executor.hpp"
 #include "daemon/continuous_navigator.hpp"
 #include "daemon/navigator.hpp"
+#include "daemon/runtime/depth_views.hpp"
 #include "daemon/runtime/queues.hpp"
 #include "daemon/runtime/worker_pool.hpp"
 #include "daemon/status/backend.hpp"
+#include "estimators/observation.hpp"
 #include "hal/devices.hpp"
 
 namespace cmn::daemon {
@@ -58,6 +60,17 @@ struct WorkerParams {
   // Threads for the particle filter's measurement, the worker's own included (1: the worker
   // alone). The results do not depend on it (ParticleFilter::set_parallel).
   int continuous_filter_threads = 1;
+  // perception.mode (issue 13, discrete mode only): depth or fused measure a four-pivot panorama
+  // of WorkerContext::depth's frames, reduced with depth_band (its heights, depths, decimation;
+  // the camera gives its intrinsics, mount and units). A view waits depth_frame_timeout_s for a
+  // frame taken after its pivot; a camera that delivers none leaves the iteration on the LiDAR
+  // alone, and the status says why.
+  Perception perception = Perception::kLidar;
+  DepthOccupancyParams depth_band;
+  double depth_frame_timeout_s = 1.0;
+  // The views' obstacles join the LiDAR's scan in the control loop's obstacle stop for this long
+  // (ControlChannels::camera_obstacles), replaced by each iteration's views.
+  double depth_obstacle_memory_s = 10.0;
 };
 
 // What the worker needs from the rest of the daemon, injected.
@@ -80,6 +93,9 @@ struct WorkerContext {
   // Optional, worker thread, on a privileged `resume`: clear the devices' latched errors (an
   // ODrive axis error) before the robot may move again.
   std::function<void()> clear_device_faults;
+  // Optional: the depth camera (perception.mode depth or fused need one). Frames from the worker
+  // thread; it must outlive the worker.
+  hal::DepthCamera* depth = nullptr;
 };
 
 class Worker final : public status::StatusBackend, private CommandChannel {
@@ -120,6 +136,8 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   void drain_events();
   bool align_with_walls(const Scan& scan);
   void act(const Decision& d);
+  Decision step_with_depth(const Scan& scan);
+  void publish_camera_obstacles(const rt::PlanarPose& at);
   // CommandChannel (worker thread): the executor's commands go through the queues.
   MotionOutcome run(const rt::Command& cmd, const char* name) override;
   double odometry_yaw_rad() override;
@@ -152,6 +170,8 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   std::string device_wait_;  // worker thread: why it holds for the devices ("" when it does not)
   status::CommandRecord last_command_;
   std::optional<Decision> last_decision_;
+  std::optional<DepthViews> depth_views_;    // perception depth or fused
+  status::StatusSnapshot::Perception perception_;
 
   std::mutex requests_mutex_;
   Requests requests_;

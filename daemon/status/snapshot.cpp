@@ -111,6 +111,10 @@ json to_json(const StatusSnapshot& s, bool include_belief) {
                  {"particles", p.particles},
                  {"rival_mass", number(p.rival_mass)}};
   }
+  j["perception"] = {{"mode", s.perception.mode},
+                     {"using", s.perception.using_now},
+                     {"views", s.perception.views},
+                     {"note", s.perception.note}};
   j["goal"] = s.goal ? cell_json(*s.goal) : json(nullptr);
   j["path"] = path_json(s.path);
   j["last_command"] = {{"name", s.last_command.name}, {"result", s.last_command.result}};

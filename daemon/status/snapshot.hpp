@@ -116,6 +116,16 @@ struct StatusSnapshot {
   };
   std::optional<ContinuousPose> pose;
 
+  // What the discrete navigator measures with (perception.mode, issue 13): the configured mode,
+  // what the last measurement used ("lidar", "depth", "fused") and, when that is the LiDAR alone
+  // for want of the camera, why ("sim depth camera: no frame within 1 s of the pivot").
+  struct Perception {
+    std::string mode = "lidar";
+    std::string using_now = "lidar";
+    std::string note;
+    int views = 0;  // depth views in the last measurement (4: a full panorama)
+  } perception;
+
   // For the snapshot PNG and `status` with belief. The map is immutable for the daemon's life, so
   // it is shared, not copied with each snapshot; null before the daemon has one.
   std::shared_ptr<const CoarseMap> map;

@@ -1,5 +1,7 @@
 #include "hal/mock/mock_cameras.hpp"
 
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "hal/mock/replay.hpp"
@@ -18,13 +20,21 @@ bool replay(const MockLifecycle& life, const std::vector<Frame>& frames, Frame& 
 
 }  // namespace
 
-MockDepthCamera::MockDepthCamera(std::string name, std::vector<PointCloudSample> clouds,
+MockDepthCamera::MockDepthCamera(std::string name, std::vector<DepthFrameSample> frames, DepthGeometry geometry,
                                  ClockFn clock)
-    : life_(std::move(name), std::move(clock)), clouds_(std::move(clouds)) {
-  require_sorted_by_stamp(clouds_, "MockDepthCamera " + life_.name());
+    : life_(std::move(name), std::move(clock)), frames_(std::move(frames)), geometry_(geometry) {
+  require_sorted_by_stamp(frames_, "MockDepthCamera " + life_.name());
+  for (const DepthFrameSample& f : frames_) {
+    if (f.width_px != geometry_.width_px || f.height_px != geometry_.height_px || f.stride_bytes < 2u * static_cast<std::size_t>(f.width_px) ||
+        f.z16.size() < f.stride_bytes * static_cast<std::size_t>(f.height_px)) {
+      throw std::invalid_argument("MockDepthCamera " + life_.name() + ": a frame is not " +
+                                  std::to_string(geometry_.width_px) + " x " + std::to_string(geometry_.height_px) +
+                                  " Z16 with a stride of at least twice its width");
+    }
+  }
 }
 
-bool MockDepthCamera::latest_cloud(PointCloudSample& out) { return replay(life_, clouds_, out); }
+bool MockDepthCamera::latest_depth(DepthFrameSample& out) { return replay(life_, frames_, out); }
 
 MockColorCamera::MockColorCamera(std::string name, std::vector<ColorImage> images, ClockFn clock)
     : life_(std::move(name), std::move(clock)), images_(std::move(images)) {

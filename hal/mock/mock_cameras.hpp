@@ -3,7 +3,7 @@
 // (mock/replay.hpp), with the lifecycle and injections of MockLifecycle. A stale or failed
 // camera keeps serving the frame of the moment it stopped producing.
 //
-// Threads: lifecycle and injections from the owner thread; latest_cloud / latest_image from the
+// Threads: lifecycle and injections from the owner thread; latest_depth / latest_image from the
 // worker (or status) thread; state() from any thread. The latest_* calls allocate (a frame is
 // large), as the interfaces allow.
 
@@ -18,8 +18,8 @@ namespace cmn::hal::mock {
 
 class MockDepthCamera final : public DepthCamera {
  public:
-  // Stamps non-decreasing, else std::invalid_argument.
-  MockDepthCamera(std::string name, std::vector<PointCloudSample> clouds, ClockFn clock);
+  // Stamps non-decreasing and every frame of geometry's size, else std::invalid_argument.
+  MockDepthCamera(std::string name, std::vector<DepthFrameSample> frames, DepthGeometry geometry, ClockFn clock);
   void open() override { life_.open(); }
   void start() override { life_.start(); }
   void stop() noexcept override { life_.stop(); }
@@ -27,12 +27,14 @@ class MockDepthCamera final : public DepthCamera {
   DeviceState state() const noexcept override { return life_.state(); }
   std::string name() const override { return life_.name(); }
   // False before the first frame and while not started.
-  bool latest_cloud(PointCloudSample& out) override;
+  bool latest_depth(DepthFrameSample& out) override;
+  DepthGeometry geometry() const override { return geometry_; }
   MockLifecycle& lifecycle() { return life_; }
 
  private:
   MockLifecycle life_;
-  std::vector<PointCloudSample> clouds_;
+  std::vector<DepthFrameSample> frames_;
+  DepthGeometry geometry_;
 };
 
 class MockColorCamera final : public ColorCamera {

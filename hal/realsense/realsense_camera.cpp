@@ -306,6 +306,7 @@ void RealsenseStream::run() noexcept {
 
 RealsenseDepth::RealsenseDepth(RealsenseParams params)
     : projector_(projection_of(params), params.width_px, params.height_px),
+      geometry_{params.width_px, params.height_px, params.intrinsics, params.mount, params.depth_units_m},
       stream_("depth", params, V4L2_PIX_FMT_Z16, params.width_px, params.height_px,
               [this](const CapturedFrame& f, const CaptureFormat& fmt, TimeNs t) { return on_frame(f, fmt, t); }) {}
 
@@ -313,9 +314,23 @@ bool RealsenseDepth::on_frame(const CapturedFrame& frame, const CaptureFormat& f
   const std::size_t need = format.bytesperline * static_cast<std::size_t>(format.height_px);
   if (frame.bytesused < need) return false;
   projector_.project(Z16View{frame.data, format.width_px, format.height_px, format.bytesperline}, stamp_ns, scratch_);
+  frame_scratch_.stamp_ns = stamp_ns;
+  frame_scratch_.width_px = format.width_px;
+  frame_scratch_.height_px = format.height_px;
+  frame_scratch_.stride_bytes = format.bytesperline;
+  frame_scratch_.z16.assign(frame.data, frame.data + need);
   std::lock_guard lock(latest_mutex_);
-  std::swap(scratch_, latest_);  // the old latest becomes the next scratch: no allocation once warm
+  // The old latest become the next scratch: no allocation once warm.
+  std::swap(scratch_, latest_);
+  std::swap(frame_scratch_, latest_frame_);
   has_latest_ = true;
+  return true;
+}
+
+bool RealsenseDepth::latest_depth(DepthFrameSample& out) {
+  std::lock_guard lock(latest_mutex_);
+  if (!has_latest_) return false;
+  out = latest_frame_;
   return true;
 }
 

@@ -22,7 +22,7 @@
 //  - The node disappears (ENODEV, POLLHUP: an unplug): kStale at once with the reason, then the
 //    node is searched for again with back-off (0.1 s doubling to 2 s) until it is back.
 //
-// Threads: lifecycle from the owner thread; latest_cloud / latest_image from the worker thread
+// Threads: lifecycle from the owner thread; latest_depth / latest_cloud / latest_image from the worker thread
 // (they allocate); state(), name() and status() from any thread.
 
 #include <atomic>
@@ -140,8 +140,12 @@ class RealsenseDepth final : public DepthCamera {
   DeviceState state() const noexcept override { return stream_.state(); }
   std::string name() const override { return stream_.name(); }
   std::string fault() const override { return stream_.status().fault; }
-  // Worker thread: a copy of the newest cloud; false before the first frame.
-  bool latest_cloud(PointCloudSample& out) override;
+  // Worker thread: a copy of the newest frame, as streamed; false before the first one.
+  bool latest_depth(DepthFrameSample& out) override;
+  DepthGeometry geometry() const override { return geometry_; }
+  // Worker thread: a copy of the newest frame projected to a point cloud in the robot frame (the
+  // thesis's path, decimated by params.decimation); false before the first frame.
+  bool latest_cloud(PointCloudSample& out);
   RealsenseStatus status() const { return stream_.status(); }
   void request_reconnect(const std::string& why) { stream_.request_reconnect(why); }
 
@@ -149,9 +153,12 @@ class RealsenseDepth final : public DepthCamera {
   bool on_frame(const CapturedFrame& frame, const CaptureFormat& format, TimeNs stamp_ns);
 
   DepthProjector projector_;
+  DepthGeometry geometry_;
   PointCloudSample scratch_;  // reader thread
+  DepthFrameSample frame_scratch_;  // reader thread
   std::mutex latest_mutex_;
   PointCloudSample latest_;
+  DepthFrameSample latest_frame_;
   bool has_latest_ = false;
   RealsenseStream stream_;  // last: its thread uses the members above
 };

@@ -53,6 +53,17 @@ struct SimDepthCameraParams {
   double min_depth_m() const { return intrinsics.fx_px * baseline_m / 126.0; }
 };
 
+// The camera cmn-sim's trials and cmnd's hal.sim.depth_camera use: a D435 at 848 x 480, level at
+// `height_m`, decimated by 4 (212 x 120, the librealsense decimation filter: a sixteenth of the
+// rays to render), rendered out to 3.5 m (past the 3 m the occupancy trusts nothing is used).
+inline SimDepthCameraParams decimated_d435(double height_m = 0.3) {
+  SimDepthCameraParams p;
+  p.decimation = 4;
+  p.max_depth_m = 3.5;
+  p.mount.z_m = height_m;
+  return p;
+}
+
 class SimDepthCamera {
  public:
   // `world` must outlive the camera. Throws std::invalid_argument on bad params.

@@ -44,6 +44,7 @@
 #include "hal/deadman.hpp"
 #include "hal/devices.hpp"
 #include "hal/latest_slot.hpp"
+#include "hal/sim/depth_camera_sim.hpp"
 #include "hal/sim/wheel_odometry.hpp"
 #include "hal/sim/world_sim.hpp"
 #include "hal/types.hpp"
@@ -140,6 +141,7 @@ class SimRobot {
  private:
   friend class SimBase;
   friend class SimLidar;
+  friend class SimDepth;  // reads world_'s static obstacle grid only
 
   // What the control thread posts: the twist, the base session it belongs to (so a twist from
   // before a stop() is never obeyed after the next start()) and when it was sent (the deadman).
@@ -257,6 +259,42 @@ class SimLidar final : public Lidar {
   SimRobot& robot_;
   std::atomic<DeviceState> lifecycle_{DeviceState::kClosed};
   std::atomic<TimeNs> started_ns_{0};
+};
+
+// A depth camera on the simulated robot (issue 13): latest_depth renders a Z16 frame from the
+// robot's true pose at that moment (SimDepthCamera: walls full height, the LiDAR-hidden obstacles
+// as table tops), the frame a camera streaming at a few tens of hertz would have just delivered.
+// It reads only the world's obstacle grid, which never changes after construction, so it needs
+// no lock against the physics thread. Streaming does not start the physics.
+//
+// Threads: lifecycle and test_blind from the owner thread; latest_depth from the worker thread
+// (it renders: a few milliseconds at 212 x 120); state(), fault(), geometry() from any thread.
+class SimDepth final : public DepthCamera {
+ public:
+  // Throws std::invalid_argument on bad camera params.
+  SimDepth(SimRobot& robot, const SimDepthCameraParams& params, std::uint64_t seed, double timeout_s = 0.5);
+  ~SimDepth() override;
+  void open() override;
+  void start() override;
+  void stop() noexcept override;
+  void close() noexcept override;
+  DeviceState state() const noexcept override;
+  std::string name() const override;
+  std::string fault() const override;
+  bool latest_depth(DepthFrameSample& out) override;
+  DepthGeometry geometry() const override;
+  // Test hook: while blind the camera delivers nothing (latest_depth false) and goes stale, as a
+  // camera that stopped streaming does.
+  void test_blind(bool blind) noexcept { blind_.store(blind, std::memory_order_release); }
+
+ private:
+  SimRobot& robot_;
+  SimDepthCamera camera_;  // worker thread (its noise generator)
+  double timeout_s_;
+  std::atomic<DeviceState> lifecycle_{DeviceState::kClosed};
+  std::atomic<TimeNs> started_ns_{0};
+  std::atomic<TimeNs> last_frame_ns_{0};
+  std::atomic<bool> blind_{false};
 };
 
 }  // namespace cmn::hal::sim

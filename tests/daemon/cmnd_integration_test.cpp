@@ -240,6 +240,37 @@ nlohmann::json poll_until(testing::LineClient& client, Pred pred) {
   return s;
 }
 
+// perception fused on the simulated depth camera (issue 13): the first measurement is a panorama
+// of four depth views, and status says so. (The drive to the goal takes minutes of wall clock at
+// four pivots a measurement; `cmnd --config ... --goal 10 20 --exit-when-arrived` with this config
+// arrives, docs/accuracy.md §7.)
+TEST(CmndIntegration, FusedPerceptionMeasuresADepthPanoramaOnTheSimulator) {
+  testing::TempDir dir("cmnd-fused");
+  std::string cfg = sim_config(dir.path(), kTimeScale, 7);
+  const std::size_t sim = cfg.find("  sim:\n") + std::string("  sim:\n").size();
+  cfg.insert(sim, "    depth_camera: true\n    invisible_fraction: 0.5\n");
+  write(dir / "sim.yaml", cfg + "perception:\n  mode: fused\n");
+  NotifyLog notify((dir / "notify").string());
+  Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
+  ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
+  testing::LineClient client(dir / "cmnd.sock");
+  ASSERT_TRUE(client.connected());
+  ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
+  nlohmann::json s;
+  for (int i = 0; i < kStatusPolls / 5; ++i) {
+    s = client.call({{"cmd", "status"}})["status"];
+    if (s["perception"]["views"] == 4 && s["iteration"].get<int>() >= 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(s["perception"]["mode"], "fused") << s.dump();
+  EXPECT_EQ(s["perception"]["using"], "fused") << s.dump();
+  EXPECT_EQ(s["perception"]["views"], 4) << s.dump() << "\n" << testing::slurp(dir / "cmnd.log");
+  EXPECT_EQ(s["devices"]["sim depth camera"], "running") << s.dump();
+  EXPECT_THAT(testing::slurp(dir / "cmnd.log"), ::testing::HasSubstr("perception: fused"));
+  client.close();
+  EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
+}
+
 TEST(CmndIntegration, PauseStopResumeAndRelocalizeTakeEffect) {
   testing::TempDir dir("cmnd-ctl");
   write(dir / "sim.yaml", sim_config(dir.path(), kTimeScale, 11));
@@ -314,6 +345,13 @@ TEST(CmndIntegration, BadConfigIsOneLineAndExitTwo) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("control.rate_hz"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+
+  // Depth perception with no camera: refused at load, naming the key to set.
+  write(dir / "blind.yaml", text + "perception:\n  mode: fused\n");
+  r = testing::run_command(kCmnd.string() + " --config " + (dir / "blind.yaml").string(), dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("perception.mode: is fused, but there is no depth camera: set hal.sim.depth_camera true"),
+            std::string::npos) << r.err;
 
   r = testing::run_command(kCmnd.string() + " --config " + (dir / "missing.yaml").string(), dir.path());
   EXPECT_EQ(r.code, 2);

@@ -38,8 +38,9 @@ class ConfigLoader : public ::testing::Test {
     return p;
   }
   // The required keys plus `extra` (YAML text appended at top level).
-  std::string minimal(const std::string& extra = "") const {
-    return "hal:\n  kind: sim\n  sim:\n    world: world.yaml\nmap:\n  coarse: map.cmap\n" + extra;
+  // `sim_extra`: more keys of hal.sim (four spaces in).
+  std::string minimal(const std::string& extra = "", const std::string& sim_extra = "") const {
+    return "hal:\n  kind: sim\n  sim:\n    world: world.yaml\n" + sim_extra + "map:\n  coarse: map.cmap\n" + extra;
   }
   DaemonConfig load_text(const std::string& text) { return load_config(write("x.yaml", text)); }
   // The message of the ConfigError that loading `text` throws ("" when it loads).
@@ -255,7 +256,7 @@ TEST_F(ConfigLoader, WrongTypes) {
 TEST_F(ConfigLoader, ContinuousModeKeysLoadAndBadOnesAreNamed) {
   const DaemonConfig c = load_text(minimal("navigation:\n  mode: continuous\n  continuous:\n    period_s: 0.1\n"
                                       "    tracker: thesis\n    max_particles: 30000\n    update_min_a_deg: 10\n"
-                                      "    filter_threads: 2\n"));
+                                      "    filter_threads: 2\n    rival_window_scans: 0\n"));
   EXPECT_EQ(c.continuous.mode, "continuous");
   EXPECT_EQ(c.continuous.filter_threads, 2);
   EXPECT_EQ(c.continuous.tracker, "thesis");
@@ -265,6 +266,8 @@ TEST_F(ConfigLoader, ContinuousModeKeysLoadAndBadOnesAreNamed) {
   EXPECT_EQ(p.tracker.kind, TrackerKind::kThesis);
   EXPECT_EQ(p.filter.max_particles, 30000u);
   EXPECT_EQ(p.filter.initial_particles, 30000u);
+  EXPECT_EQ(p.filter.rival_window_scans, 0);
+  EXPECT_EQ(continuous_for(load_text(minimal("")), c.navigation).filter.rival_window_scans, 8);
   // The scale prior is the discrete navigator's: estimated over 0.2-1.0 m by default.
   EXPECT_DOUBLE_EQ(p.filter.scale_min_m_per_cell, 0.2);
   EXPECT_DOUBLE_EQ(p.filter.scale_max_m_per_cell, 1.0);
@@ -276,8 +279,35 @@ TEST_F(ConfigLoader, ContinuousModeKeysLoadAndBadOnesAreNamed) {
               HasSubstr("navigation.continuous.period_s"));
   EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    filter_threads: 0\n")),
               HasSubstr("navigation.continuous.filter_threads"));
+  EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    rival_window_scans: 65\n")),
+              HasSubstr("navigation.continuous.rival_window_scans"));
   EXPECT_THAT(error_of(minimal("navigation:\n  continuous:\n    min_particles: 2000\n    max_particles: 1000\n")),
               HasSubstr("navigation.continuous.min_particles: must not exceed navigation.continuous.max_particles"));
+}
+
+TEST_F(ConfigLoader, PerceptionKeysLoadAndNeedACamera) {
+  EXPECT_EQ(load_text(minimal("")).perception.mode, "lidar");
+  EXPECT_EQ(perception_for(load_text(minimal(""))), Perception::kLidar);
+  const DaemonConfig c = load_text(minimal("perception:\n  mode: depth\n  corner_fill: false\n  max_depth_m: 2.5\n"
+                                            "  min_height_m: 0.1\n  frame_timeout_s: 0.5\n",
+                                            "    depth_camera: true\n    camera_height_m: 0.4\n"));
+  EXPECT_EQ(perception_for(c), Perception::kDepth);
+  EXPECT_FALSE(c.navigation.depth_corner_fill);
+  EXPECT_TRUE(c.hal.sim.depth_camera);
+  EXPECT_DOUBLE_EQ(c.hal.sim.camera_height_m, 0.4);
+  const DepthOccupancyParams band = depth_band_for(c);
+  EXPECT_DOUBLE_EQ(band.max_depth_m, 2.5);
+  EXPECT_DOUBLE_EQ(band.min_height_m, 0.1);
+  EXPECT_EQ(band.decimation, 1);  // the simulated camera's frames come decimated
+  EXPECT_DOUBLE_EQ(c.perception.frame_timeout_s, 0.5);
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: sonar\n")),
+              HasSubstr("perception.mode: 'sonar' is not one of lidar, depth, fused"));
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: fused\n")),
+              HasSubstr("perception.mode: is fused, but there is no depth camera: set hal.sim.depth_camera true"));
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: depth\nnavigation:\n  mode: continuous\n", "    depth_camera: true\n")),
+              HasSubstr("the depth panorama is the discrete mode's"));
+  EXPECT_THAT(error_of(minimal("perception:\n  min_height_m: 0.9\n  max_height_m: 0.5\n")),
+              HasSubstr("perception.min_height_m: must be below perception.max_height_m"));
 }
 
 TEST_F(ConfigLoader, RepeatedKeyNamesBothLines) {
@@ -454,6 +484,10 @@ TEST(ConfigSim, BundledHardwareConfigsLoad) {
     // The emulated devices live beside the build, never at a fixed name in /tmp.
     EXPECT_EQ(fs::path(e.hal.rplidar.port), (dir / "../build/emulated/rplidar").lexically_normal()) << name;
   }
+  const DaemonConfig fused = load_config(dir / "demo_fused.yaml");
+  EXPECT_EQ(fused.perception.mode, "fused");
+  EXPECT_TRUE(fused.hal.sim.depth_camera);
+  EXPECT_DOUBLE_EQ(fused.hal.sim.params.invisible_fraction, 0.5);
   EXPECT_EQ(load_config(dir / "emulated_odrive.yaml").hal.odrive_can.interface,
             "unix:" + (dir / "../build/emulated/odrive.sock").lexically_normal().string());
 }

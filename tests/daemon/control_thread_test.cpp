@@ -273,5 +273,49 @@ TEST(ControlThread, ADeviceThatIsNotRunningStopsTheRobotWithinOnePeriod) {
   }
 }
 
+// What the depth camera saw in the way (issue 13) stops a forward the LiDAR's open scan would let
+// through, while valid, placed by the robot's odometry pose: a table top 0.5 m ahead blocks, the
+// same point behind the robot after a half turn does not, and an expired one counts for nothing.
+TEST(ControlThread, TheCamerasObstaclesJoinTheScanForTheObstacleStop) {
+  Rig rig;
+  rig.control->rt_run_ticks(5);
+  const auto publish = [&](float x_m, float y_m, double valid_s) {
+    auto c = std::make_unique<CameraObstacles>();
+    c->valid_until_ns = rig.clock.now_ns() + static_cast<hal::TimeNs>(valid_s * 1e9);
+    for (std::uint32_t i = 0; i < 20; ++i) {  // a 0.4 m edge across the way
+      c->x_m[i] = x_m;
+      c->y_m[i] = y_m - 0.2f + 0.02f * static_cast<float>(i);
+    }
+    c->count = 20;
+    rig.channels->camera_obstacles.write(*c);
+  };
+  publish(0.5f, 0.0f, 60.0);
+  ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(1, 1.0, 0.0)));
+  const std::optional<rt::Event> stopped = rig.run_until_done(1);
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->kind, rt::EventKind::kBlocked);
+  EXPECT_LT(rig.plant.pose().x(), 0.45);  // short of the edge
+  ControlReport report;
+  std::uint64_t rv = 0;
+  ASSERT_EQ(rig.channels->report.read(report, rv), rt::SlotRead::kNew);
+  EXPECT_GT(report.camera_merged_periods, 0u);
+
+  // Turned half round, the edge is behind: the forward runs.
+  ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::pivot_to(2, std::numbers::pi)));
+  ASSERT_TRUE(rig.run_until_done(2));
+  ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(3, 0.3, std::numbers::pi)));
+  const std::optional<rt::Event> away = rig.run_until_done(3);
+  ASSERT_TRUE(away);
+  EXPECT_EQ(away->kind, rt::EventKind::kDone);
+
+  // An edge 0.3 m ahead again, but already expired: no stop.
+  const double x = rig.plant.pose().x(), y = rig.plant.pose().y();
+  publish(static_cast<float>(x - 0.3), static_cast<float>(y), -1.0);
+  ASSERT_TRUE(rig.channels->commands.try_push(rt::Command::forward(4, 0.5, std::numbers::pi)));
+  const std::optional<rt::Event> past = rig.run_until_done(4);
+  ASSERT_TRUE(past);
+  EXPECT_EQ(past->kind, rt::EventKind::kDone);
+}
+
 }  // namespace
 }  // namespace cmn::daemon

@@ -384,30 +384,41 @@ TEST(MockLidar, RtLatestScanDoesNotAllocate) {
 
 TEST(MockCamera, DepthAndColourReplayByStamp) {
   ManualClock clock;
-  PointCloudSample c1, c2;
+  const DepthGeometry geometry{2, 1, {1.0, 1.0, 0.5, 0.0}, {}, 0.001};
+  DepthFrameSample c1, c2;
   c1.stamp_ns = 10;
-  c1.points_m = {{1.0f, 0.0f, 0.0f}};
   c2.stamp_ns = 20;
-  c2.points_m = {{2.0f, 0.0f, 0.0f}, {2.0f, 1.0f, 0.0f}};
-  MockDepthCamera depth("mock depth", {c1, c2}, clock.fn());
+  for (DepthFrameSample* f : {&c1, &c2}) {
+    f->width_px = 2;
+    f->height_px = 1;
+    f->stride_bytes = 4;
+  }
+  c1.z16 = {0xe8, 0x03, 0, 0};     // 1000, 0
+  c2.z16 = {0xd0, 0x07, 0xb8, 0x0b};  // 2000, 3000
+  MockDepthCamera depth("mock depth", {c1, c2}, geometry, clock.fn());
+  DepthFrameSample wrong = c1;
+  wrong.width_px = 3;
+  EXPECT_THROW(MockDepthCamera("bad", {wrong}, geometry, clock.fn()), std::invalid_argument);
   ColorImage image;
   image.stamp_ns = 15;
   image.width_px = 2;
   image.height_px = 1;
   image.rgb = {1, 2, 3, 4, 5, 6};
   MockColorCamera colour("mock colour", {image}, clock.fn());
-  PointCloudSample cloud;
+  DepthFrameSample frame;
   ColorImage got;
   EXPECT_THROW(depth.start(), HalError);
   open_and_start(depth);
   open_and_start(colour);
   clock.set_ns(12);
-  ASSERT_TRUE(depth.latest_cloud(cloud));
-  EXPECT_EQ(cloud.points_m.size(), 1u);
+  ASSERT_TRUE(depth.latest_depth(frame));
+  EXPECT_EQ(frame.view().at(0, 0), 1000);
+  EXPECT_EQ(frame.view().at(1, 0), 0);
+  EXPECT_EQ(depth.geometry().width_px, 2);
   EXPECT_FALSE(colour.latest_image(got));
   clock.set_ns(25);
-  ASSERT_TRUE(depth.latest_cloud(cloud));
-  EXPECT_EQ(cloud.points_m.size(), 2u);
+  ASSERT_TRUE(depth.latest_depth(frame));
+  EXPECT_EQ(frame.view().at(1, 0), 3000);
   ASSERT_TRUE(colour.latest_image(got));
   EXPECT_EQ(got.rgb, image.rgb);
   colour.lifecycle().fail();

@@ -155,6 +155,22 @@ TEST_F(RealsenseCamera, StreamsCloudsOfTheSceneInTheRobotFrame) {
   // The box spans 0.4 m at 1.5 m: 0.4 / 1.5 * fx pixels each way, every 4th.
   const double side_px = 0.4 / 1.5 * params().intrinsics.fx_px;
   EXPECT_NEAR(static_cast<double>(box), (side_px / 4) * (side_px / 4), side_px / 2);
+  // The same stream as Z16 frames, with the geometry they were configured with.
+  DepthFrameSample frame;
+  ASSERT_TRUE(cam.latest_depth(frame));
+  EXPECT_GE(frame.stamp_ns, t0);
+  EXPECT_EQ(frame.width_px, 848);
+  EXPECT_EQ(frame.height_px, 480);
+  EXPECT_GE(frame.stride_bytes, 2u * 848u);
+  EXPECT_EQ(frame.z16.size(), frame.stride_bytes * 480u);
+  const Z16View v = frame.view();
+  EXPECT_EQ(v.at(424, 240), 1500);  // the box at the image's centre, 1.5 m in mm
+  EXPECT_EQ(v.at(800, 20), 3000);   // the wall
+  EXPECT_EQ(v.at(10, 240), 0);      // the hole
+  EXPECT_EQ(cam.geometry().width_px, 848);
+  EXPECT_DOUBLE_EQ(cam.geometry().intrinsics.fx_px, params().intrinsics.fx_px);
+  EXPECT_DOUBLE_EQ(cam.geometry().mount.z_m, 0.3);
+  EXPECT_DOUBLE_EQ(cam.geometry().depth_units_m, params().depth_units_m);
   ASSERT_TRUE(wait_for([&] { return cam.status().fps_measured > 0.0; }));
   const auto st = cam.status();
   EXPECT_EQ(st.state, DeviceState::kRunning);

@@ -615,3 +615,53 @@ TEST(SimBackendThreaded, RtCallsDoNotAllocate) {
 
 }  // namespace
 }  // namespace cmn::hal::sim
+
+namespace cmn::hal::sim {
+namespace {
+
+// SimDepth (issue 13): a Z16 frame of the robot's true pose, its geometry, staleness and blinding.
+TEST(SimBackendDepth, RendersTheTruePoseAndGoesStaleWhenBlind) {
+  LockstepRig rig;
+  SimDepth depth(rig.robot, decimated_d435(0.3), 5, 0.5);
+  DepthFrameSample frame;
+  EXPECT_FALSE(depth.latest_depth(frame));  // not started
+  EXPECT_THROW(depth.start(), HalError);     // before open
+  depth.open();
+  depth.start();
+  EXPECT_EQ(depth.state(), DeviceState::kRunning);
+  rig.robot.advance(0.1);
+  ASSERT_TRUE(depth.latest_depth(frame));
+  const DepthGeometry g = depth.geometry();
+  EXPECT_EQ(frame.width_px, 212);
+  EXPECT_EQ(frame.height_px, 120);
+  EXPECT_EQ(g.width_px, frame.width_px);
+  EXPECT_EQ(g.height_px, frame.height_px);
+  EXPECT_EQ(frame.stride_bytes, 424u);
+  EXPECT_EQ(frame.z16.size(), 424u * 120u);
+  EXPECT_EQ(frame.stamp_ns, rig.robot.true_pose().stamp_ns);
+  EXPECT_DOUBLE_EQ(g.mount.z_m, 0.3);
+  EXPECT_NEAR(g.intrinsics.fx_px, 424.2 / 4, 1e-9);
+  // The robot at x = 1 m facing east in a 6 m room: the wall 5 m ahead is past the camera's 3.5 m,
+  // so the centre pixel has no depth; turned to face the north wall 1.5 m away, it reads ~1.5 m.
+  EXPECT_EQ(frame.view().at(106, 60), 0);
+  rig.robot.set_true_pose(Pose2(1.0, 1.5, std::numbers::pi / 2));
+  ASSERT_TRUE(depth.latest_depth(frame));
+  EXPECT_NEAR(frame.view().at(106, 60) * g.depth_units_m, 1.5, 0.1);
+
+  depth.test_blind(true);
+  EXPECT_FALSE(depth.latest_depth(frame));
+  rig.robot.advance(0.6);  // past the camera's 0.5 s without a frame
+  EXPECT_EQ(depth.state(), DeviceState::kStale);
+  EXPECT_THAT(depth.fault(), HasSubstr("no frame"));
+  depth.test_blind(false);
+  EXPECT_EQ(depth.state(), DeviceState::kRunning);
+  rig.robot.test_pause_physics(true);
+  rig.robot.advance(0.6);
+  EXPECT_EQ(depth.state(), DeviceState::kStale);  // the simulator stopped stepping
+  depth.close();
+  EXPECT_EQ(depth.state(), DeviceState::kClosed);
+  EXPECT_FALSE(depth.latest_depth(frame));
+}
+
+}  // namespace
+}  // namespace cmn::hal::sim

@@ -70,10 +70,11 @@ TEST_F(CmnctlCli, StatusPrintsAlignedLinesForPeople) {
   EXPECT_THAT(r.out, HasSubstr("command     forward: completed\n"));
   EXPECT_THAT(r.out, HasSubstr("controller  pivot -> yaw N, 0.50 rad left\n"));
   EXPECT_THAT(r.out, HasSubstr("obstacle    clear, nearest 0.75 m ahead (stops within 0.25 m), scan 0.12 s old\n"));
+  EXPECT_THAT(r.out, HasSubstr("perception  lidar\n"));
   EXPECT_THAT(r.out, HasSubstr("devices     base ok, lidar stale\n"));
   EXPECT_THAT(r.out, HasSubstr("faults      none\n"));
   EXPECT_THAT(r.out, HasSubstr("loop        100 Hz, 1234 iterations, 2 overruns, 1 skipped, wake-up p50 12 p99 40 max 85 us\n"));
-  EXPECT_EQ(lines_in(r.out), 11);
+  EXPECT_EQ(lines_in(r.out), 12);
   EXPECT_EQ(r.err, "");
 }
 
@@ -85,11 +86,26 @@ TEST_F(CmnctlCli, StatusShowsTheContinuousPoseWithItsSpread) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("pose        x 12.35 y 5.67 cells, yaw 90.0 deg, std 0.20 cells 2.9 deg, 1234 particles, "
                                "rival 0.02\n"));
-  EXPECT_EQ(lines_in(r.out), 12);
+  EXPECT_EQ(lines_in(r.out), 13);
   const auto j = run("status --json");
   ASSERT_EQ(j.code, 0) << j.err;
   const auto parsed = nlohmann::json::parse(j.out);
   EXPECT_EQ(parsed["pose"]["particles"], 1234) << j.out;
+}
+
+TEST_F(CmnctlCli, StatusSaysWhatTheRobotMeasuresWithAndWhyNotTheCamera) {
+  status::StatusSnapshot snap = cmn::testing::sample_snapshot();
+  snap.perception = {"fused", "fused", "", 4};
+  backend_.set_snapshot(snap);
+  EXPECT_THAT(run("status").out, HasSubstr("perception  fused (4 depth views)\n"));
+  snap.perception = {"fused", "lidar", "sim depth camera: no frame since the robot came to rest; measuring with the LiDAR alone", 0};
+  backend_.set_snapshot(snap);
+  EXPECT_THAT(run("status").out, HasSubstr("perception  lidar (perception fused): sim depth camera: no frame since the robot "
+                                           "came to rest; measuring with the LiDAR alone\n"));
+  const auto parsed = nlohmann::json::parse(run("status --json").out);
+  EXPECT_EQ(parsed["perception"]["mode"], "fused");
+  EXPECT_EQ(parsed["perception"]["using"], "lidar");
+  EXPECT_EQ(parsed["perception"]["views"], 0);
 }
 
 TEST_F(CmnctlCli, StatusShowsALatchedFaultAndNoGoal) {

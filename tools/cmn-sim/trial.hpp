@@ -38,15 +38,8 @@ enum class NavigatorKind : std::uint8_t { kDiscrete, kContinuous };
 const char* navigator_kind_name(NavigatorKind k);
 
 // Everything trials share; built once, read by every worker thread.
-// The trials' depth camera: a D435 at 848 x 480 level at 0.3 m, decimated by 4 (212 x 120, the
-// librealsense decimation filter: a sixteenth of the rays to render), rendered out to 3.5 m (past
-// the 3 m the occupancy trusts nothing is used).
-inline SimDepthCameraParams trial_camera() {
-  SimDepthCameraParams p;
-  p.decimation = 4;
-  p.max_depth_m = 3.5;
-  return p;
-}
+// The trials' depth camera (hal/sim/depth_camera_sim.hpp).
+inline SimDepthCameraParams trial_camera() { return decimated_d435(); }
 // Its frames to rays: azimuth bins as wide as its columns are apart (87 degrees over 212).
 inline DepthOccupancyParams trial_depth_occupancy() {
   const SimDepthCameraParams c = trial_camera();

@@ -145,6 +145,19 @@ std::string obstacle_line(const json& s) {
          " s old";
 }
 
+// "fused (4 depth views)", or "lidar (perception fused: sim depth camera: no frame ...)" when the
+// camera let the measurement down. Older daemons send no perception: "lidar".
+std::string perception_line(const json& s) {
+  const json& p = field(s, "perception");
+  if (!p.is_object()) return "lidar";
+  const std::string mode = text(field(p, "mode"), "lidar"), using_now = text(field(p, "using"), "lidar");
+  const std::string note = text(field(p, "note"), "");
+  std::string out = using_now;
+  if (using_now != "lidar") out += " (" + text(field(p, "views")) + " depth views)";
+  if (using_now != mode) out += " (perception " + mode + ")";
+  return note.empty() ? out : out + ": " + note;
+}
+
 std::string devices_line(const json& s) {
   const json& d = field(s, "devices");
   if (!d.is_object() || d.empty()) return "none";
@@ -208,6 +221,7 @@ std::string format_status(const json& s) {
   line(out, "command", command_line(s));
   line(out, "controller", controller_line(s));
   line(out, "obstacle", obstacle_line(s));
+  line(out, "perception", perception_line(s));
   line(out, "devices", devices_line(s));
   line(out, "faults", faults_line(s));
   line(out, "loop", loop_line(s));
