@@ -7,6 +7,13 @@ target_include_directories(cmn_estimators PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE opencv_core opencv_imgproc cmn_warnings)
 target_include_directories(cmn_estimators SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+# cmn_rgb_model: the RGB panorama network through OpenCV's DNN (issue 13), apart so that only
+# what runs a model links opencv_dnn (and its protobuf).
+file(GLOB CMN_RGB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/rgb/*.cpp)
+add_library(cmn_rgb_model ${CMN_RGB_SOURCES})
+target_link_libraries(cmn_rgb_model PUBLIC cmn_estimators PRIVATE opencv_core opencv_imgproc opencv_dnn cmn_warnings)
+target_include_directories(cmn_rgb_model SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
 # cmn_map_io: reading and writing maps (files, images, YAML), kept apart from the pure model.
 file(GLOB CMN_MAP_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/map_io/*.cpp)
 add_library(cmn_map_io ${CMN_MAP_IO_SOURCES})

@@ -13,7 +13,7 @@ if(CMN_BUILD_TESTS)
     ${CMAKE_CURRENT_SOURCE_DIR}/daemon/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
   add_executable(cmn_tests ${CMN_TEST_SOURCES})
-  target_link_libraries(cmn_tests PRIVATE cmn_hw_lib cmn_daemon cmn_rt cmn_hal cmn_map_io yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
+  target_link_libraries(cmn_tests PRIVATE cmn_hw_lib cmn_daemon cmn_rt cmn_hal cmn_map_io cmn_rgb_model yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
   target_compile_definitions(cmn_tests PRIVATE ${CMN_TEST_DEFS})
   add_dependencies(cmn_tests cmn-map cmn-sim cmnctl cmnd cmn-hw)
   # 600 s: the emulated-robot tests drive in real time (about 2.5 min each, longer under ASan).
@@ -46,7 +46,7 @@ if(CMN_BUILD_TESTS)
   file(GLOB CMN_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
   if(CMN_BENCH_SOURCES)
     add_executable(cmn_bench ${CMN_BENCH_SOURCES})
-    target_link_libraries(cmn_bench PRIVATE cmn_daemon cmn_hal cmn_map_io benchmark::benchmark
+    target_link_libraries(cmn_bench PRIVATE cmn_daemon cmn_hal cmn_map_io cmn_rgb_model benchmark::benchmark
                           benchmark::benchmark_main)
     target_compile_definitions(cmn_bench PRIVATE ${CMN_TEST_DEFS})
   endif()

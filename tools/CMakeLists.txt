@@ -1,7 +1,7 @@
 file(GLOB CMN_MAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmn-map/*.cpp)
 if(CMN_MAP_SOURCES)
   add_executable(cmn-map ${CMN_MAP_SOURCES})
-  target_link_libraries(cmn-map PRIVATE cmn_map_io opencv_highgui CLI11::CLI11 nlohmann_json::nlohmann_json cmn_warnings)
+  target_link_libraries(cmn-map PRIVATE cmn_map_io cmn_rgb_model opencv_highgui CLI11::CLI11 nlohmann_json::nlohmann_json cmn_warnings)
 endif()
 
 file(GLOB CMN_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmn-sim/*.cpp)

@@ -10,6 +10,7 @@ packages=(cmake ninja-build g++ pkg-config
   libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
   umockdev libumockdev-dev
+  python3-onnx
   xvfb xauth xdotool)
 case "$preset" in
   fuzz) packages+=(clang libclang-rt-14-dev) ;;

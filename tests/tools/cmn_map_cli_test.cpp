@@ -62,7 +62,7 @@ class CmnMapCli : public ::testing::Test {
 };
 
 TEST_F(CmnMapCli, HelpEverywhere) {
-  for (const std::string sub : {"", "convert ", "derive ", "info ", "preview ", "set-scale ", "sketch ", "tune "}) {
+  for (const std::string sub : {"", "convert ", "derive ", "info ", "preview ", "rgb-grid ", "set-scale ", "sketch ", "tune "}) {
     const Result r = run(sub + "--help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_THAT(r.out, HasSubstr("Usage: cmn-map")) << sub;
@@ -96,6 +96,44 @@ TEST_F(CmnMapCli, ConvertThePhotoThenInfoAndPreview) {
   const cv::Mat img = cv::imread(work("room.png").string());
   ASSERT_FALSE(img.empty());
   EXPECT_GT(img.cols, 400);
+}
+
+// rgb-grid: a model (tests/support/make_onnx_model.py, the front view's red channel through a
+// sigmoid) on four saved views; the grid's value computed by hand; bad models and images exit 2.
+TEST_F(CmnMapCli, RgbGridRunsAModelOnFourSavedViews) {
+  const auto model = [&](const std::string& kind) {
+    const fs::path out = dir_ / (kind + ".onnx");
+    const Result r = cmn::testing::run_command("/usr/bin/python3 " + (fs::path(CMN_SOURCE_DIR) / "tests/support/make_onnx_model.py").string() +
+                                                   " " + kind + " " + out.string(),
+                                               dir_);
+    EXPECT_EQ(r.code, 0) << "python3-onnx (tools/setup.sh installs it): " << r.err;
+    return out.string();
+  };
+  std::string views;
+  for (const auto& [name, rgb] : std::vector<std::pair<std::string, std::string>>{
+           {"front", "\xc8\x32\x0a"}, {"right", "\x1e\x78\xf0"}, {"back", std::string(3, '\0')}, {"left", "\xff\xff\xff"}}) {
+    std::string ppm = "P6 64 48 255\n";
+    for (int i = 0; i < 64 * 48; ++i) ppm += rgb;
+    std::ofstream(dir_ / (name + ".ppm"), std::ios::binary) << ppm;
+    views += " " + (dir_ / (name + ".ppm")).string();
+  }
+  const Result r = run("rgb-grid " + model("crop") + views + " " + work("grid.png").string() + " --scale 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("128 x 128 px at 0.010 m"));
+  const cv::Mat grid = cv::imread(work("grid.png").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(grid.rows, 256);
+  ASSERT_EQ(grid.type(), CV_8UC1);
+  // Red 200 -> (200 / 255 - 0.485) / 0.229 -> p(occupied) 0.787 -> free 0.213 -> 54 of 255.
+  const double free = 1.0 - 1.0 / (1.0 + std::exp(-((200.0 / 255.0 - 0.485) / 0.229)));
+  EXPECT_NEAR(grid.at<std::uint8_t>(10, 10), 255.0 * free, 1.0);
+  const std::vector<std::string> before = work_files();
+  expect_bad_input(run("rgb-grid " + model("wrong_input") + views + " " + work("x.png").string()), "wrong_input.onnx",
+                   "cmn feeds 1x3x224x896", before);
+  expect_bad_input(run("rgb-grid " + (dir_ / "none.onnx").string() + views + " " + work("x.png").string()), "none.onnx",
+                   "cannot read", before);
+  expect_bad_input(run("rgb-grid " + model("crop") + " " + (dir_ / "nope.png").string() + views.substr(views.find(' ', 1)) +
+                       " " + work("x.png").string()),
+                   "nope.png", "no such file", before);
 }
 
 TEST_F(CmnMapCli, SmallImagesAreCoarseMapsAlready) {

@@ -3,6 +3,7 @@
 // UsageError / MapIoError / std::invalid_argument for bad input, which main() turns into one line
 // on stderr and exit code 2.
 
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
@@ -47,6 +48,14 @@ struct SketchGiven {
 // --moderate: random stretch +-20% per axis, random rotation +-2 deg, a warp of at most 1 cell
 // over 3 m, each small furniture blob dropped with probability 0.5, 3 wrong cells.
 void apply_moderate_preset(SketchParams& p, const SketchGiven& given);
+
+struct RgbGridOptions {
+  std::filesystem::path model;
+  std::array<std::filesystem::path, 4> views;  // front, right, back, left
+  std::filesystem::path out;
+  int scale = 1;  // output pixels per grid pixel
+};
+int run_rgb_grid(const RgbGridOptions& o);
 
 struct PreviewOptions {
   std::filesystem::path in, out;

@@ -227,6 +227,17 @@ int dispatch(int argc, char** argv) {
   preview->add_flag_callback("--no-grid", [&prev] { prev.grid = false; }, "no grid lines");
   preview->add_flag_callback("--no-labels", [&prev] { prev.labels = false; }, "no row/col numbers");
 
+  RgbGridOptions rgbg;
+  auto* rgb_grid = app.add_subcommand(
+      "rgb-grid", "the local occupancy an RGB panorama network (ONNX) predicts from four saved views");
+  rgb_grid->add_option("MODEL", rgbg.model, "the network (.onnx): 1x3x224x896 in, 1x1x128x128 p(occupied) out")->required();
+  rgb_grid->add_option("FRONT", rgbg.views[0], "the view ahead")->required();
+  rgb_grid->add_option("RIGHT", rgbg.views[1], "the view to the right (the first quarter turn clockwise)")->required();
+  rgb_grid->add_option("BACK", rgbg.views[2], "the view behind")->required();
+  rgb_grid->add_option("LEFT", rgbg.views[3], "the view to the left")->required();
+  rgb_grid->add_option("OUT", rgbg.out, "output .png (white free, black occupied)")->required();
+  rgb_grid->add_option("--scale", rgbg.scale, "output pixels per grid pixel")->check(CLI::Range(1, 16))->capture_default_str();
+
   TuneOptions tun;
   auto* tune = app.add_subcommand(
       "tune", "sliders for threshold, granularity, invert and clean-up; 's' saves, 'q' quits");
@@ -241,7 +252,7 @@ int dispatch(int argc, char** argv) {
   };
   if (argc > 1 && argv[1][0] != '-' && !known(argv[1])) {
     throw UsageError(std::string("unknown subcommand '") + argv[1] +
-                     "' (convert, derive, info, preview, set-scale, sketch, tune; see cmn-map --help)");
+                     "' (convert, derive, info, preview, rgb-grid, set-scale, sketch, tune; see cmn-map --help)");
   }
   try {
     app.parse(argc, argv);
@@ -260,6 +271,7 @@ int dispatch(int argc, char** argv) {
   if (*derive) return run_derive(der);
   if (*info) return run_info(info_file, info_json);
   if (*preview) return run_preview(prev);
+  if (*rgb_grid) return run_rgb_grid(rgbg);
   if (*set_scale) {
     if (!ss.cell_size_m && ss.from_status.empty()) throw UsageError("set-scale: give --cell-size-m or --from-status");
     return run_set_scale(ss);

@@ -1,0 +1,53 @@
+// cmn-map rgb-grid: an RGB panorama network's local occupancy from four saved views (issue 13), the
+// way to try a trained model before the robot does (the thesis's run_model_on_saved_pano.py).
+
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+
+#include "estimators/map_io/image_file.hpp"
+#include "estimators/rgb/rgb_occupancy_model.hpp"
+#include "tools/cmn-map/commands.hpp"
+
+namespace cmn::tools {
+
+int run_rgb_grid(const RgbGridOptions& o) {
+  std::unique_ptr<RgbOccupancyModel> model;
+  try {
+    model = std::make_unique<RgbOccupancyModel>(o.model);
+  } catch (const RgbModelError& e) {
+    throw UsageError(e.what());
+  }
+  std::array<cv::Mat, 4> rgb;
+  std::array<RgbView, 4> views;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const cv::Mat in = read_image(o.views[k]);
+    if (in.depth() != CV_8U || (in.channels() != 3 && in.channels() != 1 && in.channels() != 4)) {
+      throw UsageError(o.views[k].string() + ": not an 8-bit grey, colour or colour-with-alpha image");
+    }
+    const int code = in.channels() == 1 ? cv::COLOR_GRAY2RGB : in.channels() == 4 ? cv::COLOR_BGRA2RGB : cv::COLOR_BGR2RGB;
+    cv::cvtColor(in, rgb[k], code);
+    views[k] = {rgb[k].data, rgb[k].cols, rgb[k].rows, rgb[k].step[0]};
+  }
+  LocalOccupancy grid;
+  try {
+    model->predict(views.data(), 4, grid);
+  } catch (const RgbModelError& e) {
+    throw UsageError(e.what());
+  }
+  const int n = grid.size_px();
+  cv::Mat img(n, n, CV_8UC1);
+  double free_px = 0.0;
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) {
+      const float v = grid.at(r, c);
+      img.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(std::lround(255.0 * v));
+      free_px += v >= 0.5f ? 1.0 : 0.0;
+    }
+  if (o.scale > 1) cv::resize(img, img, cv::Size(n * o.scale, n * o.scale), 0, 0, cv::INTER_NEAREST);
+  write_png(o.out, img);
+  std::printf("%s: %d x %d px at %.3f m (robot at the centre facing right; white free), %.1f%% free\n",
+              o.out.string().c_str(), n, n, grid.m_per_px(), 100.0 * free_px / (n * n));
+  return 0;
+}
+
+}  // namespace cmn::tools
