@@ -13,7 +13,7 @@ hal:
     time_scale: 10
     seed: 7
     depth_camera: true        # a D435 decimated to 212 x 120, level at camera_height_m
-    camera_height_m: 0.3
+    camera_height_m: 0.6
     invisible_fraction: 0.5   # of the small obstacles: table tops to the camera, nothing to the LiDAR
 
 map:
@@ -21,7 +21,7 @@ map:
 
 perception:
   mode: fused                 # lidar | depth | fused
-  obstacle_memory_s: 10       # the camera's obstacles stay in the obstacle stop this long
+  obstacle_memory_s: 30       # the camera's obstacles stay in the obstacle stop this long
 
 status:
   socket: ../build/demo/cmnd-fused.sock

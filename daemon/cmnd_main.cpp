@@ -129,7 +129,7 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
   wp.perception = perception_for(cfg);
   wp.depth_band = depth_band_for(cfg);
   wp.depth_frame_timeout_s = cfg.perception.frame_timeout_s;
-  wp.depth_obstacle_memory_s = cfg.perception.obstacle_memory_s;
+  wp.camera_memory.memory_s = cfg.perception.obstacle_memory_s;
   if (wp.perception != Perception::kLidar && devices.depth() != nullptr) {
     say(std::string("perception: ") + cfg.perception.mode + " (a four-view depth panorama from the " +
         devices.depth()->name() + (wp.perception == Perception::kFused ? ", with the LiDAR" : "") + ")");

@@ -34,7 +34,7 @@ struct SimHalConfig {
   // A D435-like depth camera on the simulated robot (hal/sim SimDepth), level, facing forward,
   // decimated to 212 x 120, at camera_height_m; the LiDAR-hidden obstacles are table tops to it.
   bool depth_camera = false;
-  double camera_height_m = 0.3;
+  double camera_height_m = 0.6;
 };
 
 // The real drivers (hal.kind devices, docs/hardware.md). Ports and sockets are resolved against
@@ -219,7 +219,7 @@ struct PerceptionConfig {
   double max_height_m = 1.2;
   double max_depth_m = 3.0;        // depths trusted
   double frame_timeout_s = 1.0;    // a view waits this long for a frame taken after the pivot
-  double obstacle_memory_s = 10.0;  // the views' obstacles stay in the obstacle stop this long
+  double obstacle_memory_s = 30.0;  // the views' obstacles stay in the obstacle stop this long
 };
 
 struct DaemonConfig {

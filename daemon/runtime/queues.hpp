@@ -30,7 +30,7 @@ struct ControlReport {
 // over), as points in the controllers' odometry frame, for the obstacle stop: the control thread
 // adds each as a return to the LiDAR's scan, placed by its current pose, until valid_until_ns.
 // The points stay where they were seen as the robot moves and turns; the camera sees only ahead.
-inline constexpr std::size_t kMaxCameraObstacles = 512;
+inline constexpr std::size_t kMaxCameraObstacles = 1024;  // ObstacleMemoryParams::capacity's default
 struct CameraObstacles {
   hal::TimeNs valid_until_ns = 0;  // the control loop's clock; 0: none
   std::uint32_t count = 0;         // <= kMaxCameraObstacles

@@ -58,7 +58,8 @@ Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params,
     : map_(std::move(map)),
       params_(params),
       ctx_(std::move(context)),
-      executor_(params.pivot_tolerance_rad, params.navigation.step_m) {
+      executor_(params.pivot_tolerance_rad, params.navigation.step_m),
+      camera_memory_(params.camera_memory) {
   if (!map_) throw std::invalid_argument("worker: no coarse map");
   if (params_.continuous && params_.continuous_filter_threads > 1) {
     filter_pool_ = std::make_unique<WorkerPool>(params_.continuous_filter_threads);
@@ -227,10 +228,9 @@ void Worker::iterate_continuous() {
   if (!should_move()) return;
   auto sample = std::make_unique<hal::ScanSample>();
   ControlReport report;
-  std::uint64_t version = 0;
   const bool have_scan = ctx_.lidar.rt_latest_scan(*sample) &&
                          static_cast<double>(now - sample->stamp_ns) * 1e-9 <= params_.continuous_scan_max_age_s;
-  const bool have_pose = ctx_.channels.report.read(report, version) == rt::SlotRead::kNew;
+  const bool have_pose = read_report(report);
   if (!have_scan || !have_pose) {  // fail closed: nothing to steer by
     if (twisting_) send_now(rt::Command::stop(next_id_++));
     twisting_ = false;
@@ -329,11 +329,23 @@ bool Worker::align_with_walls(const Scan& scan) {
   return true;
 }
 
+// The control loop's latest report. A read that overlapped its write is retried for a few
+// milliseconds: on a loaded machine the writer can be preempted mid-write, and one contended read
+// must not cost an iteration its pose. False when there is none (fail closed: the caller stops).
+bool Worker::read_report(ControlReport& out) {
+  for (int attempt = 0; attempt < 10; ++attempt) {
+    const rt::SlotRead r = ctx_.channels.report.read_latest(out);
+    if (r == rt::SlotRead::kNew) return true;
+    if (r == rt::SlotRead::kEmpty) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return false;
+}
+
 // The odometry-frame yaw the control loop last reported (the keeper before it has one).
 double Worker::odometry_yaw_rad() {
   ControlReport report;
-  std::uint64_t version = 0;
-  if (ctx_.channels.report.read(report, version) == rt::SlotRead::kNew) return report.controller.pose.yaw_rad;
+  if (read_report(report)) return report.controller.pose.yaw_rad;
   return executor_.keeper_yaw_rad();
 }
 
@@ -357,8 +369,7 @@ Decision Worker::step_with_depth(const Scan& scan) {
     });
   };
   ControlReport report;
-  std::uint64_t version = 0;
-  const bool have_pose = ctx_.channels.report.read(report, version) == rt::SlotRead::kNew;
+  const bool have_pose = read_report(report);
   // The forward view first: a camera that gives none costs no pivots.
   capture(0, 0.0);
   if (depth_views_->count() > 0 && nav_->wants_measurement()) {
@@ -380,20 +391,24 @@ Decision Worker::step_with_depth(const Scan& scan) {
 }
 
 // The views' obstacles, seen from `at` (the pose at the first view; the others are turns in
-// place), into the odometry frame for the control loop's obstacle stop. More than it holds:
-// evenly thinned.
+// place), into the camera's memory in the odometry frame, and the memory to the control loop's
+// obstacle stop. It is valid memory_s from now: the next iteration republishes it, forgetting by
+// then what has aged or lies far behind (a worker that stops publishing leaves the newest set
+// in the stop until then).
 void Worker::publish_camera_obstacles(const rt::PlanarPose& at) {
   Scan seen;
   for (const PlacedDepthView& v : depth_views_->views()) append_depth_obstacles(v, seen);
+  const hal::TimeNs now = ctx_.now_ns();
+  const double now_s = static_cast<double>(now) * 1e-9;
+  camera_memory_.add(seen, at, now_s);
+  camera_memory_.forget(at, now_s);
   auto c = std::make_unique<CameraObstacles>();
-  c->valid_until_ns = ctx_.now_ns() + static_cast<hal::TimeNs>(params_.depth_obstacle_memory_s * 1e9);
-  const std::size_t n = seen.ranges_m.size();
-  const std::size_t take = std::min(n, kMaxCameraObstacles);
+  c->valid_until_ns = now + static_cast<hal::TimeNs>(params_.camera_memory.memory_s * 1e9);
+  const std::vector<RememberedObstacle>& points = camera_memory_.points();
+  const std::size_t take = std::min(points.size(), kMaxCameraObstacles);  // the newest first
   for (std::size_t j = 0; j < take; ++j) {
-    const std::size_t i = j * n / take;
-    const double a = at.yaw_rad + seen.angles_rad[i];
-    c->x_m[j] = static_cast<float>(at.x_m + seen.ranges_m[i] * std::cos(a));
-    c->y_m[j] = static_cast<float>(at.y_m + seen.ranges_m[i] * std::sin(a));
+    c->x_m[j] = static_cast<float>(points[j].x_m);
+    c->y_m[j] = static_cast<float>(points[j].y_m);
   }
   c->count = static_cast<std::uint32_t>(take);
   ctx_.channels.camera_obstacles.write(*c);

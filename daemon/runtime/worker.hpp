@@ -30,6 +30,7 @@
 #include "daemon/action_executor.hpp"
 #include "daemon/continuous_navigator.hpp"
 #include "daemon/navigator.hpp"
+#include "daemon/obstacle_memory.hpp"
 #include "daemon/runtime/depth_views.hpp"
 #include "daemon/runtime/queues.hpp"
 #include "daemon/runtime/worker_pool.hpp"
@@ -68,9 +69,10 @@ struct WorkerParams {
   Perception perception = Perception::kLidar;
   DepthOccupancyParams depth_band;
   double depth_frame_timeout_s = 1.0;
-  // The views' obstacles join the LiDAR's scan in the control loop's obstacle stop for this long
-  // (ControlChannels::camera_obstacles), replaced by each iteration's views.
-  double depth_obstacle_memory_s = 10.0;
+  // The views' obstacles join the LiDAR's scan in the control loop's obstacle stop
+  // (ControlChannels::camera_obstacles), remembered across iterations by this rule (the one
+  // cmn-sim's robot uses), on the daemon's clock.
+  ObstacleMemoryParams camera_memory;
 };
 
 // What the worker needs from the rest of the daemon, injected.
@@ -138,6 +140,7 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   void act(const Decision& d);
   Decision step_with_depth(const Scan& scan);
   void publish_camera_obstacles(const rt::PlanarPose& at);
+  bool read_report(ControlReport& out);
   // CommandChannel (worker thread): the executor's commands go through the queues.
   MotionOutcome run(const rt::Command& cmd, const char* name) override;
   double odometry_yaw_rad() override;
@@ -171,6 +174,7 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   status::CommandRecord last_command_;
   std::optional<Decision> last_decision_;
   std::optional<DepthViews> depth_views_;    // perception depth or fused
+  ObstacleMemory camera_memory_;             // what depth_views_ saw in the way, odometry frame
   status::StatusSnapshot::Perception perception_;
 
   std::mutex requests_mutex_;

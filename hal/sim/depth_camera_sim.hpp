@@ -56,7 +56,7 @@ struct SimDepthCameraParams {
 // The camera cmn-sim's trials and cmnd's hal.sim.depth_camera use: a D435 at 848 x 480, level at
 // `height_m`, decimated by 4 (212 x 120, the librealsense decimation filter: a sixteenth of the
 // rays to render), rendered out to 3.5 m (past the 3 m the occupancy trusts nothing is used).
-inline SimDepthCameraParams decimated_d435(double height_m = 0.3) {
+inline SimDepthCameraParams decimated_d435(double height_m = 0.6) {
   SimDepthCameraParams p;
   p.decimation = 4;
   p.max_depth_m = 3.5;

@@ -52,8 +52,11 @@ std::vector<hal::DepthFrameSample> frames_from(hal::TimeNs t0, double seconds) {
 // longer than a view's frame timeout), and records the kinds.
 class InstantControl {
  public:
-  explicit InstantControl(ControlChannels& ch, double pivot_s = 0.0)
-      : ch_(ch), pivot_s_(pivot_s), thread_([this] { loop(); }) {}
+  // The first report is written before the worker can ask for one.
+  explicit InstantControl(ControlChannels& ch, double pivot_s = 0.0) : ch_(ch), pivot_s_(pivot_s) {
+    ch_.report.write(ControlReport{});
+    thread_ = std::thread([this] { loop(); });
+  }
   ~InstantControl() {
     stop_ = true;
     thread_.join();
@@ -66,7 +69,6 @@ class InstantControl {
  private:
   void loop() {
     ControlReport report;
-    ch_.report.write(report);
     while (!stop_) {
       rt::Command c;
       while (ch_.commands.try_pop(c)) {
@@ -168,7 +170,7 @@ TEST(WorkerDepth, AMeasurementIsAFourViewPanorama) {
     // The views' obstacles went to the control loop's obstacle stop: the wall 1.5 m ahead of each
     // view (depth is along the optical axis: 1.5 / cos 37 degrees at the frame's edge).
     auto obstacles = std::make_unique<CameraObstacles>();
-    ASSERT_EQ(rig.channels.camera_obstacles.read_latest(*obstacles), rt::SlotRead::kNew);
+    ASSERT_EQ(rig.channels.camera_obstacles.read_latest(*obstacles), rt::SlotRead::kNew) << perception_name(perception);
     ASSERT_GT(obstacles->count, 0u);
     for (std::uint32_t i = 0; i < obstacles->count; ++i) {
       const double r = std::hypot(obstacles->x_m[i], obstacles->y_m[i]);

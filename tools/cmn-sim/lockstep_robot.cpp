@@ -51,6 +51,7 @@ void LockstepParams::validate() const {
           "lidar_rate_hz", lidar_rate_hz, "must be in (0, control_rate_hz]");
   require(std::isfinite(command_cap_s) && command_cap_s > 0.0, "command_cap_s", command_cap_s, "must be > 0");
   require(std::isfinite(settle_cap_s) && settle_cap_s >= 0.0, "settle_cap_s", settle_cap_s, "must be >= 0");
+  camera_memory.validate();
 }
 
 LockstepRobot::LockstepRobot(WorldSim& world, const LockstepParams& params)
@@ -61,7 +62,8 @@ LockstepRobot::LockstepRobot(WorldSim& world, const LockstepParams& params)
       dt_ns_(period_ns(params.control_rate_hz)),
       lidar_period_ns_(period_ns(params.lidar_rate_hz)),
       now_ns_(dt_ns_),
-      start_ns_(dt_ns_) {
+      start_ns_(dt_ns_),
+      memory_(params.camera_memory) {
   take_scan();
 }
 
@@ -74,17 +76,16 @@ void LockstepRobot::take_scan() {
 
 void LockstepRobot::use_scan(const Scan& scan) {
   next_scan_ns_ = now_ns_ + lidar_period_ns_;
-  const bool none = std::all_of(extra_odom_.begin(), extra_odom_.end(), [](const auto& v) { return v.empty(); });
-  if (none) {
+  const rt::PlanarPose& p = odometry_pose();
+  if (memory_.size() > 0) memory_.forget(p, sim_seconds());
+  if (memory_.size() == 0) {
     latest_scan_ = hal::to_sample(scan, now_ns_);
     return;
   }
   merged_ = scan;
-  const rt::PlanarPose& p = odometry_pose();
   const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
-  for (const auto& set : extra_odom_)
-  for (const Eigen::Vector2d& w : set) {
-    const double dx = w.x() - p.x_m, dy = w.y() - p.y_m;
+  for (const RememberedObstacle& w : memory_.points()) {
+    const double dx = w.x_m - p.x_m, dy = w.y_m - p.y_m;
     const double x = c * dx + s * dy, y = -s * dx + c * dy;  // into the robot frame now
     const auto range = static_cast<float>(std::hypot(x, y));
     if (!(range > 0.0f)) continue;
@@ -96,18 +97,8 @@ void LockstepRobot::use_scan(const Scan& scan) {
 }
 
 void LockstepRobot::remember_returns(const Scan& returns) {
-  std::vector<Eigen::Vector2d>& kept = extra_odom_[extra_next_];
-  extra_next_ = (extra_next_ + 1) % kReturnsKept;
-  kept.clear();
-  const rt::PlanarPose& p = odometry_pose();
-  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
-  const std::size_t n = std::min(returns.angles_rad.size(), returns.ranges_m.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    const double r = returns.ranges_m[i], a = returns.angles_rad[i];
-    if (!std::isfinite(r) || !(r > 0.0)) continue;
-    const double x = r * std::cos(a), y = r * std::sin(a);
-    kept.emplace_back(p.x_m + c * x - s * y, p.y_m + s * x + c * y);
-  }
+  memory_.add(returns, odometry_pose(), sim_seconds());
+  memory_.forget(odometry_pose(), sim_seconds());
 }
 
 rt::StepOutput LockstepRobot::tick(std::optional<rt::Command> cmd, bool lidar_on) {

@@ -16,13 +16,11 @@
 // Threads: a value-like owner of its control step and odometry; one thread at a time. The
 // WorldSim it drives is the caller's and must outlive it.
 
-#include <array>
 #include <cstdint>
 #include <optional>
 #include <vector>
 
-#include <Eigen/Core>
-
+#include "daemon/obstacle_memory.hpp"
 #include "estimators/scan.hpp"
 #include "hal/sim/wheel_odometry.hpp"
 #include "hal/sim/world_sim.hpp"
@@ -42,6 +40,8 @@ struct LockstepParams {
   // >= 0, sim seconds: after a command ends, the wheels are given up to this long to come to
   // rest (their lag lets them coast) before the robot reports back.
   double settle_cap_s = 1.0;
+  // The camera's returns (remember_returns): how long and how far they are kept, sim seconds.
+  ObstacleMemoryParams camera_memory;
 
   // Throws std::invalid_argument naming the field and the reason (also ControlStepParams').
   void validate() const;
@@ -77,13 +77,11 @@ class LockstepRobot {
   // scan, and the next one is due a LiDAR period later.
   void use_scan(const Scan& scan);
   // Another sensor's returns (the depth camera's views, issue 13: append_depth_obstacles), robot
-  // frame at the pose now: kept where they are in the odometry frame and added to every scan the
-  // obstacle stop gets (each new LiDAR scan too, moved by the odometry since) for this call and
-  // the next kReturnsKept - 1. A memory, as a costmap's obstacle layer is: a level D435 at 0.3 m
-  // sees a table top at 0.7 m only from 0.72 m away, further than one step, so what stops the
-  // robot is what it saw from further off.
-  static constexpr std::size_t kReturnsKept = 6;
+  // frame at the pose now: remembered in the odometry frame by the rule cmnd's worker uses
+  // (daemon/obstacle_memory.hpp, LockstepParams::camera_memory on the sim clock) and added to
+  // every scan the obstacle stop gets while they are remembered.
   void remember_returns(const Scan& returns);
+  std::size_t remembered_returns() const { return memory_.size(); }
 
   // The control step's pose in the odometry frame (yaw 0 = the heading at construction).
   const rt::PlanarPose& odometry_pose() const { return control_.state().pose; }
@@ -111,9 +109,8 @@ class LockstepRobot {
   hal::TimeNs next_scan_ns_ = 0;
   Scan scan_;
   hal::ScanSample latest_scan_;
-  std::array<std::vector<Eigen::Vector2d>, kReturnsKept> extra_odom_;  // remember_returns', odometry frame
-  std::size_t extra_next_ = 0;                                          // the slot the next call fills
-  Scan merged_;                              // a scan with them
+  ObstacleMemory memory_;  // remember_returns', odometry frame
+  Scan merged_;            // a scan with them
   bool bumper_ = false;  // the last drive step collided
   std::uint32_t last_id_ = 0;
   std::uint64_t ticks_ = 0;

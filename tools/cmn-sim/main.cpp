@@ -49,6 +49,7 @@ struct Options {
   MotionMode motion = MotionMode::kPhysics;
   NavigatorKind navigator = NavigatorKind::kDiscrete;
   cmn::Perception perception = cmn::Perception::kLidar;
+  double camera_height_m = 0.6;
   double continuous_period_s = 0.2;
   int filter_threads = 1;
   int goals = 1;
@@ -142,6 +143,8 @@ Scenario load_scenario(const Options& o, const SimParams& sim, const NavigatorPa
   sc.kidnap_at_step = o.kidnap_at_step;
   sc.motion = o.motion;
   sc.perception = o.perception;
+  sc.camera = trial_camera(o.camera_height_m);
+  sc.depth = trial_depth_occupancy(sc.camera);
   sc.lockstep.control_rate_hz = o.control_rate_hz;
   sc.odom_yaw_drift_sigma_rad = o.odom_drift_deg * std::numbers::pi / 180.0;
   sc.odom_distance_sigma_fraction = o.odom_distance_noise;
@@ -430,6 +433,11 @@ int run(int argc, char** argv) {
                  "D435 (212 x 120, decimated) whenever the robot measures, with the corner fill; fused: both "
                  "(LiDAR-hidden obstacles are table tops to the camera: see --invisible-fraction)")
       ->check(CLI::IsMember({"lidar", "depth", "fused"}))
+      ->capture_default_str();
+  app.add_option("--camera-height-m", o.camera_height_m,
+                 "depth and fused: the simulated camera's height over the floor (level); a table top is in its view "
+                 "from (top height - this) / tan 29 deg away")
+      ->check(CLI::Range(0.1, 2.0))
       ->capture_default_str();
   app.add_option("--filter-threads", o.filter_threads,
                  "continuous: threads per trial weighing the particles (results do not depend on it; --jobs already "

@@ -39,10 +39,9 @@ const char* navigator_kind_name(NavigatorKind k);
 
 // Everything trials share; built once, read by every worker thread.
 // The trials' depth camera (hal/sim/depth_camera_sim.hpp).
-inline SimDepthCameraParams trial_camera() { return decimated_d435(); }
+inline SimDepthCameraParams trial_camera(double height_m = 0.6) { return decimated_d435(height_m); }
 // Its frames to rays: azimuth bins as wide as its columns are apart (87 degrees over 212).
-inline DepthOccupancyParams trial_depth_occupancy() {
-  const SimDepthCameraParams c = trial_camera();
+inline DepthOccupancyParams trial_depth_occupancy(const SimDepthCameraParams& c = trial_camera()) {
   DepthOccupancyParams p;
   p.intrinsics = decimated_intrinsics(c.intrinsics, c.decimation);
   p.mount = c.mount;
