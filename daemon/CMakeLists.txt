@@ -3,7 +3,7 @@
 file(GLOB_RECURSE CMN_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER CMN_DAEMON_SOURCES EXCLUDE REGEX "cmnd_main\\.cpp$")
 add_library(cmn_daemon ${CMN_DAEMON_SOURCES})
-target_link_libraries(cmn_daemon PUBLIC cmn_estimators cmn_hal cmn_rt PRIVATE cmn_warnings)
+target_link_libraries(cmn_daemon PUBLIC cmn_estimators cmn_rgb_model cmn_hal cmn_rt PRIVATE cmn_warnings)
 # yaml-cpp: the config loader (daemon/config/); Threads: the watchdog supervisor (daemon/notify/).
 target_link_libraries(cmn_daemon PRIVATE yaml-cpp PUBLIC Threads::Threads)
 

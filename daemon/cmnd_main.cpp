@@ -129,8 +129,12 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
   wp.perception = perception_for(cfg);
   wp.depth_band = depth_band_for(cfg);
   wp.depth_frame_timeout_s = cfg.perception.frame_timeout_s;
+  wp.rgb_model = cfg.perception.rgb_model;
   wp.camera_memory.memory_s = cfg.perception.obstacle_memory_s;
-  if (wp.perception != Perception::kLidar && devices.depth() != nullptr) {
+  if (wp.perception == Perception::kRgb && devices.color() != nullptr) {
+    say("perception: rgb (a four-view colour panorama from the " + devices.color()->name() + " through " +
+        cfg.perception.rgb_model.string() + ")");
+  } else if (wp.perception != Perception::kLidar && devices.depth() != nullptr) {
     say(std::string("perception: ") + cfg.perception.mode + " (a four-view depth panorama from the " +
         devices.depth()->name() + (wp.perception == Perception::kFused ? ", with the LiDAR" : "") + ")");
   }
@@ -150,6 +154,7 @@ int run_robot(const Options& o, const DaemonConfig& cfg, rt::LinuxRtSystem& rt_s
                                 [&] { return devices.fault(); },
                                 [&] { devices.clear_faults(); }};
   context.depth = devices.depth();
+  context.color = devices.color();
   daemon::Worker worker(map, wp, std::move(context));
   if (o.goal.size() == 2) {
     const status::CommandResult r = worker.set_goal(o.goal[0], o.goal[1]);

@@ -13,6 +13,7 @@ const char* perception_name(Perception p) {
     case Perception::kLidar: return "lidar";
     case Perception::kDepth: return "depth";
     case Perception::kFused: return "fused";
+    case Perception::kRgb: return "rgb";
   }
   return "?";
 }
@@ -46,8 +47,36 @@ void ObservationDrawer::draw(const Observation& obs, double stretch, LocalOccupa
       scan_to_local_occupancy(scaled_scan_, params_.rays, out);
     }
   }
-  if (obs.scan == nullptr || !obs.depth.empty()) draw_depth_views(obs.depth, stretch, obs.scan == nullptr, out);
+  const bool only_grid = obs.scan == nullptr && obs.depth.empty() && obs.grid != nullptr;
+  if (!only_grid && (obs.scan == nullptr || !obs.depth.empty()))
+    draw_depth_views(obs.depth, stretch, obs.scan == nullptr, out);
   if (obs.scan == nullptr && !obs.depth.empty() && params_.fill_corners) fill_corners(out, params_.corners);
+  if (obs.grid != nullptr) draw_metric_grid(*obs.grid, stretch, only_grid, out);
+}
+
+void draw_metric_grid(const LocalOccupancy& grid, double stretch, bool clear, LocalOccupancy& out) {
+  if (!(stretch > 0.0) || !std::isfinite(stretch))
+    throw std::invalid_argument("metric grid: the stretch must be > 0, got " + std::to_string(stretch));
+  const int n = out.size_px();
+  const double half = 0.5 * n, m = out.m_per_px();
+  for (int row = 0; row < n; ++row) {
+    // The pixel's centre in the robot frame (x forward, y left) at out's scale, then back through
+    // the stretch into metres on the grid's side axis.
+    const double y = (half - (row + 0.5)) * m / stretch;
+    for (int col = 0; col < n; ++col) {
+      const double x = (col + 0.5 - half) * m;
+      const Eigen::Vector2i px = grid.pixel_of({x, y});
+      const float g = grid.in_bounds(px.x(), px.y()) ? grid.at(px.x(), px.y()) : kOccupancyUnknown;
+      if (clear) {
+        out.set(row, col, g);
+        continue;
+      }
+      if (g == kOccupancyUnknown) continue;
+      const float o = out.at(row, col);
+      if (g < 0.5f) out.set(row, col, std::min(o == kOccupancyUnknown ? 1.0f : o, g));
+      else if (o == kOccupancyUnknown) out.set(row, col, g);
+    }
+  }
 }
 
 }  // namespace cmn

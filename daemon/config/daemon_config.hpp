@@ -34,6 +34,7 @@ struct SimHalConfig {
   // A D435-like depth camera on the simulated robot (hal/sim SimDepth), level, facing forward,
   // decimated to 212 x 120, at camera_height_m; the LiDAR-hidden obstacles are table tops to it.
   bool depth_camera = false;
+  bool color_camera = false;    // the same camera's colour stream (SimColor), for perception.mode rgb
   double camera_height_m = 0.6;
 };
 
@@ -83,6 +84,7 @@ struct OdriveCanConfig {
 
 struct RealsenseConfig {
   bool enabled = false;
+  bool color = false;                // also stream its colour camera (perception.mode rgb)
   std::string serial;                // empty: the only RealSense attached
   int width_px = 848;
   int height_px = 480;
@@ -213,7 +215,8 @@ struct ContinuousConfig {
 // What the discrete navigator measures (issue 13): the LiDAR's scan, a four-pivot depth panorama,
 // or both; and how a depth frame becomes occupancy.
 struct PerceptionConfig {
-  std::string mode = "lidar";      // lidar | depth | fused
+  std::string mode = "lidar";      // lidar | depth | fused | rgb
+  std::filesystem::path rgb_model;  // rgb: the ONNX network (estimators/rgb/ contract)
   bool corner_fill = true;         // depth alone: the thesis's corner fill
   double min_height_m = 0.08;      // the obstacle band over the floor
   double max_height_m = 1.2;

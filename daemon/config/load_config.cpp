@@ -17,6 +17,7 @@
 #include "daemon/config/overloaded.hpp"
 #include "daemon/config/did_you_mean.hpp"
 #include "daemon/config/schema.hpp"
+#include "estimators/rgb/rgb_occupancy_model.hpp"
 
 namespace cmn {
 
@@ -252,8 +253,23 @@ class Loader {
     one_of("navigation.mode", c.continuous.mode, {"discrete", "continuous"});
     one_of("navigation.continuous.tracker", c.continuous.tracker, {"rpp", "thesis"});
     one_of("navigation.continuous.measurement", c.continuous.measurement, {"field", "patch"});
-    one_of("perception.mode", c.perception.mode, {"lidar", "depth", "fused"});
-    if (c.perception.mode != "lidar") {
+    one_of("perception.mode", c.perception.mode, {"lidar", "depth", "fused", "rgb"});
+    if (c.perception.mode == "rgb") {
+      const bool camera = c.hal.kind == HalKind::kSim ? c.hal.sim.color_camera : c.hal.realsense.color;
+      if (!camera)
+        fail("perception.mode", "is rgb, but there is no colour camera: set " +
+                                    std::string(c.hal.kind == HalKind::kSim ? "hal.sim.color_camera" : "hal.realsense.color") + " true");
+      if (c.continuous.mode == "continuous")
+        fail("perception.mode", "is rgb: the RGB panorama is the discrete mode's (navigation.mode)");
+      if (c.perception.rgb_model.empty()) fail("perception.rgb_model", "is not given, and perception.mode rgb needs it");
+      try {
+        RgbOccupancyModel probe(c.perception.rgb_model);
+      } catch (const RgbModelError& e) {
+        fail("perception.rgb_model", e.what());
+      }
+    } else if (!c.perception.rgb_model.empty()) {
+      fail("perception.rgb_model", "is given, but perception.mode is " + c.perception.mode + ", not rgb");
+    } else if (c.perception.mode != "lidar") {
       const bool camera = c.hal.kind == HalKind::kSim ? c.hal.sim.depth_camera : c.hal.realsense.enabled;
       if (!camera)
         fail("perception.mode", "is " + c.perception.mode + ", but there is no depth camera: set " +
@@ -365,6 +381,7 @@ ContinuousNavigatorParams continuous_for(const DaemonConfig& cfg, const Navigato
 Perception perception_for(const DaemonConfig& cfg) {
   if (cfg.perception.mode == "depth") return Perception::kDepth;
   if (cfg.perception.mode == "fused") return Perception::kFused;
+  if (cfg.perception.mode == "rgb") return Perception::kRgb;
   return Perception::kLidar;
 }
 

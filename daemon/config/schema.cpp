@@ -101,6 +101,8 @@ const KeySpec kSchema[] = {
      "FW 0.6: endpoint id of axis0.config.watchdog_timeout"},
     {"hal.realsense.enabled", [](C& c) -> auto& { return c.hal.realsense.enabled; }, "", {},
      "stream the RealSense depth camera (its frames feed perception.mode depth and fused)"},
+    {"hal.realsense.color", [](C& c) -> auto& { return c.hal.realsense.color; }, "", {},
+     "also stream the RealSense's colour camera (YUYV at width_px x height_px) for perception.mode rgb"},
     {"hal.realsense.serial", [](C& c) -> auto& { return c.hal.realsense.serial; }, "", {},
      "the camera's serial number; empty: the only RealSense attached"},
     {"hal.realsense.width_px", [](C& c) -> auto& { return c.hal.realsense.width_px; }, "px", closed(320, 1280),
@@ -176,6 +178,8 @@ const KeySpec kSchema[] = {
      "heading random walk while driving, sigma after 1 m"},
     {"hal.sim.depth_camera", [](C& c) -> auto& { return c.hal.sim.depth_camera; }, "", {},
      "a simulated D435 depth camera (212 x 120 after decimation) that sees the invisible obstacles as table tops"},
+    {"hal.sim.color_camera", [](C& c) -> auto& { return c.hal.sim.color_camera; }, "", {},
+     "the same simulated camera's colour stream (floor, walls and table tops in flat colours) for perception.mode rgb"},
     {"hal.sim.camera_height_m", [](C& c) -> auto& { return c.hal.sim.camera_height_m; }, "m", closed(0.1, 2),
      "the simulated depth camera's height over the floor (level, facing forward)"},
     {"hal.sim.invisible_fraction", [](C& c) -> auto& { return c.hal.sim.params.invisible_fraction; }, "",
@@ -346,8 +350,13 @@ const KeySpec kSchema[] = {
      "that fits them as well stops the arrival (0: no check; under a second on a 128 x 128 cell map)"},
     // perception (issue 13)
     {"perception.mode", [](C& c) -> auto& { return c.perception.mode; }, "", {},
-     "discrete mode's measurement: lidar (the scan), depth (a four-pivot depth panorama) or fused (both); "
-     "depth and fused need a depth camera (hal.sim.depth_camera or hal.realsense.enabled)"},
+     "discrete mode's measurement: lidar (the scan), depth (a four-pivot depth panorama), fused (both) or rgb "
+     "(a four-pivot colour panorama through perception.rgb_model); depth and fused need a depth camera "
+     "(hal.sim.depth_camera or hal.realsense.enabled), rgb a colour camera (hal.sim.color_camera or "
+     "hal.realsense.color)"},
+    {"perception.rgb_model", [](C& c) -> auto& { return c.perception.rgb_model; }, "", {},
+     "rgb: the ONNX network, 1x3x224x896 in (front|right|back|left, RGB, ImageNet mean and std) and 1x1x128x128 "
+     "p(occupied) out (docs/perception.md); checked when the config loads. cmn ships no trained weights"},
     {"perception.corner_fill", [](C& c) -> auto& { return c.perception.corner_fill; }, "", {},
      "depth alone: fill a grid corner that is more than 20% occupied (the thesis's corner fill)"},
     {"perception.min_height_m", [](C& c) -> auto& { return c.perception.min_height_m; }, "m", closed(0, 1),

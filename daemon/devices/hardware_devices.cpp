@@ -124,6 +124,7 @@ class HardwareDevices final : public RobotDevices {
     }
     rplidar_ = std::make_unique<hal::RplidarLidar>(rplidar_params(cfg, on_start));
     if (cfg.hal.realsense.enabled) depth_ = std::make_unique<hal::realsense::RealsenseDepth>(realsense_params(cfg, on_start));
+    if (cfg.hal.realsense.color) color_ = std::make_unique<hal::realsense::RealsenseColor>(realsense_params(cfg, on_start));
   }
 
   ~HardwareDevices() override { stop_and_close(); }
@@ -131,15 +132,18 @@ class HardwareDevices final : public RobotDevices {
   hal::Base& base() override { return kobuki_ ? static_cast<hal::Base&>(*kobuki_) : *odrive_; }
   hal::Lidar& lidar() override { return *rplidar_; }
   hal::DepthCamera* depth() override { return depth_.get(); }
+  hal::ColorCamera* color() override { return color_.get(); }
 
   void open_and_start() override {
     // Base first: the robot is held still before anything else streams.
     base().open();
     rplidar_->open();
     if (depth_) depth_->open();
+    if (color_) color_->open();
     base().start();
     rplidar_->start();
     if (depth_) depth_->start();
+    if (color_) color_->start();
     if (usb_hotplug_) watch_usb();
   }
 
@@ -149,10 +153,12 @@ class HardwareDevices final : public RobotDevices {
     if (odrive_) odrive_->stop();
     rplidar_->stop();
     if (depth_) depth_->stop();
+    if (color_) color_->stop();
     if (kobuki_) kobuki_->close();
     if (odrive_) odrive_->close();
     rplidar_->close();
     if (depth_) depth_->close();
+    if (color_) color_->close();
   }
 
   std::map<std::string, std::string> states() const override {
@@ -179,6 +185,11 @@ class HardwareDevices final : public RobotDevices {
     if (depth_) {
       const hal::realsense::RealsenseStatus d = depth_->status();
       s[depth_->name()] = with(state_text(*depth_), d.format + " on " + d.node + ", " + hz(d.fps_measured) + ", resets " +
+                                         std::to_string(d.resets));
+    }
+    if (color_) {
+      const hal::realsense::RealsenseStatus d = color_->status();
+      s[color_->name()] = with(state_text(*color_), d.format + " on " + d.node + ", " + hz(d.fps_measured) + ", resets " +
                                          std::to_string(d.resets));
     }
     return s;
@@ -301,6 +312,7 @@ class HardwareDevices final : public RobotDevices {
   std::unique_ptr<hal::OdriveBase> odrive_;
   std::unique_ptr<hal::RplidarLidar> rplidar_;
   std::unique_ptr<hal::realsense::RealsenseDepth> depth_;
+  std::unique_ptr<hal::realsense::RealsenseColor> color_;  // hal.realsense.color
   hal::usb::UsbMonitor monitor_;
   std::string hotplug_note_ = "off (hal.usb_hotplug false)";
 };

@@ -28,6 +28,8 @@ class RobotDevices {
   // The depth camera, or nullptr when there is none. Its lifecycle is the devices'; frames from
   // the worker thread (hal/devices.hpp).
   virtual hal::DepthCamera* depth() { return nullptr; }
+  // The colour camera (perception.mode rgb), or nullptr; as depth().
+  virtual hal::ColorCamera* color() { return nullptr; }
 
   // Claims and starts every device. Throws hal::HalError naming the device and the reason (cmnd
   // then exits 2: a missing port at start-up is a configuration problem, not a fault to wait out).

@@ -21,6 +21,7 @@ SimDevices::SimDevices(const DaemonConfig& cfg)
       base_(robot_),
       lidar_(robot_) {
   if (cfg.hal.sim.depth_camera) depth_ = std::make_unique<hal::sim::SimDepth>(robot_, decimated_d435(cfg.hal.sim.camera_height_m), cfg.hal.sim.seed ^ 0xd435);
+  if (cfg.hal.sim.color_camera) color_ = std::make_unique<hal::sim::SimColor>(robot_, decimated_d435(cfg.hal.sim.camera_height_m));
   if (cfg.hal.sim.start) {
     robot_.set_true_pose(*cfg.hal.sim.start);
   } else {
@@ -38,10 +39,15 @@ void SimDevices::open_and_start() {
     depth_->open();
     depth_->start();
   }
+  if (color_) {
+    color_->open();
+    color_->start();
+  }
 }
 
 void SimDevices::stop_and_close() noexcept {
   if (depth_) depth_->close();
+  if (color_) color_->close();
   base_.stop();
   lidar_.stop();
   base_.close();
@@ -51,6 +57,7 @@ void SimDevices::stop_and_close() noexcept {
 std::map<std::string, std::string> SimDevices::states() const {
   std::map<std::string, std::string> s{{base_.name(), state_text(base_)}, {lidar_.name(), state_text(lidar_)}};
   if (depth_) s[depth_->name()] = state_text(*depth_);
+  if (color_) s[color_->name()] = state_text(*color_);
   return s;
 }
 

@@ -19,6 +19,7 @@ class SimDevices final : public RobotDevices {
   hal::Base& base() override { return base_; }
   hal::Lidar& lidar() override { return lidar_; }
   hal::DepthCamera* depth() override { return depth_.get(); }
+  hal::ColorCamera* color() override { return color_.get(); }
   void open_and_start() override;
   void stop_and_close() noexcept override;
   std::map<std::string, std::string> states() const override;
@@ -36,6 +37,7 @@ class SimDevices final : public RobotDevices {
   hal::sim::SimBase base_;
   hal::sim::SimLidar lidar_;
   std::unique_ptr<hal::sim::SimDepth> depth_;  // hal.sim.depth_camera
+  std::unique_ptr<hal::sim::SimColor> color_;  // hal.sim.color_camera
 };
 
 }  // namespace cmn::daemon

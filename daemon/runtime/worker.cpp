@@ -65,7 +65,11 @@ Worker::Worker(std::shared_ptr<const CoarseMap> map, const WorkerParams& params,
     filter_pool_ = std::make_unique<WorkerPool>(params_.continuous_filter_threads);
   }
   perception_.mode = perception_name(params_.perception);
-  if (params_.perception != Perception::kLidar) {
+  if (params_.perception == Perception::kRgb) {
+    if (params_.continuous) throw std::invalid_argument("worker: the RGB panorama is the discrete mode's");
+    if (ctx_.color == nullptr) throw std::invalid_argument("worker: perception rgb needs a colour camera");
+    rgb_views_.emplace(params_.rgb_model);
+  } else if (params_.perception != Perception::kLidar) {
     if (params_.continuous) throw std::invalid_argument("worker: the depth panorama is the discrete mode's");
     if (ctx_.depth == nullptr) {
       throw std::invalid_argument(std::string("worker: perception ") + perception_.mode + " needs a depth camera");
@@ -195,12 +199,30 @@ std::optional<Scan> Worker::scan_after(hal::TimeNs rest_ns) {
   return std::nullopt;
 }
 
+namespace {
+
+// Of the grid's known pixels, the share occupied; 0 when none is known.
+double occupied_share(const LocalOccupancy& g) {
+  int known = 0, occupied = 0;
+  for (int r = 0; r < g.size_px(); ++r)
+    for (int c = 0; c < g.size_px(); ++c) {
+      const float v = g.at(r, c);
+      if (v == kOccupancyUnknown) continue;
+      ++known;
+      occupied += v < 0.5f ? 1 : 0;
+    }
+  return known > 0 ? static_cast<double>(occupied) / known : 0.0;
+}
+
+}  // namespace
+
 void Worker::iterate(const Scan& scan) {
   if (!aligned_) {
     aligned_ = true;
     if (align_with_walls(scan)) return;  // measure from the new heading next iteration
   }
-  const Decision d = depth_views_ ? step_with_depth(scan) : nav_->step(scan);
+  const Decision d = depth_views_ ? step_with_depth(scan) : rgb_views_ ? step_with_rgb(scan) : nav_->step(scan);
+  if (d.measured) perception_.occupied_share = occupied_share(nav_->local_occupancy());
   last_decision_ = d;
   ++iterations_;
   if (d.mode == NavMode::kArrived) {
@@ -387,6 +409,47 @@ Decision Worker::step_with_depth(const Scan& scan) {
   perception_.using_now = perception_.mode;
   perception_.note = why.empty() ? "" : ctx_.depth->name() + ": " + why + "; the views before it are used";
   const Observation seen{params_.perception == Perception::kFused ? &scan : nullptr, depth_views_->views()};
+  return nav_->step(scan, seen);
+}
+
+// perception rgb: a measurement is a four-pivot panorama of colour images that the network turns
+// into the grid measured; any other step is the LiDAR's (for the wall-ahead test). A camera that
+// gives no image, or fewer than four, leaves the measurement to the LiDAR, and the status says why.
+Decision Worker::step_with_rgb(const Scan& scan) {
+  perception_.views = 0;
+  if (!nav_->wants_measurement()) {
+    perception_.using_now = perception_.mode;
+    return nav_->step(scan);
+  }
+  rgb_views_->clear();
+  std::string why;
+  const auto capture = [&](int, double yaw_rad) {
+    if (!why.empty()) return;  // the camera failed once: no more waiting
+    const hal::TimeNs deadline = ctx_.now_ns() + static_cast<hal::TimeNs>(params_.depth_frame_timeout_s * 1e9);
+    why = rgb_views_->capture(*ctx_.color, rest_since_ns_, yaw_rad, [&] {
+      beat();
+      if (ctx_.now_ns() >= deadline || shutting_down()) return false;
+      std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));
+      return true;
+    });
+  };
+  capture(0, 0.0);
+  if (rgb_views_->count() > 0) {
+    int views = 0;
+    const ExecutedAction e = executor_.panorama(*this, [&](int k, double yaw_rad) { if (k > 0) capture(k, yaw_rad); }, views);
+    last_command_ = {"panorama", e.result};
+  }
+  perception_.views = rgb_views_->count();
+  if (why.empty()) why = rgb_views_->predict();
+  if (!why.empty()) {
+    perception_.using_now = "lidar";
+    perception_.note = ctx_.color->name() + ": " + why + "; measuring with the LiDAR alone";
+    return nav_->step(scan);
+  }
+  perception_.using_now = perception_.mode;
+  perception_.note = "";
+  Observation seen;
+  seen.grid = &rgb_views_->grid();
   return nav_->step(scan, seen);
 }
 

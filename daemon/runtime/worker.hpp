@@ -21,6 +21,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -32,6 +33,7 @@
 #include "daemon/navigator.hpp"
 #include "daemon/obstacle_memory.hpp"
 #include "daemon/runtime/depth_views.hpp"
+#include "daemon/runtime/rgb_views.hpp"
 #include "daemon/runtime/queues.hpp"
 #include "daemon/runtime/worker_pool.hpp"
 #include "daemon/status/backend.hpp"
@@ -69,6 +71,9 @@ struct WorkerParams {
   Perception perception = Perception::kLidar;
   DepthOccupancyParams depth_band;
   double depth_frame_timeout_s = 1.0;
+  // perception.mode rgb: the four-pivot panorama is of WorkerContext::color's images, and this
+  // network (estimators/rgb/) predicts the grid measured; each view waits depth_frame_timeout_s.
+  std::filesystem::path rgb_model;
   // The views' obstacles join the LiDAR's scan in the control loop's obstacle stop
   // (ControlChannels::camera_obstacles), remembered across iterations by this rule (the one
   // cmn-sim's robot uses), on the daemon's clock.
@@ -98,6 +103,8 @@ struct WorkerContext {
   // Optional: the depth camera (perception.mode depth or fused need one). Frames from the worker
   // thread; it must outlive the worker.
   hal::DepthCamera* depth = nullptr;
+  // Optional: the colour camera (perception.mode rgb needs one). Images from the worker thread.
+  hal::ColorCamera* color = nullptr;
 };
 
 class Worker final : public status::StatusBackend, private CommandChannel {
@@ -139,6 +146,7 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   bool align_with_walls(const Scan& scan);
   void act(const Decision& d);
   Decision step_with_depth(const Scan& scan);
+  Decision step_with_rgb(const Scan& scan);
   void publish_camera_obstacles(const rt::PlanarPose& at);
   bool read_report(ControlReport& out);
   // CommandChannel (worker thread): the executor's commands go through the queues.
@@ -175,6 +183,7 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   std::optional<Decision> last_decision_;
   std::optional<DepthViews> depth_views_;    // perception depth or fused
   ObstacleMemory camera_memory_;             // what depth_views_ saw in the way, odometry frame
+  std::optional<RgbViews> rgb_views_;        // perception rgb
   status::StatusSnapshot::Perception perception_;
 
   std::mutex requests_mutex_;

@@ -114,6 +114,7 @@ json to_json(const StatusSnapshot& s, bool include_belief) {
   j["perception"] = {{"mode", s.perception.mode},
                      {"using", s.perception.using_now},
                      {"views", s.perception.views},
+                     {"occupied_share", s.perception.occupied_share},
                      {"note", s.perception.note}};
   j["goal"] = s.goal ? cell_json(*s.goal) : json(nullptr);
   j["path"] = path_json(s.path);

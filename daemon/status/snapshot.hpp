@@ -123,7 +123,9 @@ struct StatusSnapshot {
     std::string mode = "lidar";
     std::string using_now = "lidar";
     std::string note;
-    int views = 0;  // depth views in the last measurement (4: a full panorama)
+    int views = 0;  // depth or colour views in the last measurement (4: a full panorama)
+    // Of the last measured local grid's known pixels, the share occupied (< 0.5); -1 before one.
+    double occupied_share = -1.0;
   } perception;
 
   // For the snapshot PNG and `status` with belief. The map is immutable for the daemon's life, so

@@ -135,10 +135,9 @@ double SimDepthCamera::column_depth(double cz, double horizontal, double dz) con
   return limit < params_.max_depth_m ? limit : std::numeric_limits<double>::infinity();
 }
 
-Z16View SimDepthCamera::render(const Pose2& robot, std::vector<std::uint8_t>& z16) {
+void SimDepthCamera::scene(const Pose2& robot) {
   const int w = out_width_px(), h = out_height_px();
   const DepthIntrinsics in = out_intrinsics();
-  z16.assign(2 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0);
   depth_.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0.0);
   const double c = std::cos(robot.yaw_rad), s = std::sin(robot.yaw_rad);
   const double cx = robot.x() + c * params_.mount.x_m - s * params_.mount.y_m;
@@ -162,6 +161,12 @@ Z16View SimDepthCamera::render(const Pose2& robot, std::vector<std::uint8_t>& z1
       depth = column_depth(cz, std::hypot(wx, wy), rz);
     }
   }
+}
+
+Z16View SimDepthCamera::render(const Pose2& robot, std::vector<std::uint8_t>& z16) {
+  const int w = out_width_px(), h = out_height_px();
+  z16.assign(2 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0);
+  scene(robot);
   // ...then the sensor's artefacts, row by row.
   const double min_z = params_.min_depth_m();
   const double sigma_per_z2 = 0.08 / (params_.intrinsics.fx_px * params_.baseline_m);
@@ -178,6 +183,50 @@ Z16View SimDepthCamera::render(const Pose2& robot, std::vector<std::uint8_t>& z1
     z16[2 * i + 1] = static_cast<std::uint8_t>(mm >> 8);
   }
   return {z16.data(), w, h, 2 * static_cast<std::size_t>(w)};
+}
+
+void SimDepthCamera::render_rgb(const Pose2& robot, std::vector<std::uint8_t>& rgb) {
+  const int w = out_width_px(), h = out_height_px();
+  const DepthIntrinsics in = out_intrinsics();
+  rgb.assign(3 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0);
+  scene(robot);
+  const auto& r = optical_to_robot_;
+  const double c = std::cos(robot.yaw_rad), sn = std::sin(robot.yaw_rad);
+  const double cx = robot.x() + c * params_.mount.x_m - sn * params_.mount.y_m;
+  const double cy = robot.y() + sn * params_.mount.x_m + c * params_.mount.y_m;
+  const double cz = params_.mount.z_m;
+  const double nudge = 0.5 * world_.world().meta.resolution_m;
+  // What a pixel's ray met, told by where it ended: the floor (z 0), the ceiling, else what the
+  // map holds just past the end (a wall, or a LiDAR-hidden table top); nothing within range is
+  // the far room, dim.
+  struct Paint {
+    double r, g, b;
+  };
+  constexpr Paint kFloor{150, 140, 125}, kCeiling{235, 235, 230}, kWall{205, 195, 175}, kTable{140, 90, 50},
+      kFar{60, 60, 65};
+  for (int v = 0; v < h; ++v) {
+    const double yo = (v - in.ppy_px) / in.fy_px;
+    for (int u = 0; u < w; ++u) {
+      const double xo = (u - in.ppx_px) / in.fx_px;
+      const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
+      const double t = depth_[i];
+      Paint p = kFar;
+      double shade = 1.0;
+      if (std::isfinite(t)) {
+        const double rx = r[0] * xo + r[1] * yo + r[2], ry = r[3] * xo + r[4] * yo + r[5];
+        const double z = cz + (r[6] * xo + r[7] * yo + r[8]) * t;
+        const double wx = c * rx - sn * ry, wy = sn * rx + c * ry, hz = std::hypot(wx, wy);
+        const double past = hz > 1e-12 ? t + nudge / hz : t;
+        if (z < 0.01) p = kFloor;
+        else if (z > params_.wall_height_m - 0.01) p = kCeiling;
+        else p = world_.obstacle_at(cx + wx * past, cy + wy * past) == WorldSim::Obstacle::kHidden ? kTable : kWall;
+        shade = 1.0 / (1.0 + 0.15 * t);  // what is further is darker
+      }
+      rgb[3 * i] = static_cast<std::uint8_t>(std::lround(p.r * shade));
+      rgb[3 * i + 1] = static_cast<std::uint8_t>(std::lround(p.g * shade));
+      rgb[3 * i + 2] = static_cast<std::uint8_t>(std::lround(p.b * shade));
+    }
+  }
 }
 
 }  // namespace cmn

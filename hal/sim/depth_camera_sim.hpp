@@ -72,6 +72,11 @@ class SimDepthCamera {
   // The frame at the robot's pose `robot` (world frame), into `z16` (resized to out_width *
   // out_height * 2 bytes, little-endian, stride 2 * out_width). Returns the view of it.
   Z16View render(const Pose2& robot, std::vector<std::uint8_t>& z16);
+  // The colour image of the same view (a colour stream aligned to the depth one, same size and
+  // intrinsics), 8-bit RGB row-major into `rgb` (3 * out_width * out_height bytes): the floor,
+  // walls, table tops and ceiling in flat colours, darker with distance. No noise. It draws
+  // nothing from the random stream, so render()'s frames do not depend on it.
+  void render_rgb(const Pose2& robot, std::vector<std::uint8_t>& rgb);
 
   const SimDepthCameraParams& params() const { return params_; }
   // The frame's size and intrinsics after decimation: what a DepthOccupancy for it needs.
@@ -80,6 +85,8 @@ class SimDepthCamera {
   DepthIntrinsics out_intrinsics() const;
 
  private:
+  // The optical depth of every pixel at `robot`, before the artefacts, into depth_.
+  void scene(const Pose2& robot);
   double cast(double cx, double cy, double cz, double dx, double dy, double dz) const;
   // A level camera (no pitch, no roll) sees one horizontal direction per image column: the map is
   // marched once per column (march_column), and each pixel's depth is where its ray first meets

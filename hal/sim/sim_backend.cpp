@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
+#include <utility>
 
 namespace cmn::hal::sim {
 namespace {
@@ -502,36 +503,34 @@ std::uint64_t SimLidar::contended_reads() const noexcept {
 
 // ---- SimDepth ----
 
-SimDepth::SimDepth(SimRobot& robot, const SimDepthCameraParams& params, std::uint64_t seed, double timeout_s)
-    : robot_(robot), camera_(robot.world_, params, seed), timeout_s_(timeout_s) {
-  if (!(timeout_s > 0.0) || !std::isfinite(timeout_s)) throw std::invalid_argument("sim depth camera: timeout_s must be > 0");
+SimCameraLife::SimCameraLife(SimRobot& robot, std::string name, double timeout_s)
+    : robot_(robot), name_(std::move(name)), timeout_s_(timeout_s) {
+  if (!(timeout_s > 0.0) || !std::isfinite(timeout_s)) throw std::invalid_argument(name_ + ": timeout_s must be > 0");
 }
 
-SimDepth::~SimDepth() { close(); }
-
-void SimDepth::open() {
-  require_can_open(name(), lifecycle_.load(std::memory_order_acquire), robot_);
+void SimCameraLife::open() {
+  require_can_open(name_, lifecycle_.load(std::memory_order_acquire), robot_);
   lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
 }
 
-void SimDepth::start() {
-  require_can_start(name(), lifecycle_.load(std::memory_order_acquire), robot_);
+void SimCameraLife::start() {
+  require_can_start(name_, lifecycle_.load(std::memory_order_acquire), robot_);
   started_ns_.store(robot_.now_ns(), std::memory_order_release);
   lifecycle_.store(DeviceState::kRunning, std::memory_order_release);
 }
 
-void SimDepth::stop() noexcept {
+void SimCameraLife::stop() noexcept {
   if (lifecycle_.load(std::memory_order_acquire) == DeviceState::kRunning) {
     lifecycle_.store(DeviceState::kOpen, std::memory_order_release);
   }
 }
 
-void SimDepth::close() noexcept {
+void SimCameraLife::close() noexcept {
   stop();
   lifecycle_.store(DeviceState::kClosed, std::memory_order_release);
 }
 
-DeviceState SimDepth::state() const noexcept {
+DeviceState SimCameraLife::state() const noexcept {
   const DeviceState s = lifecycle_.load(std::memory_order_acquire);
   if (s != DeviceState::kRunning) return s;
   if (blind_.load(std::memory_order_acquire)) {
@@ -542,9 +541,7 @@ DeviceState SimDepth::state() const noexcept {
   return running_state(robot_, robot_.true_pose().stamp_ns, started_ns_.load(std::memory_order_acquire), timeout_s_);
 }
 
-std::string SimDepth::name() const { return "sim depth camera"; }
-
-std::string SimDepth::fault() const {
+std::string SimCameraLife::fault() const {
   switch (state()) {
     case DeviceState::kStale: return blind_.load(std::memory_order_acquire) ? "no frame (blinded by a test)" : "no frame: the simulator is not stepping";
     case DeviceState::kFailed: return std::string("the simulator has failed: ") + robot_.fault();
@@ -552,23 +549,48 @@ std::string SimDepth::fault() const {
   }
 }
 
+bool SimCameraLife::can_render() const noexcept {
+  return lifecycle_.load(std::memory_order_acquire) == DeviceState::kRunning && !blind_.load(std::memory_order_acquire) &&
+         !robot_.failed();
+}
+
+void SimCameraLife::rendered() noexcept { last_frame_ns_.store(robot_.now_ns(), std::memory_order_release); }
+
+SimDepth::SimDepth(SimRobot& robot, const SimDepthCameraParams& params, std::uint64_t seed, double timeout_s)
+    : robot_(robot), camera_(robot.world_, params, seed), life_(robot, "sim depth camera", timeout_s) {}
+
+SimDepth::~SimDepth() { close(); }
+
 bool SimDepth::latest_depth(DepthFrameSample& out) {
-  if (lifecycle_.load(std::memory_order_acquire) != DeviceState::kRunning || blind_.load(std::memory_order_acquire) ||
-      robot_.failed()) {
-    return false;
-  }
+  if (!life_.can_render()) return false;
   const TruePose p = robot_.true_pose();
   camera_.render(Pose2(p.x_m, p.y_m, p.yaw_rad), out.z16);
   out.stamp_ns = p.stamp_ns;
   out.width_px = camera_.out_width_px();
   out.height_px = camera_.out_height_px();
   out.stride_bytes = 2 * static_cast<std::size_t>(out.width_px);
-  last_frame_ns_.store(robot_.now_ns(), std::memory_order_release);
+  life_.rendered();
   return true;
 }
 
 DepthGeometry SimDepth::geometry() const {
   return {camera_.out_width_px(), camera_.out_height_px(), camera_.out_intrinsics(), camera_.params().mount, 0.001};
+}
+
+SimColor::SimColor(SimRobot& robot, const SimDepthCameraParams& params, double timeout_s)
+    : robot_(robot), camera_(robot.world_, params, 0), life_(robot, "sim colour camera", timeout_s) {}
+
+SimColor::~SimColor() { close(); }
+
+bool SimColor::latest_image(ColorImage& out) {
+  if (!life_.can_render()) return false;
+  const TruePose p = robot_.true_pose();
+  camera_.render_rgb(Pose2(p.x_m, p.y_m, p.yaw_rad), out.rgb);
+  out.stamp_ns = p.stamp_ns;
+  out.width_px = camera_.out_width_px();
+  out.height_px = camera_.out_height_px();
+  life_.rendered();
+  return true;
 }
 
 }  // namespace cmn::hal::sim

@@ -142,6 +142,7 @@ class SimRobot {
   friend class SimBase;
   friend class SimLidar;
   friend class SimDepth;  // reads world_'s static obstacle grid only
+  friend class SimColor;  // likewise
 
   // What the control thread posts: the twist, the base session it belongs to (so a twist from
   // before a stop() is never obeyed after the next start()) and when it was sent (the deadman).
@@ -261,6 +262,34 @@ class SimLidar final : public Lidar {
   std::atomic<TimeNs> started_ns_{0};
 };
 
+// The lifecycle the simulated cameras share: streaming follows the physics (a frame can be
+// rendered whenever it publishes poses), a test can blind the camera, and then it goes stale.
+// Threads: open/start/stop/close and blind from the owner; the rest from any thread.
+class SimCameraLife {
+ public:
+  SimCameraLife(SimRobot& robot, std::string name, double timeout_s);
+  void open();
+  void start();
+  void stop() noexcept;
+  void close() noexcept;
+  DeviceState state() const noexcept;
+  std::string fault() const;
+  const std::string& name() const { return name_; }
+  // May a frame be rendered now (running, not blind, the simulator alive)?
+  bool can_render() const noexcept;
+  void rendered() noexcept;  // a frame went out
+  void blind(bool b) noexcept { blind_.store(b, std::memory_order_release); }
+
+ private:
+  SimRobot& robot_;
+  std::string name_;
+  double timeout_s_;
+  std::atomic<DeviceState> lifecycle_{DeviceState::kClosed};
+  std::atomic<TimeNs> started_ns_{0};
+  std::atomic<TimeNs> last_frame_ns_{0};
+  std::atomic<bool> blind_{false};
+};
+
 // A depth camera on the simulated robot (issue 13): latest_depth renders a Z16 frame from the
 // robot's true pose at that moment (SimDepthCamera: walls full height, the LiDAR-hidden obstacles
 // as table tops), the frame a camera streaming at a few tens of hertz would have just delivered.
@@ -274,27 +303,46 @@ class SimDepth final : public DepthCamera {
   // Throws std::invalid_argument on bad camera params.
   SimDepth(SimRobot& robot, const SimDepthCameraParams& params, std::uint64_t seed, double timeout_s = 0.5);
   ~SimDepth() override;
-  void open() override;
-  void start() override;
-  void stop() noexcept override;
-  void close() noexcept override;
-  DeviceState state() const noexcept override;
-  std::string name() const override;
-  std::string fault() const override;
+  void open() override { life_.open(); }
+  void start() override { life_.start(); }
+  void stop() noexcept override { life_.stop(); }
+  void close() noexcept override { life_.close(); }
+  DeviceState state() const noexcept override { return life_.state(); }
+  std::string name() const override { return life_.name(); }
+  std::string fault() const override { return life_.fault(); }
   bool latest_depth(DepthFrameSample& out) override;
   DepthGeometry geometry() const override;
   // Test hook: while blind the camera delivers nothing (latest_depth false) and goes stale, as a
   // camera that stopped streaming does.
-  void test_blind(bool blind) noexcept { blind_.store(blind, std::memory_order_release); }
+  void test_blind(bool blind) noexcept { life_.blind(blind); }
 
  private:
   SimRobot& robot_;
   SimDepthCamera camera_;  // worker thread (its noise generator)
-  double timeout_s_;
-  std::atomic<DeviceState> lifecycle_{DeviceState::kClosed};
-  std::atomic<TimeNs> started_ns_{0};
-  std::atomic<TimeNs> last_frame_ns_{0};
-  std::atomic<bool> blind_{false};
+  SimCameraLife life_;
+};
+
+// The colour stream of the same simulated camera (issue 13's RGB model): latest_image renders the
+// view SimDepth would see, in flat colours (SimDepthCamera::render_rgb), from the true pose.
+// Threads as SimDepth's.
+class SimColor final : public ColorCamera {
+ public:
+  SimColor(SimRobot& robot, const SimDepthCameraParams& params, double timeout_s = 0.5);
+  ~SimColor() override;
+  void open() override { life_.open(); }
+  void start() override { life_.start(); }
+  void stop() noexcept override { life_.stop(); }
+  void close() noexcept override { life_.close(); }
+  DeviceState state() const noexcept override { return life_.state(); }
+  std::string name() const override { return life_.name(); }
+  std::string fault() const override { return life_.fault(); }
+  bool latest_image(ColorImage& out) override;
+  void test_blind(bool blind) noexcept { life_.blind(blind); }
+
+ private:
+  SimRobot& robot_;
+  SimDepthCamera camera_;  // worker thread
+  SimCameraLife life_;
 };
 
 }  // namespace cmn::hal::sim

@@ -18,6 +18,7 @@
 #include <sstream>
 #include <thread>
 
+#include "tests/support/onnx_models.hpp"
 #include "tests/support/line_client.hpp"
 #include "tests/support/notify_socket.hpp"
 #include "tests/support/run_binary.hpp"
@@ -267,6 +268,46 @@ TEST(CmndIntegration, FusedPerceptionMeasuresADepthPanoramaOnTheSimulator) {
   EXPECT_EQ(s["perception"]["views"], 4) << s.dump() << "\n" << testing::slurp(dir / "cmnd.log");
   EXPECT_EQ(s["devices"]["sim depth camera"], "running") << s.dump();
   EXPECT_THAT(testing::slurp(dir / "cmnd.log"), ::testing::HasSubstr("perception: fused"));
+  client.close();
+  EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
+}
+
+// perception.mode rgb on the simulator: the colour camera's four views through a network (the
+// test's crop model: cmn ships no weights) are what the filter measures; a model that does not
+// fit the contract is refused at start, exit 2, naming the file and the shape expected.
+TEST(CmndIntegration, RgbPerceptionRunsTheNetworkOnTheSimulatorsColourViews) {
+  testing::TempDir dir("cmnd-rgb");
+  (void)testing::make_onnx_model("crop", dir.path());
+  (void)testing::make_onnx_model("wrong_input", dir.path());
+  std::string cfg = sim_config(dir.path(), kTimeScale, 7);
+  const std::size_t sim = cfg.find("  sim:\n") + std::string("  sim:\n").size();
+  cfg.insert(sim, "    color_camera: true\n");
+  write(dir / "bad.yaml", cfg + "perception:\n  mode: rgb\n  rgb_model: wrong_input.onnx\n");
+  const testing::RunResult bad = testing::run_command(kCmnd.string() + " --config " + (dir / "bad.yaml").string(), dir.path());
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  EXPECT_THAT(bad.err, ::testing::HasSubstr("perception.rgb_model"));
+  EXPECT_THAT(bad.err, ::testing::HasSubstr("wrong_input.onnx"));
+  EXPECT_THAT(bad.err, ::testing::HasSubstr("1x3x224x896"));
+
+  write(dir / "sim.yaml", cfg + "perception:\n  mode: rgb\n  rgb_model: crop.onnx\n");
+  NotifyLog notify((dir / "notify").string());
+  Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
+  ASSERT_TRUE(notify.wait_for("READY=1")) << testing::slurp(dir / "cmnd.log");
+  testing::LineClient client(dir / "cmnd.sock");
+  ASSERT_TRUE(client.connected());
+  ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
+  nlohmann::json s;
+  for (int i = 0; i < kStatusPolls / 5; ++i) {
+    s = client.call({{"cmd", "status"}})["status"];
+    if (s["perception"]["views"] == 4 && s["iteration"].get<int>() >= 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(s["perception"]["mode"], "rgb") << s.dump();
+  EXPECT_EQ(s["perception"]["using"], "rgb") << s.dump();
+  EXPECT_EQ(s["perception"]["views"], 4) << s.dump() << "\n" << testing::slurp(dir / "cmnd.log");
+  EXPECT_GE(s["perception"]["occupied_share"].get<double>(), 0.0) << s.dump();
+  EXPECT_EQ(s["devices"]["sim colour camera"], "running") << s.dump();
+  EXPECT_THAT(testing::slurp(dir / "cmnd.log"), ::testing::HasSubstr("perception: rgb"));
   client.close();
   EXPECT_EQ(cmnd.terminate(), 0) << testing::slurp(dir / "cmnd.log");
 }

@@ -15,6 +15,7 @@
 
 #include "daemon/config/load_config.hpp"
 #include "daemon/config/schema.hpp"
+#include "tests/support/onnx_models.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace cmn {
@@ -301,13 +302,44 @@ TEST_F(ConfigLoader, PerceptionKeysLoadAndNeedACamera) {
   EXPECT_EQ(band.decimation, 1);  // the simulated camera's frames come decimated
   EXPECT_DOUBLE_EQ(c.perception.frame_timeout_s, 0.5);
   EXPECT_THAT(error_of(minimal("perception:\n  mode: sonar\n")),
-              HasSubstr("perception.mode: 'sonar' is not one of lidar, depth, fused"));
+              HasSubstr("perception.mode: 'sonar' is not one of lidar, depth, fused, rgb"));
   EXPECT_THAT(error_of(minimal("perception:\n  mode: fused\n")),
               HasSubstr("perception.mode: is fused, but there is no depth camera: set hal.sim.depth_camera true"));
   EXPECT_THAT(error_of(minimal("perception:\n  mode: depth\nnavigation:\n  mode: continuous\n", "    depth_camera: true\n")),
               HasSubstr("the depth panorama is the discrete mode's"));
   EXPECT_THAT(error_of(minimal("perception:\n  min_height_m: 0.9\n  max_height_m: 0.5\n")),
               HasSubstr("perception.min_height_m: must be below perception.max_height_m"));
+}
+
+// perception.mode rgb: the model is checked against the contract when the config loads, and the
+// mode needs a colour camera and the model; a model without the mode is a mistake too.
+TEST_F(ConfigLoader, RgbPerceptionChecksItsModelAndNeedsAColourCamera) {
+  const fs::path good = testing::make_onnx_model("crop", dir_.path());
+  (void)testing::make_onnx_model("wrong_input", dir_.path());
+  write("corrupt.onnx", "not a protobuf at all");
+  const std::string camera = "    color_camera: true\n";
+  const DaemonConfig c = load_text(minimal("perception:\n  mode: rgb\n  rgb_model: crop.onnx\n", camera));
+  EXPECT_EQ(perception_for(c), Perception::kRgb);
+  EXPECT_EQ(c.perception.rgb_model, good);
+  EXPECT_TRUE(c.hal.sim.color_camera);
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: rgb\n  rgb_model: crop.onnx\n")),
+              HasSubstr("perception.mode: is rgb, but there is no colour camera: set hal.sim.color_camera true"));
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: rgb\n", camera)),
+              HasSubstr("perception.rgb_model: is not given, and perception.mode rgb needs it"));
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: rgb\n  rgb_model: none.onnx\n", camera)),
+              HasSubstr("perception.rgb_model: " + (dir_.path() / "none.onnx").string() + " is not a readable file"));
+  const std::string wrong = error_of(minimal("perception:\n  mode: rgb\n  rgb_model: wrong_input.onnx\n", camera));
+  EXPECT_THAT(wrong, HasSubstr("perception.rgb_model: "));
+  EXPECT_THAT(wrong, HasSubstr("wrong_input.onnx"));
+  EXPECT_THAT(wrong, HasSubstr("1x3x224x896"));
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: rgb\n  rgb_model: corrupt.onnx\n", camera)),
+              HasSubstr("corrupt.onnx"));
+  EXPECT_THAT(error_of(minimal("perception:\n  rgb_model: crop.onnx\n")),
+              HasSubstr("perception.rgb_model: is given, but perception.mode is lidar, not rgb"));
+  EXPECT_THAT(error_of(minimal("perception:\n  mode: rgb\n  rgb_model: crop.onnx\nnavigation:\n  mode: continuous\n", camera)),
+              HasSubstr("the RGB panorama is the discrete mode's"));
+  EXPECT_THAT(error_of("hal:\n  kind: devices\nmap:\n  coarse: map.cmap\nperception:\n  mode: rgb\n  rgb_model: crop.onnx\n"),
+              HasSubstr("set hal.realsense.color true"));
 }
 
 TEST_F(ConfigLoader, RepeatedKeyNamesBothLines) {

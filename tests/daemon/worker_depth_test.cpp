@@ -1,6 +1,6 @@
-// perception.mode depth / fused in the worker (issue 13): a measurement is a panorama of four
-// depth views with three pivots and a pivot back, and a camera that delivers nothing leaves the
-// robot on its LiDAR, saying why. Against the real queues, with a
+// perception.mode depth / fused / rgb in the worker (issue 13): a measurement is a panorama of four
+// depth (or colour) views with three pivots and a pivot back, and a camera that delivers nothing
+// leaves the robot on its LiDAR, saying why. Against the real queues, with a
 // stand-in for the control thread that completes every command at once.
 
 #include <gtest/gtest.h>
@@ -18,6 +18,8 @@
 #include "hal/mock/mock_lidar.hpp"
 #include "tests/support/coarse_raycast.hpp"
 #include "tests/support/map_text.hpp"
+#include "tests/support/onnx_models.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace cmn::daemon {
 namespace {
@@ -205,6 +207,91 @@ TEST(WorkerDepth, RefusesDepthPerceptionWithoutACamera) {
   p.perception = Perception::kFused;
   EXPECT_THROW(Worker(rig.map, p, WorkerContext{steady_ns, rig.lidar, rig.channels, {}, {}, {}, {}, {}, {}}),
                std::invalid_argument);
+}
+
+// Uniform colour images every 0.1 s, red `red`.
+std::vector<hal::ColorImage> images_from(hal::TimeNs t0, double seconds, std::uint8_t red) {
+  std::vector<hal::ColorImage> out;
+  for (hal::TimeNs t = t0; t < t0 + static_cast<hal::TimeNs>(seconds * 1e9); t += 100'000'000) {
+    hal::ColorImage im;
+    im.stamp_ns = t;
+    im.width_px = 32;
+    im.height_px = 24;
+    for (int i = 0; i < 32 * 24; ++i) im.rgb.insert(im.rgb.end(), {red, 100, 100});
+    out.push_back(std::move(im));
+  }
+  return out;
+}
+
+// perception rgb: the four colour views go through the network (crop: the front view's red
+// channel through a sigmoid, all over the 1.28 m grid) and its grid is what the filter measures:
+// red images read as all occupied, dark ones as all free; a camera that delivers nothing leaves
+// the measurement to the LiDAR, saying why.
+TEST(WorkerRgb, AMeasurementIsAColourPanoramaThroughTheNetwork) {
+  testing::TempDir dir("cmn_worker_rgb");
+  const std::filesystem::path model = testing::make_onnx_model("crop", dir.path());
+  struct Case {
+    std::uint8_t red;
+    bool delivers;
+  };
+  for (const Case c : {Case{255, true}, Case{0, true}, Case{0, false}}) {
+    Rig rig;
+    hal::mock::MockColorCamera camera("mock colour", c.delivers ? images_from(steady_ns(), 30.0, c.red) : std::vector<hal::ColorImage>{}, steady_ns);
+    rig.lidar.open();
+    rig.lidar.start();
+    camera.open();
+    camera.start();
+    WorkerParams p;
+    p.navigation.assumed_cell_m = 0.4;
+    p.perception = Perception::kRgb;
+    p.rgb_model = model;
+    p.depth_frame_timeout_s = 0.2;
+    WorkerContext ctx{steady_ns, rig.lidar, rig.channels, {}, {}, {}, {}, {}, {}};
+    ctx.color = &camera;
+    Worker worker(rig.map, p, ctx);
+    ASSERT_TRUE(worker.set_goal(5, 7).ok);
+    InstantControl control(rig.channels, 0.15);
+    std::atomic<bool> shutdown{false};
+    std::thread t([&] { worker.run(shutdown); });
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    status::StatusSnapshot s = worker.snapshot();
+    while (std::chrono::steady_clock::now() < until && s.iteration < 1) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      s = worker.snapshot();
+    }
+    shutdown.store(true);
+    t.join();
+    ASSERT_GE(s.iteration, 1u);
+    EXPECT_EQ(s.perception.mode, "rgb");
+    if (!c.delivers) {
+      EXPECT_EQ(s.perception.using_now, "lidar");
+      EXPECT_EQ(s.perception.views, 0);
+      EXPECT_NE(s.perception.note.find("mock colour: no image since the robot came to rest"), std::string::npos)
+          << s.perception.note;
+      EXPECT_LT(pivots(control.kinds()), 4);  // no panorama without a first image
+      continue;
+    }
+    EXPECT_EQ(s.perception.using_now, "rgb") << s.perception.note;
+    EXPECT_EQ(s.perception.views, 4);
+    EXPECT_EQ(s.perception.note, "");
+    EXPECT_GE(pivots(control.kinds()), 4);
+    EXPECT_NEAR(s.perception.occupied_share, c.red == 255 ? 1.0 : 0.0, 1e-9);
+  }
+}
+
+TEST(WorkerRgb, RefusesRgbPerceptionWithoutAColourCameraOrWithABadModel) {
+  Rig rig;
+  testing::TempDir dir("cmn_worker_rgb");
+  WorkerParams p;
+  p.navigation.assumed_cell_m = 0.4;
+  p.perception = Perception::kRgb;
+  p.rgb_model = testing::make_onnx_model("crop", dir.path());
+  WorkerContext ctx{steady_ns, rig.lidar, rig.channels, {}, {}, {}, {}, {}, {}};
+  EXPECT_THROW(Worker(rig.map, p, ctx), std::invalid_argument);
+  hal::mock::MockColorCamera camera("mock colour", {}, steady_ns);
+  ctx.color = &camera;
+  p.rgb_model = testing::make_onnx_model("wrong_output", dir.path());
+  EXPECT_THROW(Worker(rig.map, p, ctx), RgbModelError);
 }
 
 }  // namespace

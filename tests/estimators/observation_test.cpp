@@ -152,3 +152,57 @@ TEST(Observation, TheScaleBankMeasuresTheDrawnGrid) {
 
 }  // namespace
 }  // namespace cmn
+
+namespace cmn {
+namespace {
+
+// A metric grid (an RGB network's 1.28 m at 1 cm / px): free but an obstacle 0.3-0.4 m ahead
+// across the robot's path, and unknown on its right.
+LocalOccupancy network_grid() {
+  LocalOccupancy g(LocalOccupancyParams{128, 0.01}, 1.0f);
+  for (int r = 0; r < 128; ++r)
+    for (int c = 0; c < 128; ++c) {
+      const double x = (c + 0.5 - 64) * 0.01, y = (64 - r - 0.5) * 0.01;
+      if (x > 0.3 && x < 0.4 && std::abs(y) < 0.2) g.set(r, c, 0.0f);
+      if (y < -0.3) g.set(r, c, kOccupancyUnknown);
+    }
+  return g;
+}
+
+TEST(Observation, AMetricGridIsDrawnAtTheScaleAskedAndWhatItDoesNotCoverIsUnknown) {
+  const LocalOccupancy net = network_grid();
+  ObservationDrawer drawer;
+  Observation obs;
+  obs.grid = &net;
+  EXPECT_FALSE(obs.empty());
+  // Drawn into a 2.56 m grid at 2 cm / px: the same places in metres.
+  LocalOccupancy out(LocalOccupancyParams{128, 0.02});
+  drawer.draw(obs, 1.0, out);
+  EXPECT_EQ(at(out, 0.35, 0.0), 0.0f);
+  EXPECT_EQ(at(out, 0.2, 0.0), 1.0f);
+  EXPECT_EQ(at(out, 0.0, -0.5), kOccupancyUnknown);  // unknown in the network's grid
+  EXPECT_EQ(at(out, 1.0, 0.0), kOccupancyUnknown);   // beyond its 0.64 m half side
+  EXPECT_EQ(at(out, 0.35, 0.7), kOccupancyUnknown);
+  // Stretched: the side axis drawn twice as long (0.15 m to the side in the grid is 0.3 m).
+  drawer.draw(obs, 2.0, out);
+  EXPECT_EQ(at(out, 0.35, 0.3), 0.0f);
+  EXPECT_EQ(at(out, 0.35, 0.5), 1.0f);
+  EXPECT_THROW(drawer.draw(obs, 0.0, out), std::invalid_argument);
+  EXPECT_THROW(draw_metric_grid(net, -1.0, true, out), std::invalid_argument);
+}
+
+TEST(Observation, AMetricGridVotesOverTheLidarsGridOccupiedWinsFreeFillsUnknown) {
+  const LocalOccupancy net = network_grid();
+  LocalOccupancy out(LocalOccupancyParams{128, 0.01}, kOccupancyUnknown);
+  out.set(10, 10, 0.0f);  // something the other sensor saw, outside the network's obstacle
+  const Eigen::Vector2i ahead = out.pixel_of({0.35, 0.0});
+  out.set(ahead.x(), ahead.y(), 1.0f);  // the other sensor saw free where the network sees an obstacle
+  draw_metric_grid(net, 1.0, false, out);
+  EXPECT_EQ(out.at(ahead.x(), ahead.y()), 0.0f);  // occupied wins
+  EXPECT_EQ(at(out, 0.2, 0.0), 1.0f);            // free filled the unknown
+  EXPECT_EQ(out.at(10, 10), 0.0f);               // the network's free does not clear it
+  EXPECT_EQ(at(out, 0.0, -0.5), kOccupancyUnknown);
+}
+
+}  // namespace
+}  // namespace cmn

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "estimators/rgb/onnx_io.hpp"
-#include "tests/support/run_binary.hpp"
+#include "tests/support/onnx_models.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace cmn {
@@ -23,16 +23,8 @@ namespace fs = std::filesystem;
 
 class RgbOccupancyModelTest : public ::testing::Test {
  protected:
-  // Writes the model KIND into the temp dir (the distro's interpreter: Debian's python3-onnx).
-  fs::path model(const std::string& kind) {
-    const fs::path out = dir_.path() / (kind + ".onnx");
-    const testing::RunResult r = testing::run_command(
-        "/usr/bin/python3 " + (fs::path(CMN_SOURCE_DIR) / "tests/support/make_onnx_model.py").string() + " " + kind +
-            " " + out.string(),
-        dir_.path());
-    EXPECT_EQ(r.code, 0) << "python3-onnx (tools/setup.sh installs it): " << r.err;
-    return out;
-  }
+  // Writes the model KIND into the temp dir.
+  fs::path model(const std::string& kind) { return testing::make_onnx_model(kind, dir_.path()); }
   fs::path write(const std::string& name, const std::string& bytes) {
     const fs::path p = dir_.path() / name;
     std::ofstream(p, std::ios::binary) << bytes;

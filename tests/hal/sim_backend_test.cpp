@@ -663,5 +663,41 @@ TEST(SimBackendDepth, RendersTheTruePoseAndGoesStaleWhenBlind) {
   EXPECT_FALSE(depth.latest_depth(frame));
 }
 
+// SimColor (issue 13's RGB model): the same camera's colour image of the true pose, and the same
+// lifecycle, staleness and blinding as SimDepth.
+TEST(SimBackendColor, RendersTheTruePoseAndGoesStaleWhenBlind) {
+  LockstepRig rig;
+  SimColor color(rig.robot, decimated_d435(0.6), 0.5);
+  ColorImage image;
+  EXPECT_FALSE(color.latest_image(image));  // not started
+  EXPECT_THROW(color.start(), HalError);     // before open
+  color.open();
+  color.start();
+  EXPECT_EQ(color.state(), DeviceState::kRunning);
+  EXPECT_EQ(color.name(), "sim colour camera");
+  rig.robot.advance(0.1);
+  ASSERT_TRUE(color.latest_image(image));
+  EXPECT_EQ(image.width_px, 212);
+  EXPECT_EQ(image.height_px, 120);
+  EXPECT_EQ(image.rgb.size(), 3u * 212u * 120u);
+  EXPECT_EQ(image.stamp_ns, rig.robot.true_pose().stamp_ns);
+  // Facing the north wall 1.5 m away the image's centre is the wall; facing east, 5 m of room
+  // (past the 3.5 m rendered) is the far room, darker.
+  rig.robot.set_true_pose(Pose2(1.0, 1.5, std::numbers::pi / 2));
+  ASSERT_TRUE(color.latest_image(image));
+  const std::size_t centre = 3 * (60 * 212 + 106);
+  const int near_wall = image.rgb[centre];
+  rig.robot.set_true_pose(Pose2(1.0, 1.5, 0.0));
+  ASSERT_TRUE(color.latest_image(image));
+  EXPECT_GT(near_wall, image.rgb[centre] + 40);
+  color.test_blind(true);
+  EXPECT_FALSE(color.latest_image(image));
+  rig.robot.advance(0.6);
+  EXPECT_EQ(color.state(), DeviceState::kStale);
+  EXPECT_THAT(color.fault(), HasSubstr("no frame"));
+  color.close();
+  EXPECT_EQ(color.state(), DeviceState::kClosed);
+}
+
 }  // namespace
 }  // namespace cmn::hal::sim

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -197,6 +198,42 @@ TEST(SimDepthCamera, RefusesBadParams) {
   EXPECT_NE(message([](auto& p) { p.decimation = 0; }).find("decimation"), std::string::npos);
   EXPECT_NE(message([](auto& p) { p.decimation = 9; }).find("decimation"), std::string::npos);
   EXPECT_EQ(message([](auto&) {}), "accepted");
+}
+
+}  // namespace
+}  // namespace cmn
+
+namespace cmn {
+namespace {
+
+// The colour stream of the same view (perception.mode rgb): what each pixel's ray met, in flat
+// colours, darker further off; the pixels that read the table top in depth are the table's brown.
+TEST(SimDepthCamera, TheColourImageShowsTheFloorTheWallsAndTheTableTop) {
+  const WorldSim world = room_with_table();
+  SimDepthCamera cam(world, quarter_res(), 1);
+  std::vector<std::uint8_t> rgb;
+  cam.render_rgb(Pose2(1.0, 1.5, 0.0), rgb);
+  ASSERT_EQ(rgb.size(), 3u * 212u * 120u);
+  const auto px = [&](int u, int row) {
+    const std::size_t i = 3 * (static_cast<std::size_t>(row) * 212 + static_cast<std::size_t>(u));
+    return std::array<int, 3>{rgb[i], rgb[i + 1], rgb[i + 2]};
+  };
+  const std::array<int, 3> table = px(106, 15), wall = px(106, 60), floor = px(106, 110);
+  // The table top (1 m) is red over blue, the wall (3 m) grey-beige, the floor (0.64 m) grey.
+  EXPECT_GT(table[0], table[2] + 40) << table[0] << " " << table[2];
+  EXPECT_LT(std::abs(wall[0] - wall[2]), 40);
+  EXPECT_LT(std::abs(floor[0] - floor[2]), 40);
+  // Shading: the wall 3 m off is darker than the same colour would be near.
+  EXPECT_LT(wall[0], 205 * 0.75);
+  // Rendering colour draws nothing from the noise stream: the depth frames stay the same.
+  SimDepthCameraParams noisy = quarter_res();
+  noisy.noise = true;
+  SimDepthCamera a(world, noisy, 9), b(world, noisy, 9);
+  std::vector<std::uint8_t> za, zb;
+  (void)a.render(Pose2(1.0, 1.5, 0.0), za);
+  b.render_rgb(Pose2(1.0, 1.5, 0.0), rgb);
+  (void)b.render(Pose2(1.0, 1.5, 0.0), zb);
+  EXPECT_EQ(za, zb);
 }
 
 }  // namespace

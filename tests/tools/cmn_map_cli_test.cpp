@@ -16,6 +16,7 @@
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/registration.hpp"
 #include "estimators/map_io/sketch.hpp"
+#include "tests/support/onnx_models.hpp"
 #include "tests/support/run_binary.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -101,14 +102,7 @@ TEST_F(CmnMapCli, ConvertThePhotoThenInfoAndPreview) {
 // rgb-grid: a model (tests/support/make_onnx_model.py, the front view's red channel through a
 // sigmoid) on four saved views; the grid's value computed by hand; bad models and images exit 2.
 TEST_F(CmnMapCli, RgbGridRunsAModelOnFourSavedViews) {
-  const auto model = [&](const std::string& kind) {
-    const fs::path out = dir_ / (kind + ".onnx");
-    const Result r = cmn::testing::run_command("/usr/bin/python3 " + (fs::path(CMN_SOURCE_DIR) / "tests/support/make_onnx_model.py").string() +
-                                                   " " + kind + " " + out.string(),
-                                               dir_);
-    EXPECT_EQ(r.code, 0) << "python3-onnx (tools/setup.sh installs it): " << r.err;
-    return out.string();
-  };
+  const auto model = [&](const std::string& kind) { return cmn::testing::make_onnx_model(kind, dir_).string(); };
   std::string views;
   for (const auto& [name, rgb] : std::vector<std::pair<std::string, std::string>>{
            {"front", "\xc8\x32\x0a"}, {"right", "\x1e\x78\xf0"}, {"back", std::string(3, '\0')}, {"left", "\xff\xff\xff"}}) {

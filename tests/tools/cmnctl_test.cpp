@@ -102,6 +102,11 @@ TEST_F(CmnctlCli, StatusSaysWhatTheRobotMeasuresWithAndWhyNotTheCamera) {
   backend_.set_snapshot(snap);
   EXPECT_THAT(run("status").out, HasSubstr("perception  lidar (perception fused): sim depth camera: no frame since the robot "
                                            "came to rest; measuring with the LiDAR alone\n"));
+  snap.perception = {"rgb", "rgb", "", 4, 0.25};
+  backend_.set_snapshot(snap);
+  EXPECT_THAT(run("status").out, HasSubstr("perception  rgb (4 colour views, 25% occupied)\n"));
+  snap.perception = {"fused", "lidar", "sim depth camera: no frame since the robot came to rest; measuring with the LiDAR alone", 0};
+  backend_.set_snapshot(snap);
   const auto parsed = nlohmann::json::parse(run("status --json").out);
   EXPECT_EQ(parsed["perception"]["mode"], "fused");
   EXPECT_EQ(parsed["perception"]["using"], "lidar");

@@ -145,7 +145,7 @@ std::string obstacle_line(const json& s) {
          " s old";
 }
 
-// "fused (4 depth views)", or "lidar (perception fused: sim depth camera: no frame ...)" when the
+// "fused (4 depth views)", "rgb (4 colour views)", or "lidar (perception fused: sim depth camera: no frame ...)" when the
 // camera let the measurement down. Older daemons send no perception: "lidar".
 std::string perception_line(const json& s) {
   const json& p = field(s, "perception");
@@ -153,7 +153,13 @@ std::string perception_line(const json& s) {
   const std::string mode = text(field(p, "mode"), "lidar"), using_now = text(field(p, "using"), "lidar");
   const std::string note = text(field(p, "note"), "");
   std::string out = using_now;
-  if (using_now != "lidar") out += " (" + text(field(p, "views")) + " depth views)";
+  if (using_now != "lidar") {
+    out += " (" + text(field(p, "views")) + (using_now == "rgb" ? " colour views" : " depth views");
+    const json& share = field(p, "occupied_share");
+    if (share.is_number() && share.get<double>() >= 0.0)
+      out += ", " + std::to_string(static_cast<int>(std::lround(100.0 * share.get<double>()))) + "% occupied";
+    out += ")";
+  }
   if (using_now != mode) out += " (perception " + mode + ")";
   return note.empty() ? out : out + ": " + note;
 }
