@@ -245,6 +245,17 @@ nlohmann::json poll_until(testing::LineClient& client, Pred pred) {
 // of four depth views, and status says so. (The drive to the goal takes minutes of wall clock at
 // four pivots a measurement; `cmnd --config ... --goal 10 20 --exit-when-arrived` with this config
 // arrives, docs/accuracy.md §7.)
+// Status until an iteration has measured a full four-view panorama (or the polls run out).
+nlohmann::json poll_for_a_panorama(testing::LineClient& client) {
+  nlohmann::json s;
+  for (int i = 0; i < kStatusPolls / 5; ++i) {
+    s = client.call({{"cmd", "status"}})["status"];
+    if (s["perception"]["views"] == 4 && s["iteration"].get<int>() >= 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return s;
+}
+
 TEST(CmndIntegration, FusedPerceptionMeasuresADepthPanoramaOnTheSimulator) {
   testing::TempDir dir("cmnd-fused");
   std::string cfg = sim_config(dir.path(), kTimeScale, 7);
@@ -257,12 +268,7 @@ TEST(CmndIntegration, FusedPerceptionMeasuresADepthPanoramaOnTheSimulator) {
   testing::LineClient client(dir / "cmnd.sock");
   ASSERT_TRUE(client.connected());
   ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
-  nlohmann::json s;
-  for (int i = 0; i < kStatusPolls / 5; ++i) {
-    s = client.call({{"cmd", "status"}})["status"];
-    if (s["perception"]["views"] == 4 && s["iteration"].get<int>() >= 1) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  const nlohmann::json s = poll_for_a_panorama(client);
   EXPECT_EQ(s["perception"]["mode"], "fused") << s.dump();
   EXPECT_EQ(s["perception"]["using"], "fused") << s.dump();
   EXPECT_EQ(s["perception"]["views"], 4) << s.dump() << "\n" << testing::slurp(dir / "cmnd.log");
@@ -296,12 +302,7 @@ TEST(CmndIntegration, RgbPerceptionRunsTheNetworkOnTheSimulatorsColourViews) {
   testing::LineClient client(dir / "cmnd.sock");
   ASSERT_TRUE(client.connected());
   ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
-  nlohmann::json s;
-  for (int i = 0; i < kStatusPolls / 5; ++i) {
-    s = client.call({{"cmd", "status"}})["status"];
-    if (s["perception"]["views"] == 4 && s["iteration"].get<int>() >= 1) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  const nlohmann::json s = poll_for_a_panorama(client);
   EXPECT_EQ(s["perception"]["mode"], "rgb") << s.dump();
   EXPECT_EQ(s["perception"]["using"], "rgb") << s.dump();
   EXPECT_EQ(s["perception"]["views"], 4) << s.dump() << "\n" << testing::slurp(dir / "cmnd.log");

@@ -112,20 +112,19 @@ struct Rig {
   ControlChannels channels;
 };
 
-// Runs the worker until `done` says so (or 20 s); returns the last snapshot.
+// Runs the worker until `done` says so (or 20 s); returns the last snapshot. `camera` is opened,
+// started and handed to the worker as its depth camera, or as its colour camera.
 template <class Done>
-status::StatusSnapshot run_until(Rig& rig, Perception perception, hal::DepthCamera& camera, Done done,
-                                 double pivot_s = 0.0) {
+status::StatusSnapshot run_until(Rig& rig, WorkerParams p, hal::Device& camera, Done done, double pivot_s = 0.0) {
   rig.lidar.open();
   rig.lidar.start();
   camera.open();
   camera.start();
-  WorkerParams p;
   p.navigation.assumed_cell_m = 0.4;
-  p.perception = perception;
   p.depth_frame_timeout_s = 0.2;
   WorkerContext ctx{steady_ns, rig.lidar, rig.channels, {}, {}, {}, {}, {}, {}};
-  ctx.depth = &camera;
+  ctx.depth = dynamic_cast<hal::DepthCamera*>(&camera);
+  ctx.color = dynamic_cast<hal::ColorCamera*>(&camera);
   Worker worker(rig.map, p, ctx);
   EXPECT_TRUE(worker.set_goal(5, 7).ok);
   InstantControl control(rig.channels, pivot_s);
@@ -140,6 +139,13 @@ status::StatusSnapshot run_until(Rig& rig, Perception perception, hal::DepthCame
   shutdown.store(true);
   t.join();
   return s;
+}
+
+template <class Done>
+status::StatusSnapshot run_until(Rig& rig, Perception perception, hal::Device& camera, Done done, double pivot_s = 0.0) {
+  WorkerParams p;
+  p.perception = perception;
+  return run_until(rig, p, camera, done, pivot_s);
 }
 
 int pivots(const std::vector<rt::CommandKind>& kinds) {
@@ -237,30 +243,17 @@ TEST(WorkerRgb, AMeasurementIsAColourPanoramaThroughTheNetwork) {
   for (const Case c : {Case{255, true}, Case{0, true}, Case{0, false}}) {
     Rig rig;
     hal::mock::MockColorCamera camera("mock colour", c.delivers ? images_from(steady_ns(), 30.0, c.red) : std::vector<hal::ColorImage>{}, steady_ns);
-    rig.lidar.open();
-    rig.lidar.start();
-    camera.open();
-    camera.start();
     WorkerParams p;
-    p.navigation.assumed_cell_m = 0.4;
     p.perception = Perception::kRgb;
     p.rgb_model = model;
-    p.depth_frame_timeout_s = 0.2;
-    WorkerContext ctx{steady_ns, rig.lidar, rig.channels, {}, {}, {}, {}, {}, {}};
-    ctx.color = &camera;
-    Worker worker(rig.map, p, ctx);
-    ASSERT_TRUE(worker.set_goal(5, 7).ok);
-    InstantControl control(rig.channels, 0.15);
-    std::atomic<bool> shutdown{false};
-    std::thread t([&] { worker.run(shutdown); });
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    status::StatusSnapshot s = worker.snapshot();
-    while (std::chrono::steady_clock::now() < until && s.iteration < 1) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-      s = worker.snapshot();
-    }
-    shutdown.store(true);
-    t.join();
+    std::vector<rt::CommandKind> seen;
+    const status::StatusSnapshot s = run_until(
+        rig, p, camera,
+        [&](const status::StatusSnapshot& snap, auto kinds) {
+          seen = kinds;
+          return snap.iteration >= 1;
+        },
+        0.15);
     ASSERT_GE(s.iteration, 1u);
     EXPECT_EQ(s.perception.mode, "rgb");
     if (!c.delivers) {
@@ -268,13 +261,13 @@ TEST(WorkerRgb, AMeasurementIsAColourPanoramaThroughTheNetwork) {
       EXPECT_EQ(s.perception.views, 0);
       EXPECT_NE(s.perception.note.find("mock colour: no image since the robot came to rest"), std::string::npos)
           << s.perception.note;
-      EXPECT_LT(pivots(control.kinds()), 4);  // no panorama without a first image
+      EXPECT_LT(pivots(seen), 4);  // no panorama without a first image
       continue;
     }
     EXPECT_EQ(s.perception.using_now, "rgb") << s.perception.note;
     EXPECT_EQ(s.perception.views, 4);
     EXPECT_EQ(s.perception.note, "");
-    EXPECT_GE(pivots(control.kinds()), 4);
+    EXPECT_GE(pivots(seen), 4);
     EXPECT_NEAR(s.perception.occupied_share, c.red == 255 ? 1.0 : 0.0, 1e-9);
   }
 }
