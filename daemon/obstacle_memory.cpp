@@ -12,6 +12,7 @@ void ObstacleMemoryParams::validate() const {
   if (!(memory_s >= 0.0 && memory_s <= 600.0)) bad("memory_s must be in [0, 600] s");
   if (!(radius_m > 0.0 && std::isfinite(radius_m))) bad("radius_m must be a positive number of metres");
   if (!(cell_m > 0.0 && std::isfinite(cell_m))) bad("cell_m must be a positive number of metres");
+  if (!(keep_near_m >= 0.0 && keep_near_m <= radius_m)) bad("keep_near_m must be in [0, radius_m]");
   if (capacity == 0) bad("capacity must be at least 1");
 }
 
@@ -42,11 +43,12 @@ void ObstacleMemory::add(const Scan& returns, const rt::PlanarPose& at, double n
 }
 
 void ObstacleMemory::forget(const rt::PlanarPose& robot, double now_s) {
-  const double r2 = params_.radius_m * params_.radius_m;
+  const double r2 = params_.radius_m * params_.radius_m, near2 = params_.keep_near_m * params_.keep_near_m;
   std::erase_if(cells_, [&](const auto& kv) {
     const RememberedObstacle& p = kv.second;
-    const double dx = p.x_m - robot.x_m, dy = p.y_m - robot.y_m;
-    return !(now_s - p.seen_s <= params_.memory_s) || dx * dx + dy * dy > r2;
+    const double dx = p.x_m - robot.x_m, dy = p.y_m - robot.y_m, d2 = dx * dx + dy * dy;
+    const bool aged = !(now_s - p.seen_s <= params_.memory_s);
+    return d2 > r2 || (aged && d2 > near2);
   });
   rebuild();
 }

@@ -9,8 +9,11 @@
 // seen while the robot moves and turns.
 //
 // Why only time and distance forget a point, never a view that looks past it: the camera looks
-// under a near table top, so a view that sees the wall behind says nothing about the top. A
-// moving person is the LiDAR's to see; a point it leaves behind blocks a path for memory_s.
+// under a near table top, so a view that sees the wall behind says nothing about the top. And
+// age alone does not forget what is near the robot (keep_near_m): the camera cannot see it again
+// from there, and a robot standing at a table for longer than memory_s must still not drive into
+// it. A moving person is the LiDAR's to see; a point it leaves behind blocks a path until it has
+// aged and the robot has moved away from it.
 //
 // Points are kept one per cell_m square (the newest sighting), so a table seen again and again
 // stays a few dozen points. Value type; one thread at a time.
@@ -28,6 +31,7 @@ namespace cmn {
 struct ObstacleMemoryParams {
   double memory_s = 30.0;   // [0, 600]: a point is forgotten this long after it was last seen (0: none kept)
   double radius_m = 2.5;    // > 0: ...or once the robot is further from it than this
+  double keep_near_m = 1.0; // [0, radius_m]: but not by age while the robot is this near it
   double cell_m = 0.05;     // > 0: one point per square of this side
   std::size_t capacity = 1024;  // > 0: at most this many, the newest sightings first
 
@@ -47,8 +51,8 @@ class ObstacleMemory {
   // `returns` (angle, range from the robot's centre; append_depth_obstacles' kind) were seen from
   // `at` (odometry frame) at `now_s`. Non-finite or non-positive ranges are skipped.
   void add(const Scan& returns, const rt::PlanarPose& at, double now_s);
-  // Drops what was seen more than memory_s before `now_s` or lies further than radius_m from
-  // `robot`, then keeps the newest `capacity` sightings.
+  // Drops what lies further than radius_m from `robot`, and what was seen more than memory_s
+  // before `now_s` unless it lies within keep_near_m; then keeps the newest `capacity` sightings.
   void forget(const rt::PlanarPose& robot, double now_s);
   // The points, newest sighting first (ties by position, so the order is the same every run).
   const std::vector<RememberedObstacle>& points() const { return points_; }

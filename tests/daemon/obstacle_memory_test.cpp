@@ -52,19 +52,28 @@ TEST(ObstacleMemory, OnePointPerCellTheNewestSighting) {
   EXPECT_DOUBLE_EQ(m.points()[0].seen_s, 3.0);  // newest first
 }
 
-TEST(ObstacleMemory, ForgetsWhatAgedOrLiesFarBehind) {
+TEST(ObstacleMemory, ForgetsWhatAgedOrLiesFarBehindButNotWhatTheRobotStandsAt) {
   ObstacleMemoryParams p;
   p.memory_s = 30.0;
   p.radius_m = 2.5;
+  p.keep_near_m = 1.0;
   ObstacleMemory m(p);
-  m.add(returns({{0.0f, 1.0f}}), {0.0, 0.0, 0.0}, 0.0);
+  m.add(returns({{0.0f, 1.5f}}), {0.0, 0.0, 0.0}, 0.0);
   m.add(returns({{0.0f, 2.0f}}), {0.0, 0.0, 0.0}, 10.0);
   m.forget({0.0, 0.0, 0.0}, 30.0);  // exactly memory_s old: kept
   EXPECT_EQ(m.size(), 2u);
-  m.forget({0.0, 0.0, 0.0}, 30.5);  // the first is older than memory_s
+  m.forget({0.0, 0.0, 0.0}, 30.5);  // the first is older than memory_s, and 1.5 m off
   ASSERT_EQ(m.size(), 1u);
   EXPECT_NEAR(m.points()[0].x_m, 2.0, 1e-6);
-  m.forget({-0.6, 0.0, 0.0}, 31.0);  // 2.6 m from it
+  // The robot drove up to the second: aged but 0.5 m ahead, it stays while the robot is there...
+  m.forget({1.5, 0.0, 0.0}, 100.0);
+  EXPECT_EQ(m.size(), 1u);
+  // ...and goes once the robot has left it 1 m behind.
+  m.forget({0.9, 0.0, 0.0}, 101.0);
+  EXPECT_EQ(m.size(), 0u);
+  // Far behind goes at once, aged or not.
+  m.add(returns({{0.0f, 1.0f}}), {0.0, 0.0, 0.0}, 200.0);
+  m.forget({-1.6, 0.0, 0.0}, 200.0);  // 2.6 m from it
   EXPECT_EQ(m.size(), 0u);
 }
 
@@ -115,6 +124,9 @@ TEST(ObstacleMemory, RefusesBadParamsNamingThem) {
   p = {};
   p.capacity = 0;
   says(p, "capacity");
+  p = {};
+  p.keep_near_m = 3.0;
+  says(p, "keep_near_m");
 }
 
 }  // namespace
