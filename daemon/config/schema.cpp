@@ -369,8 +369,8 @@ const KeySpec kSchema[] = {
      "depth: a view waits this long for a frame taken after its pivot; none, and the iteration uses the LiDAR alone"},
     {"perception.obstacle_memory_s", [](C& c) -> auto& { return c.perception.obstacle_memory_s; }, "s", closed(0, 600),
      "depth: what the views saw in the way joins the LiDAR in the control loop's obstacle stop this long after it "
-     "was last seen, while within 2.5 m (a level camera sees a table top only from further off; 0: the camera "
-     "does not feed the stop)"},
+     "was last seen (kept while the robot is within 1 m of it), dropped 2.5 m away (a level camera sees a table "
+     "top only from further off; 0: the camera does not feed the stop)"},
     // status socket and supervisor
     {"status.socket", [](C& c) -> auto& { return c.status.socket; }, "", {},
      "Unix socket of the status server; a relative path is relative to this file's folder (cmnd --socket "
