@@ -416,11 +416,7 @@ Decision Worker::step_with_depth(const Scan& scan) {
 // into the grid measured; any other step is the LiDAR's (for the wall-ahead test). A camera that
 // gives no image, or fewer than four, leaves the measurement to the LiDAR, and the status says why.
 Decision Worker::step_with_rgb(const Scan& scan) {
-  perception_.views = 0;
-  if (!nav_->wants_measurement()) {
-    perception_.using_now = perception_.mode;
-    return nav_->step(scan);
-  }
+  if (!nav_->wants_measurement()) return nav_->step(scan);  // the status keeps the last measurement's
   rgb_views_->clear();
   std::string why;
   const auto capture = [&](int, double yaw_rad) {

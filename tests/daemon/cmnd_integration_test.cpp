@@ -245,6 +245,12 @@ nlohmann::json poll_until(testing::LineClient& client, Pred pred) {
 // of four depth views, and status says so. (The drive to the goal takes minutes of wall clock at
 // four pivots a measurement; `cmnd --config ... --goal 10 20 --exit-when-arrived` with this config
 // arrives, docs/accuracy.md §7.)
+// `cfg` (sim_config's) with `keys` added to its hal.sim section.
+std::string with_sim_keys(std::string cfg, const std::string& keys) {
+  cfg.insert(cfg.find("  sim:\n") + std::string("  sim:\n").size(), keys);
+  return cfg;
+}
+
 // Status until an iteration has measured a full four-view panorama (or the polls run out).
 nlohmann::json poll_for_a_panorama(testing::LineClient& client) {
   nlohmann::json s;
@@ -258,9 +264,7 @@ nlohmann::json poll_for_a_panorama(testing::LineClient& client) {
 
 TEST(CmndIntegration, FusedPerceptionMeasuresADepthPanoramaOnTheSimulator) {
   testing::TempDir dir("cmnd-fused");
-  std::string cfg = sim_config(dir.path(), kTimeScale, 7);
-  const std::size_t sim = cfg.find("  sim:\n") + std::string("  sim:\n").size();
-  cfg.insert(sim, "    depth_camera: true\n    invisible_fraction: 0.5\n");
+  const std::string cfg = with_sim_keys(sim_config(dir.path(), kTimeScale, 7), "    depth_camera: true\n    invisible_fraction: 0.5\n");
   write(dir / "sim.yaml", cfg + "perception:\n  mode: fused\n");
   NotifyLog notify((dir / "notify").string());
   Daemon cmnd(dir / "sim.yaml", (dir / "notify").string(), dir / "cmnd.log");
@@ -285,9 +289,7 @@ TEST(CmndIntegration, RgbPerceptionRunsTheNetworkOnTheSimulatorsColourViews) {
   testing::TempDir dir("cmnd-rgb");
   (void)testing::make_onnx_model("crop", dir.path());
   (void)testing::make_onnx_model("wrong_input", dir.path());
-  std::string cfg = sim_config(dir.path(), kTimeScale, 7);
-  const std::size_t sim = cfg.find("  sim:\n") + std::string("  sim:\n").size();
-  cfg.insert(sim, "    color_camera: true\n");
+  const std::string cfg = with_sim_keys(sim_config(dir.path(), kTimeScale, 7), "    color_camera: true\n");
   write(dir / "bad.yaml", cfg + "perception:\n  mode: rgb\n  rgb_model: wrong_input.onnx\n");
   const testing::RunResult bad = testing::run_command(kCmnd.string() + " --config " + (dir / "bad.yaml").string(), dir.path());
   EXPECT_EQ(bad.code, 2) << bad.err;
