@@ -75,7 +75,8 @@ hal::RplidarParams rplidar_params(const DaemonConfig& cfg, const std::function<v
   return p;
 }
 
-hal::realsense::RealsenseParams realsense_params(const DaemonConfig& cfg, const std::function<void()>& on_start) {
+hal::realsense::RealsenseParams realsense_params(const DaemonConfig& cfg, const std::function<void()>& on_start,
+                                                 const CameraSeams& seams) {
   const RealsenseConfig& c = cfg.hal.realsense;
   hal::realsense::RealsenseParams p;
   p.serial = c.serial;
@@ -93,7 +94,14 @@ hal::realsense::RealsenseParams realsense_params(const DaemonConfig& cfg, const 
   // SCHED_OTHER (beside the worker) instead of taking the readers' FIFO row from the control loop's
   // CPU time.
   (void)on_start;
+  p.sysfs_root = seams.sysfs_root;
+  p.dev_dir = seams.dev_dir;
+  if (seams.v4l2) p.ops = *seams.v4l2;
   // A D4xx that stops streaming is reset over USB once before it is declared failed.
+  if (seams.usb_reset) {
+    p.usb_reset = seams.usb_reset;
+    return p;
+  }
   const std::string serial = c.serial;
   p.usb_reset = [serial](std::string& why) {
     for (const hal::realsense::UsbId id : hal::realsense::default_realsense_ids()) {
@@ -116,15 +124,18 @@ hal::realsense::RealsenseParams realsense_params(const DaemonConfig& cfg, const 
 
 class HardwareDevices final : public RobotDevices {
  public:
-  HardwareDevices(const DaemonConfig& cfg, std::function<void()> on_start) : usb_hotplug_(cfg.hal.usb_hotplug) {
+  HardwareDevices(const DaemonConfig& cfg, std::function<void()> on_start, const CameraSeams& camera)
+      : usb_hotplug_(cfg.hal.usb_hotplug) {
     if (cfg.hal.base == "kobuki") {
       kobuki_ = std::make_unique<hal::KobukiBase>(kobuki_params(cfg, on_start));
     } else {
       odrive_ = std::make_unique<hal::OdriveBase>(odrive_params(cfg, on_start));
     }
     rplidar_ = std::make_unique<hal::RplidarLidar>(rplidar_params(cfg, on_start));
-    if (cfg.hal.realsense.enabled) depth_ = std::make_unique<hal::realsense::RealsenseDepth>(realsense_params(cfg, on_start));
-    if (cfg.hal.realsense.color) color_ = std::make_unique<hal::realsense::RealsenseColor>(realsense_params(cfg, on_start));
+    if (cfg.hal.realsense.enabled)
+      depth_ = std::make_unique<hal::realsense::RealsenseDepth>(realsense_params(cfg, on_start, camera));
+    if (cfg.hal.realsense.color)
+      color_ = std::make_unique<hal::realsense::RealsenseColor>(realsense_params(cfg, on_start, camera));
   }
 
   ~HardwareDevices() override { stop_and_close(); }
@@ -247,6 +258,11 @@ class HardwareDevices final : public RobotDevices {
       j["realsense"] = {{"frames", d.frames}, {"resets", d.resets}, {"reconnects", d.reconnects},
                         {"fps", d.fps_measured}};
     }
+    if (color_) {
+      const hal::realsense::RealsenseStatus d = color_->status();
+      j["realsense_color"] = {{"frames", d.frames}, {"resets", d.resets}, {"reconnects", d.reconnects},
+                              {"fps", d.fps_measured}};
+    }
     j["usb_hotplug"] = monitor_.running() ? "watching" : hotplug_note_;
     return j;
   }
@@ -291,11 +307,15 @@ class HardwareDevices final : public RobotDevices {
     if (kobuki_) monitor_.subscribe({kFtdiVid, kFtdiPid, "kobuki", ""}, left(kobuki_->link(), "the Kobuki"));
     if (odrive_) monitor_.subscribe({kGsUsbVid, kGsUsbPid, "", ""}, left(odrive_->link(), "the CAN adapter"));
     monitor_.subscribe({kCp210xVid, kCp210xPid, "", ""}, left(rplidar_->link(), "the RPLIDAR"));
-    if (depth_) {
-      hal::realsense::RealsenseDepth* depth = depth_.get();
+    // One camera, two streams: both drop their node when it leaves the bus.
+    hal::realsense::RealsenseDepth* depth = depth_.get();
+    hal::realsense::RealsenseColor* color = color_.get();
+    if (depth || color) {
       for (const hal::realsense::UsbId id : hal::realsense::default_realsense_ids()) {
-        monitor_.subscribe({id.vid, id.pid, "", ""}, [depth](const hal::usb::UsbEvent& e) {
-          if (e.kind == hal::usb::UsbEvent::Kind::kLeft) depth->request_reconnect("the RealSense left the USB bus");
+        monitor_.subscribe({id.vid, id.pid, "", ""}, [depth, color](const hal::usb::UsbEvent& e) {
+          if (e.kind != hal::usb::UsbEvent::Kind::kLeft) return;
+          if (depth) depth->request_reconnect("the RealSense left the USB bus");
+          if (color) color->request_reconnect("the RealSense left the USB bus");
         });
       }
     }
@@ -319,8 +339,9 @@ class HardwareDevices final : public RobotDevices {
 
 }  // namespace
 
-std::unique_ptr<RobotDevices> make_hardware_devices(const DaemonConfig& cfg, std::function<void()> on_reader_thread_start) {
-  return std::make_unique<HardwareDevices>(cfg, std::move(on_reader_thread_start));
+std::unique_ptr<RobotDevices> make_hardware_devices(const DaemonConfig& cfg, std::function<void()> on_reader_thread_start,
+                                                    const CameraSeams& camera) {
+  return std::make_unique<HardwareDevices>(cfg, std::move(on_reader_thread_start), camera);
 }
 
 }  // namespace cmn::daemon

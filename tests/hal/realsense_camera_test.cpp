@@ -18,6 +18,7 @@
 #include "hal/io/device_link.hpp"
 #include "hal/realsense/node_finder.hpp"
 #include "hal/realsense/realsense_camera.hpp"
+#include "tests/support/fake_sysfs.hpp"
 
 namespace cmn::hal::realsense {
 namespace {
@@ -35,49 +36,7 @@ bool wait_for(const std::function<bool()>& cond, double seconds = 10.0) {
   return cond();
 }
 
-void write_file(const fs::path& p, const std::string& text) {
-  fs::create_directories(p.parent_path());
-  std::ofstream(p) << text << "\n";
-}
-
-// A sysfs tree shaped like the kernel's: class/video4linux/videoN links to the node's directory
-// under its USB interface, whose `device` link points at the interface; the interface's parent is
-// the USB device with idVendor / idProduct / serial.
-struct FakeSysfs {
-  fs::path root;
-  FakeSysfs() {
-    char tmpl[] = "/tmp/cmn_rs_sysfs_XXXXXX";
-    root = mkdtemp(tmpl);
-  }
-  ~FakeSysfs() {
-    std::error_code ec;
-    fs::remove_all(root, ec);
-  }
-  void add_usb_node(const std::string& usb, const std::string& vid, const std::string& pid, const std::string& serial,
-                    int interface_number, const std::string& video) {
-    const fs::path dev = root / "devices/pci0000:00/0000:00:14.0/usb2" / usb;
-    write_file(dev / "idVendor", vid);
-    write_file(dev / "idProduct", pid);
-    write_file(dev / "serial", serial);
-    const fs::path intf = dev / (usb + ":1." + std::to_string(interface_number));
-    write_file(intf / "bInterfaceNumber", (interface_number < 10 ? "0" : "") + std::to_string(interface_number));
-    link_node(intf, video);
-  }
-  void add_platform_node(const std::string& video) {
-    const fs::path dev = root / "devices/platform/vivid.0";
-    fs::create_directories(dev);
-    link_node(dev, video);
-  }
-
- private:
-  void link_node(const fs::path& device_dir, const std::string& video) {
-    const fs::path node = device_dir / "video4linux" / video;
-    fs::create_directories(node);
-    fs::create_directory_symlink(device_dir, node / "device");
-    fs::create_directories(root / "class/video4linux");
-    fs::create_directory_symlink(node, root / "class/video4linux" / video);
-  }
-};
+using testing::FakeSysfs;
 
 constexpr const char* kSerial = "123456789012";
 
@@ -117,7 +76,7 @@ class RealsenseCamera : public ::testing::Test {
       ++reset_calls;
       return emu.usb_reset(why);
     };
-    p.sysfs_root = sysfs.root.string();
+    p.sysfs_root = sysfs.root().string();
     p.dev_dir = "/dev";
     p.ops = emu.ops();
     return p;
@@ -327,45 +286,45 @@ TEST(RealsenseNodeFinder, FindsTheNodeBySerialAmongTwoCameras) {
   sysfs.add_platform_node("video9");
   const auto ops = emu.ops();
 
-  const auto all = list_usb_video_nodes(sysfs.root.string(), "/dev");
+  const auto all = list_usb_video_nodes(sysfs.root().string(), "/dev");
   ASSERT_EQ(all.size(), 5u);  // the platform node has no USB identity
 
   NodeQuery q;
   q.pixelformat = V4L2_PIX_FMT_Z16;
   q.serial = "111111111111";
-  auto m = find_video_node(ops, sysfs.root.string(), "/dev", q);
+  auto m = find_video_node(ops, sysfs.root().string(), "/dev", q);
   ASSERT_TRUE(m.found) << m.why;
   EXPECT_EQ(m.node.dev_path, "/dev/video4");
   EXPECT_EQ(m.node.pid, 0x0b07);
 
   q.serial = "222222222222";
-  m = find_video_node(ops, sysfs.root.string(), "/dev", q);
+  m = find_video_node(ops, sysfs.root().string(), "/dev", q);
   ASSERT_TRUE(m.found) << m.why;
   EXPECT_EQ(m.node.dev_path, "/dev/video0");
   EXPECT_EQ(m.node.pid, 0x0b5c);
   EXPECT_EQ(m.node.interface_number, 0);
 
   q.pixelformat = V4L2_PIX_FMT_YUYV;  // the colour node of the same camera
-  m = find_video_node(ops, sysfs.root.string(), "/dev", q);
+  m = find_video_node(ops, sysfs.root().string(), "/dev", q);
   ASSERT_TRUE(m.found) << m.why;
   EXPECT_EQ(m.node.dev_path, "/dev/video2");
 
   q.serial = "";  // two cameras and no serial: refuse to guess
   q.pixelformat = V4L2_PIX_FMT_Z16;
-  m = find_video_node(ops, sysfs.root.string(), "/dev", q);
+  m = find_video_node(ops, sysfs.root().string(), "/dev", q);
   EXPECT_FALSE(m.found);
   EXPECT_NE(m.why.find("2 RealSense cameras"), std::string::npos) << m.why;
 
   q.serial = "222222222222";  // a VID:PID hint that excludes the D455
   q.ids = {{0x8086, 0x0b07}};
-  m = find_video_node(ops, sysfs.root.string(), "/dev", q);
+  m = find_video_node(ops, sysfs.root().string(), "/dev", q);
   EXPECT_FALSE(m.found);
 
   // The driver itself picks the right node through the same walk.
   RealsenseParams p;
   p.serial = "222222222222";
   p.intrinsics = {420.0, 420.0, 423.5, 239.5};
-  p.sysfs_root = sysfs.root.string();
+  p.sysfs_root = sysfs.root().string();
   p.ops = ops;
   RealsenseDepth cam(p);
   cam.open();
