@@ -38,8 +38,8 @@ ActionExecutor::ActionExecutor(double pivot_tolerance_rad, double step_m)
 }
 
 MotionOutcome ActionExecutor::run(const rt::Command& cmd, const char* name, CommandChannel& channel,
-                                  ExecutedAction& e) {
-  const MotionOutcome m = channel.run(cmd, name);
+                                  ExecutedAction& e, const std::function<void()>& meanwhile) {
+  const MotionOutcome m = meanwhile ? channel.run_while(cmd, name, meanwhile) : channel.run(cmd, name);
   ++e.commands;
   e.timeouts += m.kind == rt::EventKind::kTimeout ? 1 : 0;
   e.flags = m.flags;

@@ -21,7 +21,9 @@
 // Threads: one caller thread (the worker, or a cmn-sim trial), which also runs the channel.
 
 #include <cstdint>
+#include <functional>
 #include <numbers>
+#include <utility>
 
 #include "daemon/navigator.hpp"
 #include "estimators/pose.hpp"
@@ -43,6 +45,13 @@ class CommandChannel {
   // Sends `cmd` (the channel sets its id) and returns once its terminal event came; `name` says
   // what it is for, for status.
   virtual MotionOutcome run(const rt::Command& cmd, const char* name) = 0;
+  // The same, doing `meanwhile` on the caller's thread while the command runs (the panorama
+  // processes one view during the next pivot). This default does it before sending: right for a
+  // channel whose commands take no wall-clock time (the lockstep simulator).
+  virtual MotionOutcome run_while(const rt::Command& cmd, const char* name, const std::function<void()>& meanwhile) {
+    meanwhile();
+    return run(cmd, name);
+  }
   // The control loop's odometry-frame yaw now.
   virtual double odometry_yaw_rad() = 0;
 };
@@ -71,13 +80,22 @@ class ActionExecutor {
   // navigator is told nothing (the robot ends where it began). A pivot that does not complete ends
   // the panorama there, back onto the keeper: the views captured so far are what there is.
   // Returns the number of views captured (1..4) in `views`.
+  //
+  // With `process` as well, capture(k, yaw) only takes view k and process(k) turns it into what
+  // is measured, during the pivot that follows it (run_while): each view but the last is
+  // processed while the robot turns to the next (seed §3.2.2's own suggestion), the last on the
+  // way back. Every captured view is processed once, in order, before this returns.
   template <class Capture>
   ExecutedAction panorama(CommandChannel& channel, Capture&& capture, int& views);
+  template <class Capture, class Process>
+  ExecutedAction panorama(CommandChannel& channel, Capture&& capture, Process&& process, int& views);
 
   double keeper_yaw_rad() const { return keeper_yaw_rad_; }
 
  private:
-  MotionOutcome run(const rt::Command& cmd, const char* name, CommandChannel& channel, ExecutedAction& e);
+  // `meanwhile` (may be empty): CommandChannel::run_while's.
+  MotionOutcome run(const rt::Command& cmd, const char* name, CommandChannel& channel, ExecutedAction& e,
+                    const std::function<void()>& meanwhile = {});
 
   double pivot_tolerance_rad_;
   double step_m_;
@@ -88,17 +106,29 @@ const char* outcome_text(const MotionOutcome& m);
 
 template <class Capture>
 ExecutedAction ActionExecutor::panorama(CommandChannel& channel, Capture&& capture, int& views) {
+  return panorama(channel, std::forward<Capture>(capture), [](int) {}, views);
+}
+
+template <class Capture, class Process>
+ExecutedAction ActionExecutor::panorama(CommandChannel& channel, Capture&& capture, Process&& process, int& views) {
   ExecutedAction e;
+  int processed = 0;
+  const std::function<void()> process_next = [&] {
+    while (processed < views) process(processed++);
+  };
+  const auto pivot = [&](double yaw_rad) {
+    return run(rt::Command::pivot_to(0, yaw_rad), "pivot_panorama", channel, e, process_next);
+  };
   const double start = channel.odometry_yaw_rad();
   capture(0, 0.0);
   views = 1;
   for (int k = 1; k < 4; ++k) {
-    const double target = wrap_angle_rad(keeper_yaw_rad_ + k * (std::numbers::pi / 2.0));
-    if (run(rt::Command::pivot_to(0, target), "pivot_panorama", channel, e).kind != rt::EventKind::kDone) break;
+    if (pivot(wrap_angle_rad(keeper_yaw_rad_ + k * (std::numbers::pi / 2.0))).kind != rt::EventKind::kDone) break;
     capture(k, wrap_angle_rad(channel.odometry_yaw_rad() - start));
     views = k + 1;
   }
-  run(rt::Command::pivot_to(0, keeper_yaw_rad_), "pivot_panorama", channel, e);
+  pivot(keeper_yaw_rad_);
+  process_next();  // a channel that ran `meanwhile` before the last capture
   return e;
 }
 

@@ -1,6 +1,7 @@
 #include "daemon/runtime/depth_views.hpp"
 
 #include <algorithm>
+#include <chrono>
 
 namespace cmn::daemon {
 namespace {
@@ -25,6 +26,14 @@ DepthViews::DepthViews(const hal::DepthGeometry& geometry, DepthOccupancyParams 
 
 std::string DepthViews::capture(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
                                 const std::function<bool()>& keep_waiting) {
+  std::string why = take(camera, after_ns, yaw_rad, keep_waiting);
+  process();
+  return why;
+}
+
+std::string DepthViews::take(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
+                             const std::function<bool()>& keep_waiting) {
+  process();
   if (count_ >= static_cast<int>(views_.size())) return "four views taken already";
   while (!(camera.latest_depth(frame_) && frame_.stamp_ns > after_ns)) {
     if (!keep_waiting()) return "no frame since the robot came to rest";
@@ -37,11 +46,20 @@ std::string DepthViews::capture(hal::DepthCamera& camera, hal::TimeNs after_ns, 
       frame_.z16.size() < frame_.stride_bytes * static_cast<std::size_t>(frame_.height_px)) {
     return "a frame shorter than its size says";
   }
+  kept_ = true;
+  kept_yaw_rad_ = yaw_rad;
+  return {};
+}
+
+void DepthViews::process() {
+  if (!kept_) return;
+  const auto t0 = std::chrono::steady_clock::now();
   const auto i = static_cast<std::size_t>(count_);
   occupancy_.extract(frame_.view(), rays_[i]);
-  views_[i] = {&rays_[i], yaw_rad};
+  views_[i] = {&rays_[i], kept_yaw_rad_};
   ++count_;
-  return {};
+  kept_ = false;
+  processing_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace cmn::daemon

@@ -26,15 +26,28 @@ class DepthViews {
   // `geometry`. Throws std::invalid_argument naming the bad field (DepthOccupancyParams::validate).
   DepthViews(const hal::DepthGeometry& geometry, DepthOccupancyParams band);
 
-  void clear() { count_ = 0; }
+  void clear() {
+    count_ = 0;
+    kept_ = false;
+    processing_s_ = 0.0;
+  }
   // Waits for a frame stamped after `after_ns`, calling `keep_waiting` between tries (false: give
   // up), and adds it as a view placed at `yaw_rad`. Returns "" when it did, else why not ("no frame
   // since the robot came to rest", "a 640 x 480 frame, 848 x 480 expected"). A full set of four
   // views takes no more.
   std::string capture(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
                       const std::function<bool()>& keep_waiting);
+  // capture() in two halves, so that the panorama can reduce a view to rays while the robot
+  // pivots to the next (ActionExecutor::panorama's `process`): take() waits for and keeps the
+  // frame (the same answers as capture()), process() adds the kept frame as a view (nothing when
+  // none is kept). A take() while a frame is kept processes that one first.
+  std::string take(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
+                   const std::function<bool()>& keep_waiting);
+  void process();
 
   int count() const { return count_; }
+  // Seconds spent in process() since the last clear(), steady clock.
+  double processing_s() const { return processing_s_; }
   std::span<const PlacedDepthView> views() const { return {views_.data(), static_cast<std::size_t>(count_)}; }
   const hal::DepthGeometry& geometry() const { return geometry_; }
 
@@ -45,6 +58,9 @@ class DepthViews {
   std::array<DepthRays, 4> rays_;
   std::array<PlacedDepthView, 4> views_{};
   int count_ = 0;
+  bool kept_ = false;     // frame_ is taken and not yet processed
+  double kept_yaw_rad_ = 0.0;
+  double processing_s_ = 0.0;
 };
 
 }  // namespace cmn::daemon

@@ -379,11 +379,11 @@ Decision Worker::step_with_depth(const Scan& scan) {
   std::string why;
   // Each view waits up to depth_frame_timeout_s from its own start for a frame taken after the
   // robot came to rest.
-  const auto capture = [&](int k, double yaw_rad) {
+  const auto take = [&](int k, double yaw_rad) {
     if (k == 0 && depth_views_->count() > 0) return;  // taken before the panorama began
     if (!why.empty()) return;                          // the camera failed once: no more waiting
     const hal::TimeNs deadline = ctx_.now_ns() + static_cast<hal::TimeNs>(params_.depth_frame_timeout_s * 1e9);
-    why = depth_views_->capture(*ctx_.depth, rest_since_ns_, yaw_rad, [&] {
+    why = depth_views_->take(*ctx_.depth, rest_since_ns_, yaw_rad, [&] {
       beat();
       if (ctx_.now_ns() >= deadline || shutting_down()) return false;
       std::this_thread::sleep_for(std::chrono::duration<double>(params_.poll_s));
@@ -393,13 +393,17 @@ Decision Worker::step_with_depth(const Scan& scan) {
   ControlReport report;
   const bool have_pose = read_report(report);
   // The forward view first: a camera that gives none costs no pivots.
-  capture(0, 0.0);
+  take(0, 0.0);
+  depth_views_->process();
   if (depth_views_->count() > 0 && nav_->wants_measurement()) {
     int views = 0;
-    const ExecutedAction e = executor_.panorama(*this, capture, views);
+    // A view becomes rays while the robot pivots to the next (the last on the way back).
+    const ExecutedAction e = executor_.panorama(*this, take, [&](int) { depth_views_->process(); }, views);
+    depth_views_->process();  // a pivot that did not complete: its view is still kept
     last_command_ = {"panorama", e.result};
   }
   perception_.views = depth_views_->count();
+  perception_.processing_s = depth_views_->processing_s();
   if (have_pose && depth_views_->count() > 0) publish_camera_obstacles(report.controller.pose);
   if (depth_views_->count() == 0) {
     perception_.using_now = "lidar";
@@ -481,11 +485,13 @@ void Worker::act(const Decision& d) {
   if (e.tell_navigator) nav_->executed(d.action, e.odometry_m, e.blocked);
 }
 
-MotionOutcome Worker::run(const rt::Command& cmd, const char* name) {
+MotionOutcome Worker::run(const rt::Command& cmd, const char* name) { return run_while(cmd, name, {}); }
+
+MotionOutcome Worker::run_while(const rt::Command& cmd, const char* name, const std::function<void()>& meanwhile) {
   last_command_ = {name, "pending"};
   rt::Command c = cmd;
   c.id = next_id_++;
-  return send_and_wait(c);
+  return send_and_wait(c, meanwhile);
 }
 
 void Worker::send_now(const rt::Command& c) {
@@ -497,9 +503,10 @@ void Worker::send_now(const rt::Command& c) {
   }
 }
 
-MotionOutcome Worker::send_and_wait(const rt::Command& c) {
+MotionOutcome Worker::send_and_wait(const rt::Command& c, const std::function<void()>& meanwhile) {
   send_now(c);
   const hal::TimeNs sent_ns = ctx_.now_ns();
+  if (meanwhile) meanwhile();  // the control loop runs the command meanwhile; its events queue up
   const auto timeout_ns = static_cast<hal::TimeNs>(params_.command_timeout_s * 1e9);
   MotionOutcome result;
   for (;;) {

@@ -151,8 +151,9 @@ class Worker final : public status::StatusBackend, private CommandChannel {
   bool read_report(ControlReport& out);
   // CommandChannel (worker thread): the executor's commands go through the queues.
   MotionOutcome run(const rt::Command& cmd, const char* name) override;
+  MotionOutcome run_while(const rt::Command& cmd, const char* name, const std::function<void()>& meanwhile) override;
   double odometry_yaw_rad() override;
-  MotionOutcome send_and_wait(const rt::Command& c);
+  MotionOutcome send_and_wait(const rt::Command& c, const std::function<void()>& meanwhile = {});
   void send_now(const rt::Command& c);
   void on_fault(std::uint32_t flags);
   void publish(const Decision* d, const Scan* scan);

@@ -115,6 +115,7 @@ json to_json(const StatusSnapshot& s, bool include_belief) {
                      {"using", s.perception.using_now},
                      {"views", s.perception.views},
                      {"occupied_share", s.perception.occupied_share},
+                     {"processing_s", number(s.perception.processing_s)},
                      {"note", s.perception.note}};
   j["goal"] = s.goal ? cell_json(*s.goal) : json(nullptr);
   j["path"] = path_json(s.path);

@@ -126,6 +126,9 @@ struct StatusSnapshot {
     int views = 0;  // depth or colour views in the last measurement (4: a full panorama)
     // Of the last measured local grid's known pixels, the share occupied (< 0.5); -1 before one.
     double occupied_share = -1.0;
+    // Worker seconds spent reducing the last step's depth views to rays (in a panorama, all but
+    // the forward view's while the robot pivoted); 0 for the LiDAR and RGB.
+    double processing_s = 0.0;
   } perception;
 
   // For the snapshot PNG and `status` with belief. The map is immutable for the daemon's life, so

@@ -7,7 +7,9 @@
 
 #include <cmath>
 #include <deque>
+#include <functional>
 #include <numbers>
+#include <string>
 #include <vector>
 
 namespace cmn {
@@ -163,6 +165,71 @@ TEST(ActionExecutorPanorama, APivotThatFailsEndsItWithTheViewsSoFar) {
   ASSERT_EQ(ch.sent.size(), 3u);
   EXPECT_NEAR(ch.sent[2].yaw_rad, 0.0, 1e-12);
   EXPECT_EQ(e.timeouts, 1);
+}
+
+
+// With a processing step, each view is reduced while the robot pivots to the next, the last on
+// the way back: a channel that overlaps (the worker's) sees process(k) between sending pivot k + 1
+// and its end, and every view is processed once, in order.
+class OverlappingChannel final : public CommandChannel {
+ public:
+  MotionOutcome run(const rt::Command& cmd, const char* name) override {
+    log.push_back("pivot");
+    return inner.run(cmd, name);
+  }
+  MotionOutcome run_while(const rt::Command& cmd, const char* name, const std::function<void()>& meanwhile) override {
+    log.push_back("send");
+    meanwhile();
+    const MotionOutcome m = inner.run(cmd, name);
+    log.push_back(m.kind == rt::EventKind::kDone ? "done" : "ended");
+    return m;
+  }
+  double odometry_yaw_rad() override { return inner.yaw; }
+
+  ScriptedChannel inner;
+  std::vector<std::string> log;
+};
+
+TEST(ActionExecutorPanorama, EachViewIsProcessedWhileTheRobotPivotsToTheNext) {
+  OverlappingChannel ch;
+  ActionExecutor ex(kTol, 0.4);
+  int views = 0;
+  ex.panorama(
+      ch, [&](int k, double) { ch.log.push_back("take " + std::to_string(k)); },
+      [&](int k) { ch.log.push_back("process " + std::to_string(k)); }, views);
+  EXPECT_EQ(views, 4);
+  const std::vector<std::string> expected = {"take 0", "send", "process 0", "done", "take 1", "send", "process 1",
+                                             "done",   "take 2", "send", "process 2", "done", "take 3", "send",
+                                             "process 3", "done"};
+  EXPECT_EQ(ch.log, expected);
+
+  // A pivot that fails: its view was never taken; the one before it is processed during it.
+  OverlappingChannel failing;
+  failing.inner.script = {{rt::EventKind::kDone, 0, 0.0}, {rt::EventKind::kBlocked, 0, 0.0}};
+  ex.panorama(
+      failing, [&](int k, double) { failing.log.push_back("take " + std::to_string(k)); },
+      [&](int k) { failing.log.push_back("process " + std::to_string(k)); }, views);
+  EXPECT_EQ(views, 2);
+  const std::vector<std::string> expected_failing = {"take 0", "send", "process 0", "done", "take 1", "send",
+                                                     "process 1", "ended", "send", "done"};
+  EXPECT_EQ(failing.log, expected_failing);
+}
+
+// A channel that cannot overlap (the lockstep simulator's, CommandChannel's default run_while)
+// processes each view before the pivot after it: the same views, in the same order.
+TEST(ActionExecutorPanorama, AChannelThatCannotOverlapProcessesEachViewBeforeThePivot) {
+  ScriptedChannel ch;
+  ActionExecutor ex(kTol, 0.4);
+  std::vector<std::string> log;
+  int views = 0;
+  ex.panorama(
+      ch, [&](int k, double) { log.push_back("take " + std::to_string(k)); },
+      [&](int k) { log.push_back("process " + std::to_string(k) + " after " + std::to_string(ch.sent.size()) + " pivots"); },
+      views);
+  const std::vector<std::string> expected = {"take 0", "process 0 after 0 pivots", "take 1", "process 1 after 1 pivots",
+                                             "take 2", "process 2 after 2 pivots", "take 3", "process 3 after 3 pivots"};
+  EXPECT_EQ(log, expected);
+  EXPECT_EQ(ch.sent.size(), 4u);
 }
 
 }  // namespace

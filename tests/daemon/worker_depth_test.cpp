@@ -173,6 +173,7 @@ TEST(WorkerDepth, AMeasurementIsAFourViewPanorama) {
     EXPECT_EQ(s.perception.using_now, perception_name(perception));
     EXPECT_EQ(s.perception.views, 4);
     EXPECT_EQ(s.perception.note, "");
+    EXPECT_GT(s.perception.processing_s, 0.0) << "the views were reduced to rays";
     // Three pivots to the views and one back (and maybe the first alignment with the walls).
     EXPECT_GE(pivots(seen), 4) << perception_name(perception);
     // The views' obstacles went to the control loop's obstacle stop: the wall 1.5 m ahead of each
