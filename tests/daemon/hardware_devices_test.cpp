@@ -42,25 +42,44 @@ std::string all_states(const RobotDevices& d) {
   return s;
 }
 
-TEST(HardwareDevices, StatusNamesEachDeviceAnUnplugHoldsTheRobotButKeepsTheWatchdog) {
-  testing::TempDir dir("cmn-hw-devices");
-  hal::emu::EmulatedWorldParams wp;
-  wp.sim.lidar.beams = 400;
-  hal::emu::EmulatedWorld world(testing::walled_room(4.0, 3.0), wp, 1);
-  world.set_pose(Pose2(2.0, 1.5, 0.0));
-  hal::emu::KobukiEmulatorParams kp;
-  kp.link_path = dir / "kobuki";
-  hal::emu::KobukiEmulator kobuki(world, kp);
-  hal::emu::RplidarEmulatorParams rp;
-  rp.link_path = dir / "rplidar";
-  hal::emu::RplidarEmulator rplidar(world, rp);
-  rplidar.start();
-
+// A Kobuki and an RPLIDAR emulated on ptys in a 4 x 3 m room, and the config that points cmnd at them.
+struct EmulatedBaseAndLidar {
+  testing::TempDir dir{"cmn-hw-devices"};
+  hal::emu::EmulatedWorld world{testing::walled_room(4.0, 3.0), world_params(), 1};
+  hal::emu::KobukiEmulator kobuki{world, kobuki_params(dir)};
+  hal::emu::RplidarEmulator rplidar{world, rplidar_params(dir)};
   DaemonConfig cfg;
-  cfg.hal.kind = HalKind::kDevices;
-  cfg.hal.usb_hotplug = false;
-  cfg.hal.kobuki.port = (dir / "kobuki").string();
-  cfg.hal.rplidar.port = (dir / "rplidar").string();
+
+  EmulatedBaseAndLidar() {
+    world.set_pose(Pose2(2.0, 1.5, 0.0));
+    rplidar.start();
+    cfg.hal.kind = HalKind::kDevices;
+    cfg.hal.usb_hotplug = false;
+    cfg.hal.kobuki.port = (dir / "kobuki").string();
+    cfg.hal.rplidar.port = (dir / "rplidar").string();
+  }
+  static hal::emu::EmulatedWorldParams world_params() {
+    hal::emu::EmulatedWorldParams wp;
+    wp.sim.lidar.beams = 400;
+    return wp;
+  }
+  static hal::emu::KobukiEmulatorParams kobuki_params(const testing::TempDir& d) {
+    hal::emu::KobukiEmulatorParams kp;
+    kp.link_path = d / "kobuki";
+    return kp;
+  }
+  static hal::emu::RplidarEmulatorParams rplidar_params(const testing::TempDir& d) {
+    hal::emu::RplidarEmulatorParams rp;
+    rp.link_path = d / "rplidar";
+    return rp;
+  }
+};
+
+TEST(HardwareDevices, StatusNamesEachDeviceAnUnplugHoldsTheRobotButKeepsTheWatchdog) {
+  EmulatedBaseAndLidar rig;
+  hal::emu::KobukiEmulator& kobuki = rig.kobuki;
+  hal::emu::RplidarEmulator& rplidar = rig.rplidar;
+  DaemonConfig& cfg = rig.cfg;
   const std::unique_ptr<RobotDevices> devices = make_hardware_devices(cfg, {});
   EXPECT_FALSE(devices->watchdog_ok()) << "nothing is started yet";
   devices->open_and_start();
@@ -93,19 +112,7 @@ TEST(HardwareDevices, StatusNamesEachDeviceAnUnplugHoldsTheRobotButKeepsTheWatch
 // the config's intrinsics and mount) delivers Z16 frames and RGB images through RobotDevices, and
 // a camera that stalls and cannot be reset is reported without holding the robot or the watchdog.
 TEST(HardwareDevices, RealsenseDepthAndColourStreamAndAFailedCameraDoesNotHoldTheRobot) {
-  testing::TempDir dir("cmn-hw-devices");
-  hal::emu::EmulatedWorldParams wp;
-  wp.sim.lidar.beams = 400;
-  hal::emu::EmulatedWorld world(testing::walled_room(4.0, 3.0), wp, 1);
-  world.set_pose(Pose2(2.0, 1.5, 0.0));
-  hal::emu::KobukiEmulatorParams kp;
-  kp.link_path = dir / "kobuki";
-  hal::emu::KobukiEmulator kobuki(world, kp);
-  hal::emu::RplidarEmulatorParams rp;
-  rp.link_path = dir / "rplidar";
-  hal::emu::RplidarEmulator rplidar(world, rp);
-  rplidar.start();
-
+  EmulatedBaseAndLidar rig;
   constexpr const char* kSerial = "123456789012";
   hal::emulators::DepthScene scene;
   scene.wall_z_m = 2.0;
@@ -125,11 +132,7 @@ TEST(HardwareDevices, RealsenseDepthAndColourStreamAndAFailedCameraDoesNotHoldTh
     return camera.usb_reset(why);
   };
 
-  DaemonConfig cfg;
-  cfg.hal.kind = HalKind::kDevices;
-  cfg.hal.usb_hotplug = false;
-  cfg.hal.kobuki.port = (dir / "kobuki").string();
-  cfg.hal.rplidar.port = (dir / "rplidar").string();
+  DaemonConfig& cfg = rig.cfg;
   cfg.hal.realsense.enabled = true;
   cfg.hal.realsense.color = true;
   cfg.hal.realsense.serial = kSerial;
