@@ -24,13 +24,6 @@ double depth_bin_rad(const hal::DepthGeometry& geometry, int decimation) {
 DepthViews::DepthViews(const hal::DepthGeometry& geometry, DepthOccupancyParams band)
     : geometry_(geometry), occupancy_(with_geometry(band, geometry), geometry.width_px, geometry.height_px) {}
 
-std::string DepthViews::capture(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
-                                const std::function<bool()>& keep_waiting) {
-  std::string why = take(camera, after_ns, yaw_rad, keep_waiting);
-  process();
-  return why;
-}
-
 std::string DepthViews::take(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
                              const std::function<bool()>& keep_waiting) {
   process();

@@ -32,17 +32,14 @@ class DepthViews {
     processing_s_ = 0.0;
   }
   // Waits for a frame stamped after `after_ns`, calling `keep_waiting` between tries (false: give
-  // up), and adds it as a view placed at `yaw_rad`. Returns "" when it did, else why not ("no frame
-  // since the robot came to rest", "a 640 x 480 frame, 848 x 480 expected"). A full set of four
-  // views takes no more.
-  std::string capture(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
-                      const std::function<bool()>& keep_waiting);
-  // capture() in two halves, so that the panorama can reduce a view to rays while the robot
-  // pivots to the next (ActionExecutor::panorama's `process`): take() waits for and keeps the
-  // frame (the same answers as capture()), process() adds the kept frame as a view (nothing when
-  // none is kept). A take() while a frame is kept processes that one first.
+  // up), and keeps it as the view to be placed at `yaw_rad`. Returns "" when it did, else why not
+  // ("no frame since the robot came to rest", "a 640 x 480 frame, 848 x 480 expected"). A full set
+  // of four views takes no more. A frame still kept is processed first.
   std::string take(hal::DepthCamera& camera, hal::TimeNs after_ns, double yaw_rad,
                    const std::function<bool()>& keep_waiting);
+  // Reduces the kept frame to rays and adds it as a view (nothing when none is kept): apart from
+  // take() so that the panorama can do it while the robot pivots to the next view
+  // (ActionExecutor::panorama's `process`).
   void process();
 
   int count() const { return count_; }
