@@ -2,38 +2,24 @@
 // A sysfs tree shaped like the kernel's, for the RealSense node finder (hal/realsense/
 // node_finder.hpp): class/video4linux/videoN links to the node's directory under its USB
 // interface, whose `device` link points at the interface; the interface's parent is the USB device
-// with idVendor / idProduct / serial. Removed with everything in it at scope exit.
-
-#include <stdlib.h>
+// with idVendor / idProduct / serial, in a TempDir removed at scope exit.
 
 #include <filesystem>
 #include <fstream>
-#include <stdexcept>
 #include <string>
-#include <system_error>
+
+#include "tests/support/temp_dir.hpp"
 
 namespace cmn::testing {
 
 class FakeSysfs {
  public:
-  FakeSysfs() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "cmn_rs_sysfs_XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed for " + tmpl);
-    root_ = tmpl;
-  }
-  ~FakeSysfs() {
-    std::error_code ec;
-    std::filesystem::remove_all(root_, ec);
-  }
-  FakeSysfs(const FakeSysfs&) = delete;
-  FakeSysfs& operator=(const FakeSysfs&) = delete;
-
-  const std::filesystem::path& root() const { return root_; }
+  const std::filesystem::path& root() const { return dir_.path(); }
 
   // Video node `video` (e.g. "video0") on interface `interface_number` of USB device `usb` ("2-1").
   void add_usb_node(const std::string& usb, const std::string& vid, const std::string& pid, const std::string& serial,
                     int interface_number, const std::string& video) {
-    const std::filesystem::path dev = root_ / "devices/pci0000:00/0000:00:14.0/usb2" / usb;
+    const std::filesystem::path dev = root() / "devices/pci0000:00/0000:00:14.0/usb2" / usb;
     write_file(dev / "idVendor", vid);
     write_file(dev / "idProduct", pid);
     write_file(dev / "serial", serial);
@@ -43,7 +29,7 @@ class FakeSysfs {
   }
   // A node that is not on USB (vivid, a platform camera).
   void add_platform_node(const std::string& video) {
-    const std::filesystem::path dev = root_ / "devices/platform/vivid.0";
+    const std::filesystem::path dev = root() / "devices/platform/vivid.0";
     std::filesystem::create_directories(dev);
     link_node(dev, video);
   }
@@ -57,11 +43,11 @@ class FakeSysfs {
     const std::filesystem::path node = device_dir / "video4linux" / video;
     std::filesystem::create_directories(node);
     std::filesystem::create_directory_symlink(device_dir, node / "device");
-    std::filesystem::create_directories(root_ / "class/video4linux");
-    std::filesystem::create_directory_symlink(node, root_ / "class/video4linux" / video);
+    std::filesystem::create_directories(root() / "class/video4linux");
+    std::filesystem::create_directory_symlink(node, root() / "class/video4linux" / video);
   }
 
-  std::filesystem::path root_;
+  TempDir dir_{"cmn_rs_sysfs"};
 };
 
 }  // namespace cmn::testing
