@@ -375,7 +375,8 @@ TEST_F(CmnSimCli, TheContinuousNavigatorDrivesOnTwistsAndReportsItsPoseError) {
     arrived_right += t["success"].get<bool>() ? 1 : 0;
     // An arrival is preceded by the check for rivals.
     if (t["declared_arrival"].get<bool>()) {
-      EXPECT_GE(t.value("rival_checks", 0), 1) << t.dump();
+      ASSERT_TRUE(t.contains("rival_checks")) << t.dump();
+      EXPECT_GE(t["rival_checks"].get<int>(), 1) << t.dump();
     }
   }
   EXPECT_GE(arrived_right, 2);
