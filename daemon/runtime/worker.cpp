@@ -399,7 +399,6 @@ Decision Worker::step_with_depth(const Scan& scan) {
     int views = 0;
     // A view becomes rays while the robot pivots to the next (the last on the way back).
     const ExecutedAction e = executor_.panorama(*this, take, [&](int) { depth_views_->process(); }, views);
-    depth_views_->process();  // a pivot that did not complete: its view is still kept
     last_command_ = {"panorama", e.result};
   }
   perception_.views = depth_views_->count();
