@@ -31,16 +31,13 @@ const std::filesystem::path kCmnd = std::filesystem::path(CMN_BIN_DIR) / "cmnd";
 const std::filesystem::path kMaps = std::filesystem::path(CMN_SOURCE_DIR) / "configs" / "maps";
 
 // The demo's robot and maps, faster than real time, with the socket in `dir`.
-// Simulated seconds per wall-clock second. The sanitizers slow every thread several times over; at
-// x10 a loaded machine then starves the simulated robot's control loop (its periods are 1 ms of
-// wall clock), which tests the machine, not the daemon.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// Simulated seconds per wall-clock second. The simulated robot's loops run on wall-clock periods
+// (1 ms at x10), and while the daemon thinks the simulated clock runs on: on a slow or loaded
+// machine (CI's once ran the suite three times slower than this one) x10 starved the control loop
+// and turned the localizer's seconds into simulated minutes, which tests the machine, not the
+// daemon. x5 also under the sanitizers, where it has held since stop 18.
 constexpr double kTimeScale = 5.0;
-constexpr int kStatusPolls = 3000;  // 5 minutes of wall clock at 10 Hz
-#else
-constexpr double kTimeScale = 10.0;
-constexpr int kStatusPolls = 1500;
-#endif
+constexpr int kStatusPolls = 4500;  // the wall-clock guard: 7.5 minutes at 10 Hz (ctest stops at 10)
 
 // known_scale false: the robot is not told the map's 0.4 m cells (map.scale estimate, the default).
 std::string sim_config(const std::filesystem::path& dir, double time_scale, int seed, bool known_scale = true) {
@@ -150,7 +147,7 @@ TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
   EXPECT_FALSE(client.call({{"cmd", "goal"}, {"row", 0}, {"col", 0}})["ok"].get<bool>()) << "a wall is no goal";
   ASSERT_TRUE(client.call({{"cmd", "goal"}, {"row", 10}, {"col", 20}})["ok"].get<bool>());
 
-  // Up to 25 simulated minutes (150 s of wall clock at x10, 300 s at x5) to localize and arrive.
+  // Up to 7.5 minutes of wall clock to localize and arrive (about 25 s here at x5).
   std::string mode;
   nlohmann::json status;
   for (int i = 0; i < kStatusPolls && !(status.contains("status") && drive_over(status)); ++i) {
