@@ -7,12 +7,22 @@ target_include_directories(cmn_estimators PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE opencv_core opencv_imgproc cmn_warnings)
 target_include_directories(cmn_estimators SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
-# cmn_rgb_model: the RGB panorama network through OpenCV's DNN (issue 13), apart so that only
-# what runs a model links opencv_dnn (and its protobuf).
-file(GLOB CMN_RGB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/rgb/*.cpp)
-add_library(cmn_rgb_model ${CMN_RGB_SOURCES})
-target_link_libraries(cmn_rgb_model PUBLIC cmn_estimators PRIVATE opencv_core opencv_imgproc opencv_dnn cmn_warnings)
-target_include_directories(cmn_rgb_model SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# cmn_rgb_model: the RGB panorama network's contract, checks and loader (issue 13), no OpenCV; the
+# network runs in the plugin cmn-rgb-dnn.so (OpenCV's DNN, package cmn-rgb: issue 14), which it
+# finds beside the executable (../lib/cmn, the build tree) or where the package installs it.
+include(GNUInstallDirs)
+set(CMN_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_PREFIX}/lib/cmn)
+add_library(cmn_rgb_model ${CMAKE_CURRENT_SOURCE_DIR}/rgb/rgb_occupancy_model.cpp ${CMAKE_CURRENT_SOURCE_DIR}/rgb/onnx_io.cpp)
+target_link_libraries(cmn_rgb_model PUBLIC cmn_estimators PRIVATE ${CMAKE_DL_LIBS} cmn_warnings)
+target_compile_definitions(cmn_rgb_model PRIVATE CMN_PLUGIN_INSTALL_DIR="${CMN_PLUGIN_INSTALL_DIR}")
+add_library(cmn_rgb_dnn MODULE ${CMAKE_CURRENT_SOURCE_DIR}/rgb/dnn/dnn_network.cpp)
+target_include_directories(cmn_rgb_dnn PRIVATE ${PROJECT_SOURCE_DIR})
+target_include_directories(cmn_rgb_dnn SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(cmn_rgb_dnn PRIVATE Eigen3::Eigen opencv_core opencv_imgproc opencv_dnn cmn_warnings)
+set_target_properties(cmn_rgb_dnn PROPERTIES PREFIX "" OUTPUT_NAME cmn-rgb-dnn
+                      LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib/cmn)
+# Whatever opens a model at run time needs the plugin built.
+add_dependencies(cmn_rgb_model cmn_rgb_dnn)
 
 # cmn_map_io: reading and writing maps (files, images, YAML), kept apart from the pure model.
 file(GLOB CMN_MAP_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/map_io/*.cpp)

@@ -6,18 +6,22 @@
 #include <iterator>
 #include <vector>
 
-#include <opencv2/core.hpp>
-#include <opencv2/dnn.hpp>
-#include <opencv2/imgproc.hpp>
+#include <dlfcn.h>
+#include <mutex>
+#include <map>
 
 #include "estimators/rgb/onnx_io.hpp"
+#include "estimators/rgb/rgb_network.hpp"
+
+#ifndef CMN_PLUGIN_INSTALL_DIR
+#error "CMN_PLUGIN_INSTALL_DIR: where the package installs cmn-rgb-dnn.so (estimators/CMakeLists.txt)"
+#endif
 
 namespace cmn {
 
 struct RgbOccupancyModel::Impl {
-  cv::dnn::Net net;
-  cv::Mat strip;   // CV_8UC3, view_px x (views * view_px), RGB
-  cv::Mat blob;    // 1 x 3 x H x W float
+  std::unique_ptr<RgbNetwork> net;
+  std::vector<float> output;  // output_px * output_px of p(occupied)
 };
 
 namespace {
@@ -37,7 +41,54 @@ bool fits(const std::vector<std::int64_t>& declared, const std::vector<std::int6
   return true;
 }
 
+std::filesystem::path own_directory() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::filesystem::path() : exe.parent_path();
+}
+
+// Opened once per path and kept for the life of the process: a network's code lives there.
+RgbPluginOpen open_plugin(const std::filesystem::path& so, std::string& error) {
+  static std::mutex mutex;
+  static std::map<std::filesystem::path, RgbPluginOpen> opened;
+  const std::lock_guard lock(mutex);
+  if (const auto it = opened.find(so); it != opened.end()) return it->second;
+  void* handle = ::dlopen(so.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (handle == nullptr) {
+    const char* why = ::dlerror();
+    error = "cannot load " + so.string() + ": " + (why != nullptr ? why : "dlopen failed");
+    return nullptr;
+  }
+  void* entry = ::dlsym(handle, kRgbPluginEntry);
+  if (entry == nullptr) {
+    ::dlclose(handle);
+    error = so.string() + " is not cmn's RGB plugin (no " + kRgbPluginEntry + ")";
+    return nullptr;
+  }
+  const auto open = reinterpret_cast<RgbPluginOpen>(entry);
+  opened.emplace(so, open);
+  return open;
+}
+
 }  // namespace
+
+std::filesystem::path find_rgb_plugin(std::string& looked_in) {
+  if (const char* env = std::getenv("CMN_RGB_PLUGIN"); env != nullptr && *env != '\0') {
+    looked_in = std::string(env) + " (CMN_RGB_PLUGIN)";
+    return env;
+  }
+  std::vector<std::filesystem::path> candidates;
+  if (const std::filesystem::path own = own_directory(); !own.empty())
+    candidates.push_back(own.parent_path() / "lib" / "cmn" / kRgbPluginFile);  // the build tree, or a prefix
+  candidates.push_back(std::filesystem::path(CMN_PLUGIN_INSTALL_DIR) / kRgbPluginFile);
+  looked_in.clear();
+  for (const std::filesystem::path& p : candidates) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(p, ec)) return p;
+    looked_in += (looked_in.empty() ? "" : ", ") + p.string();
+  }
+  return {};
+}
 
 RgbOccupancyModel::RgbOccupancyModel(const std::filesystem::path& file, const RgbModelContract& contract)
     : contract_(contract), file_(file), impl_(std::make_unique<Impl>()) {
@@ -73,15 +124,18 @@ RgbOccupancyModel::RgbOccupancyModel(const std::filesystem::path& file, const Rg
                         shape_text(expected_output(contract)) + " (p(occupied) of a " + std::to_string(contract.output_px) +
                         " x " + std::to_string(contract.output_px) + " local grid)");
   }
-  try {
-    impl_->net = cv::dnn::readNetFromONNX(reinterpret_cast<const char*>(bytes.data()), bytes.size());
-  } catch (const cv::Exception& e) {
-    throw RgbModelError(name + ": OpenCV's DNN cannot load it: " + e.err);
+  std::string looked_in;
+  const std::filesystem::path so = find_rgb_plugin(looked_in);
+  if (so.empty()) {
+    throw RgbModelError(name + ": the RGB model runs through cmn's OpenCV DNN plugin, " + kRgbPluginFile +
+                        ", which is not installed (looked for " + looked_in + "): install the package cmn-rgb");
   }
-  if (impl_->net.empty()) throw RgbModelError(name + ": OpenCV's DNN loaded no layers");
-  impl_->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
-  impl_->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
-  impl_->strip.create(contract.view_px, contract.views * contract.view_px, CV_8UC3);
+  std::string error;
+  const RgbPluginOpen open = open_plugin(so, error);
+  if (open == nullptr) throw RgbModelError(name + ": " + error);
+  impl_->net.reset(open(bytes.data(), bytes.size(), contract, error));
+  if (!impl_->net) throw RgbModelError(name + ": " + error);
+  impl_->output.resize(static_cast<std::size_t>(contract.output_px) * static_cast<std::size_t>(contract.output_px));
 }
 
 RgbOccupancyModel::~RgbOccupancyModel() = default;
@@ -97,34 +151,11 @@ void RgbOccupancyModel::predict(const RgbView* views, int count, LocalOccupancy&
     if (v.rgb == nullptr || v.width_px <= 0 || v.height_px <= 0 || v.stride_bytes < 3 * static_cast<std::size_t>(v.width_px)) {
       throw RgbModelError(name + ": view " + std::to_string(k) + " is empty or its stride is short");
     }
-    const cv::Mat src(v.height_px, v.width_px, CV_8UC3, const_cast<std::uint8_t*>(v.rgb), v.stride_bytes);
-    cv::Mat dst = impl_->strip(cv::Rect(k * c.view_px, 0, c.view_px, c.view_px));
-    cv::resize(src, dst, dst.size(), 0.0, 0.0, cv::INTER_AREA);
   }
-  // value / 255, then (x - mean) / std per channel, NCHW: blobFromImage has no std, so the mean is
-  // taken off there and each channel plane scaled after.
-  const cv::Scalar mean(255.0 * c.mean[0], 255.0 * c.mean[1], 255.0 * c.mean[2]);
-  cv::dnn::blobFromImage(impl_->strip, impl_->blob, 1.0 / 255.0, cv::Size(), mean, false, false, CV_32F);
-  const int plane = c.view_px * c.views * c.view_px;
-  float* data = impl_->blob.ptr<float>();
-  for (int ch = 0; ch < 3; ++ch) {
-    const float inv = 1.0f / c.std[static_cast<std::size_t>(ch)];
-    for (int i = 0; i < plane; ++i) data[ch * plane + i] *= inv;
-  }
-  impl_->net.setInput(impl_->blob);
-  cv::Mat result;
-  try {
-    result = impl_->net.forward();
-  } catch (const cv::Exception& e) {
-    throw RgbModelError(name + ": the network failed: " + e.err);
-  }
-  if (result.dims != 4 || result.size[0] != 1 || result.size[1] != 1 || result.size[2] != c.output_px ||
-      result.size[3] != c.output_px || result.type() != CV_32F) {
-    throw RgbModelError(name + ": the network's output is not 1x1x" + std::to_string(c.output_px) + "x" +
-                        std::to_string(c.output_px) + " float");
-  }
+  std::string error;
+  if (!impl_->net->run(views, impl_->output.data(), error)) throw RgbModelError(name + ": " + error);
   out = LocalOccupancy(LocalOccupancyParams{c.output_px, c.output_m_per_px});
-  const float* p = result.ptr<float>();
+  const float* p = impl_->output.data();
   for (int r = 0; r < c.output_px; ++r)
     for (int col = 0; col < c.output_px; ++col) {
       const float occupied = p[r * c.output_px + col];

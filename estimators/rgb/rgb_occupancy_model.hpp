@@ -1,6 +1,8 @@
 #pragma once
 // A network that maps an RGB panorama to a local occupancy (seed §1.2 and §3.2), run through
-// OpenCV's DNN module from an ONNX file. cmn ships no trained weights: bring a model trained for
+// OpenCV's DNN module from an ONNX file. The DNN lives in a plugin, cmn-rgb-dnn.so (package
+// cmn-rgb, estimators/rgb/rgb_network.hpp), loaded when a model is opened, so that nothing else
+// in cmnd links OpenCV. cmn ships no trained weights: bring a model trained for
 // this contract (the thesis's LocalOccNet, exported to ONNX with batch 1 and fixed sizes, opset
 // 11-13: docs/perception.md).
 //
@@ -47,11 +49,17 @@ struct RgbView {
   std::size_t stride_bytes = 0;
 };
 
+// Where the plugin is: $CMN_RGB_PLUGIN when set; else <the executable's folder>/../lib/cmn/
+// cmn-rgb-dnn.so (the build tree); else the installed one (/usr/lib/cmn). An empty path when none
+// exists, with `looked_in` listing where it looked.
+std::filesystem::path find_rgb_plugin(std::string& looked_in);
+
 class RgbOccupancyModel {
  public:
   // Loads and checks the model: throws RgbModelError naming the file and what is wrong ("cannot
   // read", "not an ONNX model: ...", "takes input 1x3x224x224; cmn feeds 1x3x224x896 (four 224 x
-  // 224 views side by side)", "gives 1x1x64x64, cmn expects 1x1x128x128", OpenCV's refusal).
+  // 224 views side by side)", "gives 1x1x64x64, cmn expects 1x1x128x128", the plugin missing or
+  // not cmn's, OpenCV's refusal).
   explicit RgbOccupancyModel(const std::filesystem::path& file, const RgbModelContract& contract = {});
   ~RgbOccupancyModel();
   RgbOccupancyModel(const RgbOccupancyModel&) = delete;

@@ -7,8 +7,12 @@
 
 #include <gtest/gtest.h>
 
+#include <dlfcn.h>
+#include <stdlib.h>
+
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -119,6 +123,55 @@ TEST_F(RgbOccupancyModelTest, WrongViewsAreRefused) {
   bad = v.views;
   bad[1].stride_bytes = 100;  // shorter than 3 x 320
   EXPECT_THROW(m.predict(bad.data(), 4, grid), RgbModelError);
+}
+
+// CMN_RGB_PLUGIN set for one test, restored after.
+class PluginOverride {
+ public:
+  explicit PluginOverride(const std::string& path) {
+    if (const char* old = std::getenv("CMN_RGB_PLUGIN")) old_ = old;
+    ::setenv("CMN_RGB_PLUGIN", path.c_str(), 1);
+  }
+  ~PluginOverride() {
+    if (old_) ::setenv("CMN_RGB_PLUGIN", old_->c_str(), 1);
+    else ::unsetenv("CMN_RGB_PLUGIN");
+  }
+  PluginOverride(const PluginOverride&) = delete;
+  PluginOverride& operator=(const PluginOverride&) = delete;
+
+ private:
+  std::optional<std::string> old_;
+};
+
+// The network runs in cmn-rgb-dnn.so, beside the build's binaries in lib/cmn (the package cmn-rgb
+// installs it in /usr/lib/cmn); the model's file and the plugin's trouble are both named.
+TEST_F(RgbOccupancyModelTest, TheNetworkRunsInThePluginAndAMissingOrForeignPluginIsNamed) {
+  std::string looked_in;
+  const fs::path found = find_rgb_plugin(looked_in);
+  EXPECT_EQ(found, fs::path(CMN_BIN_DIR).parent_path() / "lib" / "cmn" / "cmn-rgb-dnn.so") << looked_in;
+  const fs::path crop = model("crop");
+  {
+    const PluginOverride none("/nonexistent/cmn-rgb-dnn.so");
+    const std::string e = error_of(crop);
+    EXPECT_NE(e.find("crop.onnx: cannot load /nonexistent/cmn-rgb-dnn.so: "), std::string::npos) << e;
+  }
+  {
+    const fs::path text = write("text.so", "not a shared object\n");
+    const PluginOverride junk(text.string());
+    const std::string e = error_of(crop);
+    EXPECT_NE(e.find("cannot load " + text.string()), std::string::npos) << e;
+  }
+  {
+    // A real shared library that is not the plugin: the C library this test runs on.
+    Dl_info info{};
+    ASSERT_NE(::dladdr(reinterpret_cast<void*>(&::dladdr), &info), 0);
+    const PluginOverride foreign(info.dli_fname);
+    const std::string e = error_of(crop);
+    EXPECT_NE(e.find(std::string(info.dli_fname) + " is not cmn's RGB plugin (no cmn_rgb_network_open_v1)"),
+              std::string::npos)
+        << e;
+  }
+  EXPECT_EQ(error_of(crop), "") << "the build's plugin again";
 }
 
 }  // namespace
