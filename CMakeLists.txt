@@ -55,19 +55,21 @@ if(CMN_BUILD_TESTS OR CMN_BUILD_FUZZ)
   add_subdirectory(tests)
 endif()
 
-# --- Installation and the Debian package (tools/make-deb) -------------------------------------
-# Layout: binaries in bin; systemd units, sysusers and udev rules where systemd and udev look in
-# /usr; the default config in /etc/cmn (a conffile: upgrades keep local edits); sample maps and the
-# config reference in share.
+# --- Installation and the Debian packages (tools/make-deb, docs/packaging.md) ----------------
+# Three packages from one CPack configuration, one component each:
+#   cmn        (daemon) cmnd, cmnctl, cmn-hw, the units, sysusers and udev rules, /etc/cmn/cmnd.yaml
+#              (a conffile), the sample maps and the config reference. Links no OpenCV.
+#   cmn-tools  (tools)  cmn-map (photos, `tune`), cmn-sim, cmn-rt-jitter: OpenCV with highgui.
+#   cmn-rgb    (rgb)    the RGB network's plugin, cmn-rgb-dnn.so (OpenCV's DNN), for perception.mode rgb.
+# Layout: binaries in bin; units, sysusers and udev rules where systemd and udev look in /usr; the
+# plugin in lib/<triplet>/cmn (estimators/rgb/rgb_occupancy_model.cpp looks there).
 include(GNUInstallDirs)
-foreach(cmn_bin cmnd cmnctl cmn-map cmn-sim)
-  if(TARGET ${cmn_bin})  # cmnd and cmnctl arrive with issue 4's other parts
-    install(TARGETS ${cmn_bin} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-  endif()
-endforeach()
-install(FILES systemd/cmnd.service systemd/cmnd.socket DESTINATION lib/systemd/system)
-install(FILES systemd/sysusers.d/cmn.conf DESTINATION lib/sysusers.d)
-install(FILES systemd/udev/60-cmn.rules DESTINATION lib/udev/rules.d)
+install(TARGETS cmnd cmnctl cmn-hw RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT daemon)
+install(TARGETS cmn-map cmn-sim cmn-rt-jitter RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tools)
+install(TARGETS cmn_rgb_dnn LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmn COMPONENT rgb)
+install(FILES systemd/cmnd.service systemd/cmnd.socket DESTINATION lib/systemd/system COMPONENT daemon)
+install(FILES systemd/sysusers.d/cmn.conf DESTINATION lib/sysusers.d COMPONENT daemon)
+install(FILES systemd/udev/60-cmn.rules DESTINATION lib/udev/rules.d COMPONENT daemon)
 # configs/sim.yaml names its maps relative to itself (configs/maps); the installed copy points at
 # where the maps are installed.
 set(CMN_MAPS_INSTALL_DIR ${CMAKE_INSTALL_FULL_DATADIR}/cmn/maps)
@@ -75,36 +77,75 @@ file(READ configs/sim.yaml CMN_SIM_YAML)
 string(REPLACE ": maps/" ": ${CMN_MAPS_INSTALL_DIR}/" CMN_SIM_YAML "${CMN_SIM_YAML}")
 file(WRITE ${CMAKE_BINARY_DIR}/cmnd.yaml "${CMN_SIM_YAML}")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS configs/sim.yaml)
-install(FILES ${CMAKE_BINARY_DIR}/cmnd.yaml DESTINATION /etc/cmn)
-install(DIRECTORY configs/maps/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cmn/maps)
-install(FILES docs/config.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES ${CMAKE_BINARY_DIR}/cmnd.yaml DESTINATION /etc/cmn COMPONENT daemon)
+install(DIRECTORY configs/maps/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cmn/maps COMPONENT daemon)
+# Debian wants a copyright file and a changelog in each package's doc folder
+# (/usr/share/doc/PACKAGE); gzip -n keeps the changelog's bytes the same from build to build.
+execute_process(COMMAND gzip -9nc ${PROJECT_SOURCE_DIR}/systemd/deb/changelog
+                OUTPUT_FILE ${CMAKE_BINARY_DIR}/changelog.gz COMMAND_ERROR_IS_FATAL ANY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS systemd/deb/changelog)
+foreach(cmn_pkg cmn cmn-tools cmn-rgb)
+  if(cmn_pkg STREQUAL "cmn")
+    set(cmn_comp daemon)
+  elseif(cmn_pkg STREQUAL "cmn-tools")
+    set(cmn_comp tools)
+  else()
+    set(cmn_comp rgb)
+  endif()
+  install(FILES systemd/deb/copyright ${CMAKE_BINARY_DIR}/changelog.gz DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/${cmn_pkg} COMPONENT ${cmn_comp})
+endforeach()
+install(FILES docs/config.md DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/cmn COMPONENT daemon)
 
 set(CPACK_GENERATOR DEB)
-# The package installs where the rewritten cmnd.yaml and the units (ExecStart=/usr/bin/cmnd) say:
+set(CPACK_DEB_COMPONENT_INSTALL ON)
+set(CPACK_COMPONENTS_ALL daemon tools rgb)
+# The packages install where the rewritten cmnd.yaml and the units (ExecStart=/usr/bin/cmnd) say:
 # tools/make-deb configures with CMAKE_INSTALL_PREFIX=/usr.
 set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
 set(CPACK_PACKAGE_NAME cmn)
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})  # tools/make-deb --version overrides it
 set(CPACK_PACKAGE_VENDOR "cmn")
 set(CPACK_PACKAGE_CONTACT "cmn maintainers <maintainers@users.noreply.cmn.example>")
-set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Coarse Map Navigation daemon for small ground robots")
-# CPack puts the summary on the Description: line and indents these lines itself.
-set(CPACK_DEBIAN_PACKAGE_DESCRIPTION "cmnd localizes a robot on a coarse, hand-drawn map from a uniform belief and
-drives it to a goal cell; cmnctl talks to it, cmn-map makes coarse maps and
-cmn-sim measures success rates in simulation.
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# tools and rgb depend on the same version of cmn (CPack writes "cmn (= VERSION)").
+set(CPACK_DEBIAN_ENABLE_COMPONENT_DEPENDS ON)
+set(CPACK_COMPONENT_TOOLS_DEPENDS daemon)
+set(CPACK_COMPONENT_RGB_DEPENDS daemon)
+
+set(CPACK_DEBIAN_DAEMON_PACKAGE_NAME cmn)
+set(CPACK_DEBIAN_DAEMON_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_DAEMON_PACKAGE_RECOMMENDS "systemd")
+set(CPACK_DEBIAN_DAEMON_PACKAGE_SUGGESTS "cmn-tools, cmn-rgb")
+# CPack puts the first line on the Description: line and indents the others itself.
+set(CPACK_DEBIAN_DAEMON_DESCRIPTION "Coarse Map Navigation daemon for small ground robots
+cmnd localizes a robot on a coarse, hand-drawn map from a uniform belief and
+drives it to a goal cell; cmnctl talks to it and cmn-hw brings up its devices.
+The package holds no graphical or image-processing library: cmn-tools has the
+map maker and the simulator, cmn-rgb the RGB network's runtime.
 
 The package installs cmnd.service but does not enable or start it: edit
 /etc/cmn/cmnd.yaml (the simulator by default), then run
 systemctl enable --now cmnd. It creates the system user cmnd and group cmn.")
-set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
-set(CPACK_DEBIAN_PACKAGE_SECTION misc)
-set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "systemd")
+set(CPACK_DEBIAN_TOOLS_PACKAGE_NAME cmn-tools)
+set(CPACK_DEBIAN_TOOLS_DESCRIPTION "Coarse Map Navigation tools: map maker and simulator
+cmn-map turns a photo of a drawn room into a coarse map (with a live tuning
+window), derives coarse maps from building maps and inspects them; cmn-sim
+measures success rates over simulated trials on real building maps and renders
+them; cmn-rt-jitter measures the control loop's wake-up latency.")
+set(CPACK_DEBIAN_RGB_PACKAGE_NAME cmn-rgb)
+set(CPACK_DEBIAN_RGB_DESCRIPTION "Coarse Map Navigation: the RGB panorama network's runtime
+The plugin cmnd loads for perception.mode rgb: it runs an ONNX model that
+maps four camera views to a local occupancy grid through OpenCV's DNN
+module. cmn ships no trained weights: see perception.rgb_model in
+/usr/share/doc/cmn/config.md.")
 # CMake 3.25's CPack does not mark /etc files as conffiles by itself: say so, so that dpkg keeps a
 # locally edited cmnd.yaml on upgrade.
 file(WRITE ${CMAKE_BINARY_DIR}/conffiles "/etc/cmn/cmnd.yaml\n")
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
+set(CPACK_DEBIAN_DAEMON_PACKAGE_CONTROL_EXTRA
     ${PROJECT_SOURCE_DIR}/systemd/deb/postinst ${PROJECT_SOURCE_DIR}/systemd/deb/prerm
     ${PROJECT_SOURCE_DIR}/systemd/deb/postrm ${CMAKE_BINARY_DIR}/conffiles)
-set(CPACK_STRIP_FILES ON)  # the release preset keeps debug info; the package need not
+set(CPACK_STRIP_FILES ON)  # the release preset keeps debug info; the packages need not
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 include(CPack)

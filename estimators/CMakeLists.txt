@@ -11,7 +11,7 @@ target_include_directories(cmn_estimators SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # network runs in the plugin cmn-rgb-dnn.so (OpenCV's DNN, package cmn-rgb: issue 14), which it
 # finds beside the executable (../lib/cmn, the build tree) or where the package installs it.
 include(GNUInstallDirs)
-set(CMN_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_PREFIX}/lib/cmn)
+set(CMN_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/cmn)  # /usr/lib/<triplet>/cmn
 add_library(cmn_rgb_model ${CMAKE_CURRENT_SOURCE_DIR}/rgb/rgb_occupancy_model.cpp ${CMAKE_CURRENT_SOURCE_DIR}/rgb/onnx_io.cpp)
 target_link_libraries(cmn_rgb_model PUBLIC cmn_estimators PRIVATE ${CMAKE_DL_LIBS} cmn_warnings)
 target_compile_definitions(cmn_rgb_model PRIVATE CMN_PLUGIN_INSTALL_DIR="${CMN_PLUGIN_INSTALL_DIR}")

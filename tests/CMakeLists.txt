@@ -3,7 +3,7 @@ include(GoogleTest)
 # Shared maps live beside the checkout (../shared/maps); tests that need them skip when absent.
 get_filename_component(CMN_SHARED_MAPS ${PROJECT_SOURCE_DIR}/../shared/maps ABSOLUTE)
 set(CMN_TEST_DEFS CMN_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CMN_SHARED_MAPS="${CMN_SHARED_MAPS}"
-    CMN_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+    CMN_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}" CMN_PROJECT_VERSION="${PROJECT_VERSION}")
 
 if(CMN_BUILD_TESTS)
   file(GLOB CMN_TEST_SOURCES CONFIGURE_DEPENDS

@@ -50,7 +50,7 @@ struct RgbView {
 };
 
 // Where the plugin is: $CMN_RGB_PLUGIN when set; else <the executable's folder>/../lib/cmn/
-// cmn-rgb-dnn.so (the build tree); else the installed one (/usr/lib/cmn). An empty path when none
+// cmn-rgb-dnn.so (the build tree); else the installed one (/usr/lib/<triplet>/cmn). An empty path when none
 // exists, with `looked_in` listing where it looked.
 std::filesystem::path find_rgb_plugin(std::string& looked_in);
 

@@ -144,7 +144,7 @@ class PluginOverride {
 };
 
 // The network runs in cmn-rgb-dnn.so, beside the build's binaries in lib/cmn (the package cmn-rgb
-// installs it in /usr/lib/cmn); the model's file and the plugin's trouble are both named.
+// installs it in /usr/lib/<triplet>/cmn); the model's file and the plugin's trouble are both named.
 TEST_F(RgbOccupancyModelTest, TheNetworkRunsInThePluginAndAMissingOrForeignPluginIsNamed) {
   std::string looked_in;
   const fs::path found = find_rgb_plugin(looked_in);
