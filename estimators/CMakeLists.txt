@@ -2,10 +2,9 @@
 file(GLOB CMN_ESTIMATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(cmn_estimators ${CMN_ESTIMATOR_SOURCES})
 target_include_directories(cmn_estimators PUBLIC ${PROJECT_SOURCE_DIR})
-# OpenCV's imgproc only inside (the distance transform of signed_distance_field.cpp): no OpenCV
-# type appears in an estimator's header.
-target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE opencv_core opencv_imgproc cmn_warnings)
-target_include_directories(cmn_estimators SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# No OpenCV: the image passes the estimators need are in distance_transform.cpp, so that cmnd
+# does not pull OpenCV onto a robot through them.
+target_link_libraries(cmn_estimators PUBLIC Eigen3::Eigen PRIVATE cmn_warnings)
 
 # cmn_rgb_model: the RGB panorama network through OpenCV's DNN (issue 13), apart so that only
 # what runs a model links opencv_dnn (and its protobuf).

@@ -1,10 +1,13 @@
 #include "estimators/signed_distance_field.hpp"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
+#include <cstddef>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+#include "estimators/distance_transform.hpp"
 
 namespace cmn {
 
@@ -19,29 +22,37 @@ SignedDistanceField::SignedDistanceField(const CoarseMap& map, int samples_per_c
   height_ = rows_ * per_cell_;
   // A one-pixel wall frame around the map, so that distances in free space also count the map's
   // edge, which is wall (CoarseMap::is_free).
-  cv::Mat free_mask(height_ + 2, width_ + 2, CV_8U, cv::Scalar(0));
+  const int frame_width = width_ + 2;
+  const int frame_height = height_ + 2;
+  const auto frame_index = [frame_width](int x, int y) {
+    return static_cast<std::size_t>(y) * static_cast<std::size_t>(frame_width) +
+           static_cast<std::size_t>(x);
+  };
+  std::vector<std::uint8_t> free_mask(frame_index(0, frame_height), 0);
   for (int r = 0; r < rows_; ++r) {
     for (int c = 0; c < cols_; ++c) {
       if (!map.is_free({r, c})) continue;
-      free_mask(cv::Rect(1 + c * per_cell_, 1 + r * per_cell_, per_cell_, per_cell_)).setTo(255);
+      for (int y = 1 + r * per_cell_; y < 1 + (r + 1) * per_cell_; ++y) {
+        std::fill_n(free_mask.data() + frame_index(1 + c * per_cell_, y), per_cell_, 1);
+      }
     }
   }
-  cv::Mat wall_mask;
-  cv::bitwise_not(free_mask, wall_mask);
-  // distanceTransform measures from each non-zero pixel to the nearest zero pixel (pixel centres,
-  // exact Euclidean with DIST_MASK_PRECISE). Half a pixel moves the centre-to-centre distance to
-  // the boundary between the two regions.
-  cv::Mat to_wall, to_free;
-  cv::distanceTransform(free_mask, to_wall, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  cv::distanceTransform(wall_mask, to_free, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  std::vector<std::uint8_t> wall_mask(free_mask.size());
+  std::transform(free_mask.begin(), free_mask.end(), wall_mask.begin(), [](std::uint8_t is_free) {
+    return static_cast<std::uint8_t>(is_free == 0 ? 1 : 0);
+  });
+  // Distances from each non-zero pixel to the nearest zero pixel, centre to centre, exact. Half a
+  // pixel moves the centre-to-centre distance to the boundary between the two regions.
+  const std::vector<float> to_wall = distance_to_zero(free_mask, frame_width, frame_height);
+  const std::vector<float> to_free = distance_to_zero(wall_mask, frame_width, frame_height);
   data_.resize(static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_));
   const float inv = 1.0f / static_cast<float>(per_cell_);
   for (int y = 0; y < height_; ++y) {
-    const float* tw = to_wall.ptr<float>(y + 1) + 1;
-    const float* tf = to_free.ptr<float>(y + 1) + 1;
+    const float* tw = to_wall.data() + frame_index(1, y + 1);
+    const float* tf = to_free.data() + frame_index(1, y + 1);
     float* out = data_.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width_);
     for (int x = 0; x < width_; ++x) {
-      // A map with no free cell has no free pixel: distanceTransform then reports a huge value.
+      // A map with no free cell has no free pixel: to_free is then +infinity everywhere.
       out[x] = tw[x] > 0.0f ? (tw[x] - 0.5f) * inv : -(std::min(tf[x], 1e6f) - 0.5f) * inv;
     }
   }
