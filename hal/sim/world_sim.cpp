@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
-#include <opencv2/imgproc.hpp>
+#include "estimators/distance_transform.hpp"
 
 namespace cmn {
 namespace {
@@ -32,6 +35,12 @@ void require(bool ok, const std::string& key, double value, const std::string& r
   std::ostringstream msg;
   msg << "WorldSim: " << key << " = " << value << ": " << rule;
   throw std::invalid_argument(msg.str());
+}
+
+// Row-major index into an unpadded image of `width` columns.
+std::size_t image_index(int col, int row, int width) {
+  return static_cast<std::size_t>(row) * static_cast<std::size_t>(width) +
+         static_cast<std::size_t>(col);
 }
 
 bool finite_at_least(double v, double lo) { return std::isfinite(v) && v >= lo; }
@@ -151,22 +160,23 @@ void WorldSim::build_grid() {
 }
 
 // Picks round(fraction x count) of the small occupied blobs with a partial Fisher-Yates shuffle
-// over their labels, which connectedComponents numbers in raster order: the choice depends only
-// on the world, the params and the seed.
+// over their labels, which label_components_8 numbers in a fixed scan order (OpenCV's, which this
+// code used before): the choice depends only on the world, the params and the seed.
 void WorldSim::hide_small_obstacles() {
   if (params_.invisible_fraction <= 0.0) return;
-  cv::Mat occupied(world_.height, world_.width, CV_8U);
+  std::vector<std::uint8_t> occupied(image_index(0, world_.height, world_.width), 0);
   for (int row = 0; row < world_.height; ++row) {
     for (int col = 0; col < world_.width; ++col) {
-      occupied.at<std::uint8_t>(row, col) = world_.at(row, col) == Cell::kOccupied ? 255 : 0;
+      if (world_.at(row, col) == Cell::kOccupied) occupied[image_index(col, row, world_.width)] = 1;
     }
   }
-  cv::Mat labels, stats, centroids;
-  const int count = cv::connectedComponentsWithStats(occupied, labels, stats, centroids, 8, CV_32S);
+  const ComponentLabels blobs = label_components_8(occupied, world_.width, world_.height);
+  const int count = blobs.count() + 1;  // labels, with the background's 0
   const double pixel_area_m2 = world_.meta.resolution_m * world_.meta.resolution_m;
   std::vector<int> small;
   for (int label = 1; label < count; ++label) {
-    if (stats.at<int>(label, cv::CC_STAT_AREA) * pixel_area_m2 <= params_.invisible_max_area_m2) {
+    if (blobs.area_px[static_cast<std::size_t>(label)] * pixel_area_m2 <=
+        params_.invisible_max_area_m2) {
       small.push_back(label);
     }
   }
@@ -180,29 +190,24 @@ void WorldSim::hide_small_obstacles() {
   }
   for (int row = 0; row < world_.height; ++row) {
     for (int col = 0; col < world_.width; ++col) {
-      if (hidden[static_cast<std::size_t>(labels.at<int>(row, col))] != 0) {
+      const std::int32_t label = blobs.labels[image_index(col, row, world_.width)];
+      if (hidden[static_cast<std::size_t>(label)] != 0) {
         grid_[padded_index(col, row)] = Space::kHidden;
       }
     }
   }
 }
 
-// OpenCV's precise L2 transform is the exact centre-to-centre EDT; minus half a pixel it is the
-// distance to the nearest obstacle pixel's edge, exact along the axes (see kClearanceSlackPx).
+// distance_to_zero is the exact centre-to-centre EDT; minus half a pixel it is the distance to
+// the nearest obstacle pixel's edge, exact along the axes (see kClearanceSlackPx).
 // The solid ring round the image makes everything outside an obstacle.
 void WorldSim::build_clearance() {
   const int padded_height = world_.height + 2;
-  cv::Mat free_mask(padded_height, padded_width_, CV_8U);
-  for (int row = 0; row < padded_height; ++row) {
-    for (int col = 0; col < padded_width_; ++col) {
-      const std::size_t i =
-          static_cast<std::size_t>(row) * static_cast<std::size_t>(padded_width_) +
-          static_cast<std::size_t>(col);
-      free_mask.at<std::uint8_t>(row, col) = grid_[i] == Space::kFree ? 255 : 0;
-    }
+  std::vector<std::uint8_t> free_mask(grid_.size());
+  for (std::size_t i = 0; i < grid_.size(); ++i) {
+    free_mask[i] = grid_[i] == Space::kFree ? 1 : 0;
   }
-  cv::Mat dist;
-  cv::distanceTransform(free_mask, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  const std::vector<float> dist = distance_to_zero(free_mask, padded_width_, padded_height);
   clearance_px_.assign(grid_.size(), 0.0f);
   candidates_.clear();
   for (int row = 0; row < padded_height; ++row) {
@@ -211,7 +216,7 @@ void WorldSim::build_clearance() {
           static_cast<std::size_t>(row) * static_cast<std::size_t>(padded_width_) +
           static_cast<std::size_t>(col);
       if (grid_[i] != Space::kFree) continue;
-      clearance_px_[i] = std::max(dist.at<float>(row, col) - 0.5f, 0.0f);
+      clearance_px_[i] = std::max(dist[i] - 0.5f, 0.0f);
       if (clearance_px_[i] + kHalfDiagonalPx >= radius_px_) {
         candidates_.push_back(static_cast<std::uint32_t>(i));
       }
