@@ -1,12 +1,13 @@
 #include "estimators/map_io/render.hpp"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <iterator>
 #include <stdexcept>
 #include <string>
+
+#include "estimators/map_io/draw.hpp"
+#include "estimators/map_io/image.hpp"
 
 namespace cmn {
 
@@ -14,27 +15,28 @@ namespace {
 
 constexpr int kTargetLongSidePx = 800;
 constexpr int kMaxCellPx = 64;
-constexpr int kMaxImageSidePx = 32767;
+constexpr int kMaxPreviewSidePx = 32767;
 constexpr int kMinGridCellPx = 4;
 constexpr int kLabelEveryCells = 10;
 constexpr int kLabelGapPx = 3;  // between a label and the map, and between neighbouring labels
 
-const cv::Scalar kFreeBgr(255, 255, 255);
-const cv::Scalar kOccupiedBgr(40, 40, 40);
-const cv::Scalar kUnknownBgr(160, 160, 160);
-const cv::Scalar kGridBgr(200, 200, 200);
-const cv::Scalar kMarginBgr(255, 255, 255);
-const cv::Scalar kTextBgr(0, 0, 0);
+constexpr Rgb kFree{255, 255, 255};
+constexpr Rgb kOccupied{40, 40, 40};
+constexpr Rgb kUnknown{160, 160, 160};
+constexpr Rgb kGrid{200, 200, 200};
+constexpr Rgb kMargin{255, 255, 255};
+constexpr Rgb kText{0, 0, 0};
 
-constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
-constexpr double kFontScale = 0.35;
-constexpr int kFontThickness = 1;
+constexpr int kLabelScale = 1;
 
-cv::Size text_size(const std::string& text) {
-  int baseline = 0;
-  cv::Size s = cv::getTextSize(text, kFont, kFontScale, kFontThickness, &baseline);
-  s.height += baseline;
-  return s;
+// The box a label's ink takes: numbers have no descenders, so only the font's ascent counts.
+struct LabelSize {
+  int width = 0;
+  int height = 0;
+};
+
+LabelSize label_size(const std::string& text) {
+  return {text_size(text, kLabelScale).width, kFontAscentPx * kLabelScale};
 }
 
 int auto_cell_px(const CoarseMap& map) {
@@ -44,7 +46,7 @@ int auto_cell_px(const CoarseMap& map) {
 }
 
 // The widest label on an axis of `cells` cells (labels are multiples of the spacing).
-cv::Size widest_label(int cells) { return text_size(std::to_string(std::max(cells - 1, 0))); }
+LabelSize widest_label(int cells) { return label_size(std::to_string(std::max(cells - 1, 0))); }
 
 // Every 10 cells, or the first rounder spacing whose labels do not touch: `extent_px` is the room
 // a label needs along the axis.
@@ -64,63 +66,54 @@ int row_label_spacing(const CoarseMap& map, int cell_px) {
   return label_spacing(cell_px, widest_label(map.rows()).height);
 }
 
-void fill_cells(cv::Mat& image, const CoarseMap& map, const PreviewLayout& layout) {
+void fill_cells(Canvas& image, const CoarseMap& map, const PreviewLayout& layout) {
   for (int r = 0; r < map.rows(); ++r) {
     for (int c = 0; c < map.cols(); ++c) {
       const Cell v = map.at({r, c});
-      const cv::Scalar& colour =
-          v == Cell::kFree ? kFreeBgr : v == Cell::kOccupied ? kOccupiedBgr : kUnknownBgr;
-      image(cv::Rect(layout.cell_origin({r, c}), cv::Size(layout.cell_px, layout.cell_px))) = colour;
+      const Rgb colour = v == Cell::kFree ? kFree : v == Cell::kOccupied ? kOccupied : kUnknown;
+      const PixelPoint o = layout.cell_origin({r, c});
+      fill_rect(image, o.x, o.y, layout.cell_px, layout.cell_px, colour);
     }
   }
 }
 
-void draw_grid(cv::Mat& image, const CoarseMap& map, const PreviewLayout& layout) {
-  const cv::Point top_left = layout.cell_origin({0, 0});
-  const cv::Point bottom_right = layout.cell_origin({map.rows(), map.cols()}) - cv::Point(1, 1);
-  for (int c = 1; c < map.cols(); ++c) {
-    const int x = layout.cell_origin({0, c}).x;
-    cv::line(image, {x, top_left.y}, {x, bottom_right.y}, kGridBgr);
-  }
-  for (int r = 1; r < map.rows(); ++r) {
-    const int y = layout.cell_origin({r, 0}).y;
-    cv::line(image, {top_left.x, y}, {bottom_right.x, y}, kGridBgr);
-  }
+void draw_grid(Canvas& image, const CoarseMap& map, const PreviewLayout& layout) {
+  const PixelPoint top_left = layout.cell_origin({0, 0});
+  const PixelPoint past_end = layout.cell_origin({map.rows(), map.cols()});
+  for (int c = 1; c < map.cols(); ++c)
+    draw_vline(image, layout.cell_origin({0, c}).x, top_left.y, past_end.y - 1, kGrid);
+  for (int r = 1; r < map.rows(); ++r)
+    draw_hline(image, top_left.x, past_end.x - 1, layout.cell_origin({r, 0}).y, kGrid);
 }
 
-void draw_frame(cv::Mat& image, const CoarseMap& map, const PreviewLayout& layout) {
-  const cv::Point top_left = layout.cell_origin({0, 0}) - cv::Point(1, 1);
-  const cv::Point bottom_right = layout.cell_origin({map.rows(), map.cols()});
-  cv::rectangle(image, top_left, bottom_right, kGridBgr);
-}
-
-void put_label(cv::Mat& image, const std::string& text, cv::Point baseline_left) {
-  cv::putText(image, text, baseline_left, kFont, kFontScale, kTextBgr, kFontThickness, cv::LINE_AA);
+// One pixel outside the map on every side.
+void draw_frame(Canvas& image, const CoarseMap& map, const PreviewLayout& layout) {
+  const PixelPoint top_left = layout.cell_origin({0, 0});
+  draw_rect(image, top_left.x - 1, top_left.y - 1, map.cols() * layout.cell_px + 2, map.rows() * layout.cell_px + 2,
+            kGrid);
 }
 
 // Column numbers above the map, centred on their cell where they fit.
-void draw_col_labels(cv::Mat& image, const CoarseMap& map, const PreviewLayout& layout) {
+void draw_col_labels(Canvas& image, const CoarseMap& map, const PreviewLayout& layout) {
   const int spacing = col_label_spacing(map, layout.cell_px);
   for (int c = 0; c < map.cols(); c += spacing) {
     const std::string text = std::to_string(c);
-    int baseline = 0;
-    const cv::Size s = cv::getTextSize(text, kFont, kFontScale, kFontThickness, &baseline);
-    const int centre_x = layout.cell_origin({0, c}).x + layout.cell_px / 2;
-    const int x = std::clamp(centre_x - s.width / 2, 0, std::max(layout.size.width - s.width, 0));
-    put_label(image, text, {x, layout.top_px - kLabelGapPx - baseline});
+    const LabelSize s = label_size(text);
+    const int centre_x = layout.cell_centre({0, c}).x;
+    const int x = std::clamp(centre_x - s.width / 2, 0, std::max(layout.width_px - s.width, 0));
+    draw_text(image, text, x, layout.top_px - kLabelGapPx - s.height, kText, kLabelScale);
   }
 }
 
 // Row numbers left of the map, right-aligned and centred on their row where they fit.
-void draw_row_labels(cv::Mat& image, const CoarseMap& map, const PreviewLayout& layout) {
+void draw_row_labels(Canvas& image, const CoarseMap& map, const PreviewLayout& layout) {
   const int spacing = row_label_spacing(map, layout.cell_px);
   for (int r = 0; r < map.rows(); r += spacing) {
     const std::string text = std::to_string(r);
-    int baseline = 0;
-    const cv::Size s = cv::getTextSize(text, kFont, kFontScale, kFontThickness, &baseline);
-    const int centre_y = layout.cell_origin({r, 0}).y + layout.cell_px / 2;
-    const int y = std::clamp(centre_y + s.height / 2, s.height, layout.size.height - 1 - baseline);
-    put_label(image, text, {layout.left_px - kLabelGapPx - s.width, y});
+    const LabelSize s = label_size(text);
+    const int centre_y = layout.cell_centre({r, 0}).y;
+    const int y = std::clamp(centre_y - s.height / 2, 0, std::max(layout.height_px - s.height, 0));
+    draw_text(image, text, layout.left_px - kLabelGapPx - s.width, y, kText, kLabelScale);
   }
 }
 
@@ -142,18 +135,19 @@ PreviewLayout preview_layout(const CoarseMap& map, const PreviewParams& params) 
   const int frame_px = params.labels ? 1 : 0;
   const long width = layout.left_px + static_cast<long>(map.cols()) * layout.cell_px + frame_px;
   const long height = layout.top_px + static_cast<long>(map.rows()) * layout.cell_px + frame_px;
-  if (width > kMaxImageSidePx || height > kMaxImageSidePx) {
+  if (width > kMaxPreviewSidePx || height > kMaxPreviewSidePx) {
     throw std::invalid_argument("render: the preview would be " + std::to_string(width) + " x " +
                                 std::to_string(height) + " px, over " +
-                                std::to_string(kMaxImageSidePx) + " a side; use a smaller cell_px");
+                                std::to_string(kMaxPreviewSidePx) + " a side; use a smaller cell_px");
   }
-  layout.size = cv::Size(static_cast<int>(width), static_cast<int>(height));
+  layout.width_px = static_cast<int>(width);
+  layout.height_px = static_cast<int>(height);
   return layout;
 }
 
-cv::Mat render_preview(const CoarseMap& map, const PreviewParams& params) {
+Canvas render_preview(const CoarseMap& map, const PreviewParams& params) {
   const PreviewLayout layout = preview_layout(map, params);
-  cv::Mat image(layout.size, CV_8UC3, kMarginBgr);
+  Canvas image(layout.width_px, layout.height_px, kMargin);
   fill_cells(image, map, layout);
   if (params.grid && layout.cell_px >= kMinGridCellPx) draw_grid(image, map, layout);
   if (params.labels) {

@@ -3,16 +3,17 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "daemon/status/base64.hpp"
 #include "daemon/status/line_reader.hpp"
 #include "daemon/status/snapshot_png.hpp"
 #include "daemon/status/token_bucket.hpp"
+#include "estimators/map_io/draw.hpp"
 #include "tests/support/fake_status_backend.hpp"
 
 namespace cmn::status {
@@ -122,48 +123,70 @@ TEST(StatusSnapshotJson, NoGoalIsNullAndNonFiniteNumbersAreNull) {
   EXPECT_NO_THROW((void)j.dump());
 }
 
-// Pixels of exactly `bgr`.
-int count_colour(const cv::Mat& img, const cv::Scalar& bgr) {
-  cv::Mat mask;
-  cv::inRange(img, bgr, bgr, mask);
-  return cv::countNonZero(mask);
+// Pixels of exactly `colour` in rows y0 .. y1 - 1 (all rows by default).
+int count_colour(const Canvas& img, Rgb colour, int y0 = 0, int y1 = -1) {
+  if (y1 < 0) y1 = img.height;
+  int n = 0;
+  for (int y = std::max(y0, 0); y < std::min(y1, img.height); ++y)
+    for (int x = 0; x < img.width; ++x) n += img.at(x, y) == colour ? 1 : 0;
+  return n;
 }
 
 TEST(StatusSnapshotPng, ShowsGoalPathAndEstimateAtLeastEightPixelsACell) {
   const StatusSnapshot s = cmn::testing::sample_snapshot();
-  const cv::Mat img = render_snapshot(s);
+  const Canvas img = render_snapshot(s);
   const int px = snapshot_cell_px(*s.map);
   EXPECT_GE(px, 8);
-  EXPECT_GE(count_colour(img, kSnapshotGoalBgr), (px * 3 / 4) * (px * 3 / 4));
-  EXPECT_GE(count_colour(img, kSnapshotPathBgr), 4 * (px / 2) * (px / 2));
-  EXPECT_GT(count_colour(img, kSnapshotEstimateBgr), px);
+  EXPECT_GE(count_colour(img, kSnapshotGoalRgb), (px * 3 / 4) * (px * 3 / 4));
+  EXPECT_GE(count_colour(img, kSnapshotPathRgb), 4 * (px / 2) * (px / 2));
+  EXPECT_GT(count_colour(img, kSnapshotEstimateRgb), px);
 
   StatusSnapshot bare = s;
   bare.goal.reset();
   bare.path.clear();
-  const cv::Mat img2 = render_snapshot(bare);
-  EXPECT_EQ(count_colour(img2, kSnapshotGoalBgr), 0);
-  EXPECT_EQ(count_colour(img2, kSnapshotPathBgr), 0);
+  const Canvas img2 = render_snapshot(bare);
+  EXPECT_EQ(count_colour(img2, kSnapshotGoalRgb), 0);
+  EXPECT_EQ(count_colour(img2, kSnapshotPathRgb), 0);
 }
 
 // Each layer panel shows the heat of zero mass on every free cell without mass: 21 of them here.
 TEST(StatusSnapshotPng, EveryLayerGetsAPanel) {
-  cv::Mat zero(1, 1, CV_8U, cv::Scalar(0)), zero_bgr;
-  cv::applyColorMap(zero, zero_bgr, cv::COLORMAP_INFERNO);
-  const cv::Vec3b z = zero_bgr.at<cv::Vec3b>(0, 0);
+  const Rgb zero = inferno(0.0);
   const int px = snapshot_cell_px(*cmn::testing::small_test_map());
   for (const int layers : {0, 1, 4}) {
-    const cv::Mat img = render_snapshot(cmn::testing::sample_snapshot(layers));
-    EXPECT_EQ(count_colour(img, cv::Scalar(z[0], z[1], z[2])), layers * 21 * px * px) << layers;
+    const Canvas img = render_snapshot(cmn::testing::sample_snapshot(layers));
+    EXPECT_EQ(count_colour(img, zero), layers * 21 * px * px) << layers;
   }
+}
+
+// The title above the panels and the legend below them are drawn in ink: only text is that
+// colour, and the map's walls (40) and the heat map's darkest (inferno(0)) are not it.
+TEST(StatusSnapshotPng, TitleAboveAndLegendBelowThePanels) {
+  constexpr Rgb kInk{30, 30, 30};
+  const StatusSnapshot s = cmn::testing::sample_snapshot();
+  const Canvas img = render_snapshot(s);
+  const int text_px = kFontHeightPx * 2;
+  EXPECT_GT(count_colour(img, kInk, 0, text_px + 6), 100);                       // the title's first line
+  EXPECT_GT(count_colour(img, kInk, img.height - text_px - 6, img.height), 100);  // the legend's last line
+  // Only the title shows the iteration: another one changes the picture.
+  StatusSnapshot other = s;
+  other.iteration = 123456789;
+  EXPECT_NE(render_snapshot(other).rgb, img.rgb);
 }
 
 TEST(StatusSnapshotPng, EncodedBytesDecodeToTheRendering) {
   const std::vector<std::uint8_t> png = encode_snapshot_png(cmn::testing::sample_snapshot());
   const cv::Mat back = cv::imdecode(png, cv::IMREAD_COLOR);
-  const cv::Mat direct = render_snapshot(cmn::testing::sample_snapshot());
-  ASSERT_EQ(back.size(), direct.size());
-  EXPECT_EQ(cv::norm(back, direct, cv::NORM_INF), 0.0);
+  const Canvas direct = render_snapshot(cmn::testing::sample_snapshot());
+  ASSERT_EQ(back.cols, direct.width);
+  ASSERT_EQ(back.rows, direct.height);
+  int differ = 0;
+  for (int y = 0; y < direct.height; ++y)
+    for (int x = 0; x < direct.width; ++x) {
+      const cv::Vec3b bgr = back.at<cv::Vec3b>(y, x);
+      differ += direct.at(x, y) == Rgb{bgr[2], bgr[1], bgr[0]} ? 0 : 1;
+    }
+  EXPECT_EQ(differ, 0);
 }
 
 // The snapshot rate cap: a burst at once, then the rate; time passed in, no clock.

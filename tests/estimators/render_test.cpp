@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <stdexcept>
+
+#include "estimators/map_io/draw.hpp"
+#include "estimators/map_io/image.hpp"
 
 namespace cmn {
 namespace {
@@ -19,32 +23,37 @@ CoarseMap random_map(int rows, int cols, unsigned seed) {
 
 int expected_grey(Cell v) { return v == Cell::kFree ? 255 : v == Cell::kOccupied ? 40 : 160; }
 
-void expect_grey(const cv::Mat& image, cv::Point p, int grey, const std::string& what) {
-  ASSERT_TRUE(p.x >= 0 && p.y >= 0 && p.x < image.cols && p.y < image.rows) << what;
-  const cv::Vec3b bgr = image.at<cv::Vec3b>(p);
-  EXPECT_EQ(bgr, cv::Vec3b(static_cast<uchar>(grey), static_cast<uchar>(grey), static_cast<uchar>(grey)))
-      << what << " at (" << p.x << ", " << p.y << ")";
+void expect_grey(const Canvas& image, PixelPoint p, int grey, const std::string& what) {
+  ASSERT_TRUE(image.contains(p.x, p.y)) << what;
+  const auto g = static_cast<std::uint8_t>(grey);
+  EXPECT_EQ(image.at(p.x, p.y), (Rgb{g, g, g})) << what << " at (" << p.x << ", " << p.y << ")";
 }
 
+struct Box {
+  int x = 0, y = 0, width = 0, height = 0;
+};
+
 // Pixels darker than the unknown grey inside `box`: only text is that dark outside the map.
-int dark_pixels(const cv::Mat& image, cv::Rect box) {
-  box &= cv::Rect(0, 0, image.cols, image.rows);
+int dark_pixels(const Canvas& image, Box box) {
+  const int x0 = std::max(box.x, 0), y0 = std::max(box.y, 0);
+  const int x1 = std::min(box.x + box.width, image.width), y1 = std::min(box.y + box.height, image.height);
   int n = 0;
-  for (int y = box.y; y < box.y + box.height; ++y)
-    for (int x = box.x; x < box.x + box.width; ++x)
-      n += image.at<cv::Vec3b>(y, x)[0] < 128 ? 1 : 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) n += image.at(x, y).r < 128 ? 1 : 0;
   return n;
 }
 
 TEST(RenderLayout, AutoCellSizeAimsAt800PixelsWithinLimits) {
   const PreviewParams bare{.cell_px = 0, .grid = true, .labels = false};
   EXPECT_EQ(preview_layout(CoarseMap(50, 100), bare).cell_px, 8);
-  EXPECT_EQ(preview_layout(CoarseMap(50, 100), bare).size, cv::Size(800, 400));
+  EXPECT_EQ(preview_layout(CoarseMap(50, 100), bare).width_px, 800);
+  EXPECT_EQ(preview_layout(CoarseMap(50, 100), bare).height_px, 400);
   EXPECT_EQ(preview_layout(CoarseMap(30, 40), bare).cell_px, 20);
   EXPECT_EQ(preview_layout(CoarseMap(5, 5), bare).cell_px, 64);
   EXPECT_EQ(preview_layout(CoarseMap(10, 2000), bare).cell_px, 1);
-  EXPECT_EQ(preview_layout(CoarseMap(7, 3), {.cell_px = 5, .grid = true, .labels = false}).size,
-            cv::Size(15, 35));
+  const PreviewLayout seven_by_three = preview_layout(CoarseMap(7, 3), {.cell_px = 5, .grid = true, .labels = false});
+  EXPECT_EQ(seven_by_three.width_px, 15);
+  EXPECT_EQ(seven_by_three.height_px, 35);
 }
 
 TEST(RenderLayout, RejectsWhatItCannotDraw) {
@@ -58,9 +67,10 @@ TEST(RenderLayout, RejectsWhatItCannotDraw) {
 TEST(RenderCells, WithoutLabelsCellRCIsAtRowRTimesCellPx) {
   const CoarseMap map = random_map(9, 13, 1);
   const int cp = 7;
-  const cv::Mat image = render_preview(map, {.cell_px = cp, .grid = true, .labels = false});
-  ASSERT_EQ(image.type(), CV_8UC3);
-  ASSERT_EQ(image.size(), cv::Size(13 * cp, 9 * cp));
+  const Canvas image = render_preview(map, {.cell_px = cp, .grid = true, .labels = false});
+  ASSERT_EQ(image.width, 13 * cp);
+  ASSERT_EQ(image.height, 9 * cp);
+  ASSERT_EQ(image.rgb.size(), static_cast<std::size_t>(13 * cp * 9 * cp * 3));
   for (int r = 0; r < map.rows(); ++r)
     for (int c = 0; c < map.cols(); ++c) {
       expect_grey(image, {c * cp + cp / 2, r * cp + cp / 2}, expected_grey(map.at({r, c})),
@@ -76,16 +86,18 @@ TEST(RenderCells, EveryCellCentreShowsItsColourInEveryLayout) {
     for (const bool labels : {false, true}) {
       const PreviewParams params{.cell_px = cp, .grid = true, .labels = labels};
       const PreviewLayout layout = preview_layout(map, params);
-      const cv::Mat image = render_preview(map, params);
-      ASSERT_EQ(image.size(), layout.size);
+      const Canvas image = render_preview(map, params);
+      ASSERT_EQ(image.width, layout.width_px);
+      ASSERT_EQ(image.height, layout.height_px);
       if (labels) {
         EXPECT_GT(layout.left_px, 0);
         EXPECT_GT(layout.top_px, 0);
       }
       for (int r = 0; r < map.rows(); ++r)
         for (int c = 0; c < map.cols(); ++c) {
-          const cv::Point centre =
-              layout.cell_origin({r, c}) + cv::Point(layout.cell_px / 2, layout.cell_px / 2);
+          const PixelPoint origin = layout.cell_origin({r, c});
+          const PixelPoint centre{origin.x + layout.cell_px / 2, origin.y + layout.cell_px / 2};
+          EXPECT_EQ(layout.cell_centre({r, c}), centre);
           expect_grey(image, centre, expected_grey(map.at({r, c})),
                       "cell_px " + std::to_string(cp) + " labels " + std::to_string(labels));
         }
@@ -95,14 +107,14 @@ TEST(RenderCells, EveryCellCentreShowsItsColourInEveryLayout) {
 
 TEST(RenderGrid, LinesBetweenCellsOnlyFromFourPixels) {
   const CoarseMap map(4, 4, Cell::kFree);
-  const cv::Mat grid8 = render_preview(map, {.cell_px = 8, .grid = true, .labels = false});
+  const Canvas grid8 = render_preview(map, {.cell_px = 8, .grid = true, .labels = false});
   expect_grey(grid8, {8, 4}, 200, "vertical line between cols 0 and 1");
   expect_grey(grid8, {4, 16}, 200, "horizontal line between rows 1 and 2");
   expect_grey(grid8, {0, 4}, 255, "no line on the map's outer edge");
   expect_grey(grid8, {9, 4}, 255, "a line is one pixel wide");
-  const cv::Mat off = render_preview(map, {.cell_px = 8, .grid = false, .labels = false});
+  const Canvas off = render_preview(map, {.cell_px = 8, .grid = false, .labels = false});
   expect_grey(off, {8, 4}, 255, "grid off");
-  const cv::Mat small = render_preview(map, {.cell_px = 3, .grid = true, .labels = false});
+  const Canvas small = render_preview(map, {.cell_px = 3, .grid = true, .labels = false});
   expect_grey(small, {3, 1}, 255, "cells under 4 px have no grid");
 }
 
@@ -110,12 +122,12 @@ TEST(RenderLabels, NumbersEveryTenCellsInTheMargins) {
   const CoarseMap map(25, 25, Cell::kFree);
   const PreviewParams params{.cell_px = 20, .grid = true, .labels = true};
   const PreviewLayout layout = preview_layout(map, params);
-  const cv::Mat image = render_preview(map, params);
+  const Canvas image = render_preview(map, params);
   const auto col_band = [&](int c) {
-    return cv::Rect(layout.cell_origin({0, c}).x, 0, layout.cell_px, layout.top_px - 1);
+    return Box{layout.cell_origin({0, c}).x, 0, layout.cell_px, layout.top_px - 1};
   };
   const auto row_band = [&](int r) {
-    return cv::Rect(0, layout.cell_origin({r, 0}).y, layout.left_px - 1, layout.cell_px);
+    return Box{0, layout.cell_origin({r, 0}).y, layout.left_px - 1, layout.cell_px};
   };
   for (const int labelled : {0, 10, 20}) {
     EXPECT_GT(dark_pixels(image, col_band(labelled)), 0) << "col " << labelled;
@@ -125,9 +137,10 @@ TEST(RenderLabels, NumbersEveryTenCellsInTheMargins) {
     EXPECT_EQ(dark_pixels(image, col_band(plain)), 0) << "col " << plain;
     EXPECT_EQ(dark_pixels(image, row_band(plain)), 0) << "row " << plain;
   }
-  const cv::Mat bare = render_preview(map, {.cell_px = 20, .grid = true, .labels = false});
-  EXPECT_EQ(bare.size(), cv::Size(500, 500));
-  EXPECT_EQ(dark_pixels(bare, cv::Rect(0, 0, 500, 500)), 0);
+  const Canvas bare = render_preview(map, {.cell_px = 20, .grid = true, .labels = false});
+  EXPECT_EQ(bare.width, 500);
+  EXPECT_EQ(bare.height, 500);
+  EXPECT_EQ(dark_pixels(bare, Box{0, 0, 500, 500}), 0);
 }
 
 TEST(RenderLabels, TinyCellsSpaceLabelsSoTheyDoNotOverlap) {
@@ -135,18 +148,27 @@ TEST(RenderLabels, TinyCellsSpaceLabelsSoTheyDoNotOverlap) {
   const CoarseMap map(10, 400, Cell::kFree);
   const PreviewParams params{.cell_px = 1, .grid = true, .labels = true};
   const PreviewLayout layout = preview_layout(map, params);
-  const cv::Mat image = render_preview(map, params);
-  const cv::Rect top_margin(layout.left_px, 0, 400, layout.top_px - 1);
-  // Dark columns in the top margin come in separate runs, one per label, with gaps between them.
-  int runs = 0;
-  bool in_run = false;
+  const Canvas image = render_preview(map, params);
+  const Box top_margin{layout.left_px, 0, 400, layout.top_px - 1};
+  // Dark columns in the top margin come in separate runs, one per label, with gaps of at least
+  // kLabelGapPx (3) blank columns between them. Inside these labels (multiples of 20) the font
+  // leaves at most 2 blank columns between glyphs ("1" then another digit).
+  std::vector<int> run_widths;
+  int blank = 0;
   for (int x = top_margin.x; x < top_margin.x + top_margin.width; ++x) {
-    const bool dark = dark_pixels(image, cv::Rect(x, 0, 1, top_margin.height)) > 0;
-    runs += dark && !in_run ? 1 : 0;
-    in_run = dark;
+    if (dark_pixels(image, Box{x, 0, 1, top_margin.height}) == 0) {
+      ++blank;
+      continue;
+    }
+    if (run_widths.empty() || blank >= 3) run_widths.push_back(1);
+    else run_widths.back() += blank + 1;
+    blank = 0;
   }
-  EXPECT_GE(runs, 4);
-  EXPECT_LT(runs, 40);
+  EXPECT_GE(run_widths.size(), 4u);
+  EXPECT_LT(run_widths.size(), 40u);
+  // No run is wider than the widest label: labels that touched would make one run of two.
+  const int widest = text_size("399").width;
+  for (const int w : run_widths) EXPECT_LE(w, widest);
 }
 
 }  // namespace

@@ -10,9 +10,9 @@
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 #include "estimators/map_io/registration.hpp"
-#include "estimators/map_io/render.hpp"
 #include "estimators/map_io/world_map.hpp"
 #include "tools/cmn-map/commands.hpp"
+#include "tools/cmn-map/preview_bgr.hpp"
 
 namespace cmn::tools {
 
@@ -46,7 +46,7 @@ void write_stages(const std::filesystem::path& dir, const DrawingImportStages& s
   cv::Mat ink_on_white;
   cv::bitwise_not(fit(st.ink), ink_on_white);  // as drawn: ink dark on white
   write_png(dir / "3-ink.png", ink_on_white);
-  write_png(dir / "4-coarse.png", render_preview(map));
+  write_png(dir / "4-coarse.png", render_preview_bgr(map));
 }
 
 CoarseMap convert_image(const ConvertOptions& o) {

@@ -5,8 +5,8 @@
 
 #include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
-#include "estimators/map_io/render.hpp"
 #include "tools/cmn-map/commands.hpp"
+#include "tools/cmn-map/preview_bgr.hpp"
 
 namespace cmn::tools {
 
@@ -76,7 +76,7 @@ int run_preview(const PreviewOptions& o) {
   p.cell_px = o.cell_px;
   p.grid = o.grid;
   p.labels = o.labels;
-  write_png(o.out, render_preview(map, p));
+  write_png(o.out, render_preview_bgr(map, p));
   std::cerr << "cmn-map: wrote " << o.out.string() << ": " << summary_line(map) << "\n";
   return 0;
 }

@@ -10,8 +10,8 @@
 #include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
-#include "estimators/map_io/render.hpp"
 #include "tools/cmn-map/commands.hpp"
+#include "tools/cmn-map/preview_bgr.hpp"
 
 namespace cmn::tools {
 
@@ -22,7 +22,7 @@ cv::Mat side_by_side(const CoarseMap& sketch, const CoarseMap& derived) {
   PreviewParams p;
   const int longest = std::max({sketch.rows(), sketch.cols(), derived.rows(), derived.cols()});
   p.cell_px = std::clamp(400 / longest, 2, 16);
-  const cv::Mat a = render_preview(sketch, p), b = render_preview(derived, p);
+  const cv::Mat a = render_preview_bgr(sketch, p), b = render_preview_bgr(derived, p);
   constexpr int kGapPx = 16;
   cv::Mat out(std::max(a.rows, b.rows), a.cols + kGapPx + b.cols, CV_8UC3, cv::Scalar(255, 255, 255));
   a.copyTo(out(cv::Rect(0, 0, a.cols, a.rows)));

@@ -8,8 +8,8 @@
 
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
-#include "estimators/map_io/render.hpp"
 #include "tools/cmn-map/commands.hpp"
+#include "tools/cmn-map/preview_bgr.hpp"
 
 namespace cmn::tools {
 
@@ -90,7 +90,7 @@ cv::Mat compose(const cv::Mat& image, const DrawingImportParams& p) {
   std::string status;
   try {
     const CoarseMap map = import_drawing(image, p, &st);
-    right = fit_height(render_preview(map, PreviewParams{0, map.cols() <= 160, false}), kPanelHeightPx);
+    right = fit_height(render_preview_bgr(map, PreviewParams{0, map.cols() <= 160, false}), kPanelHeightPx);
     status = summary_line(map);
     for (const auto& n : st.notes) status += "; " + n;
   } catch (const std::exception& e) {
