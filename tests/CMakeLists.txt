@@ -13,8 +13,12 @@ if(CMN_BUILD_TESTS)
     ${CMAKE_CURRENT_SOURCE_DIR}/daemon/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
   add_executable(cmn_tests ${CMN_TEST_SOURCES})
-  target_link_libraries(cmn_tests PRIVATE cmn_hw_lib cmn_daemon cmn_rt cmn_hal cmn_map_io cmn_rgb_model yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
+  target_link_libraries(cmn_tests PRIVATE cmn_hw_lib cmn_daemon cmn_rt cmn_hal cmn_map_io_cv opencv_imgcodecs cmn_rgb_model yaml-cpp GTest::gtest GTest::gmock GTest::gtest_main cmn_warnings)
   target_compile_definitions(cmn_tests PRIVATE ${CMN_TEST_DEFS})
+  # zlib: tests/support/png_builder.hpp writes the PNGs that OpenCV's encoder cannot (palettes,
+  # tRNS, 1-4 bit grey, interlacing) for the decoder tests.
+  find_package(ZLIB REQUIRED)
+  target_link_libraries(cmn_tests PRIVATE ZLIB::ZLIB)
   add_dependencies(cmn_tests cmn-map cmn-sim cmnctl cmnd cmn-hw)
   # 600 s: the emulated-robot tests drive in real time (about 2.5 min each, longer under ASan).
   gtest_discover_tests(cmn_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 preset="${1:-release}"
 
 packages=(cmake ninja-build g++ pkg-config
-  libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
+  libeigen3-dev libopencv-dev libpng-dev zlib1g-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
   umockdev libumockdev-dev
   python3-onnx
