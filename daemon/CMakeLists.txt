@@ -6,6 +6,8 @@ add_library(cmn_daemon ${CMN_DAEMON_SOURCES})
 target_link_libraries(cmn_daemon PUBLIC cmn_estimators cmn_rgb_model cmn_hal cmn_rt PRIVATE cmn_warnings)
 # yaml-cpp: the config loader (daemon/config/); Threads: the watchdog supervisor (daemon/notify/).
 target_link_libraries(cmn_daemon PRIVATE yaml-cpp PUBLIC Threads::Threads)
+# status/snapshot_png.cpp draws with render_preview on OpenCV; goes when it draws on Canvas.
+target_link_libraries(cmn_daemon PRIVATE cmn_map_io_cv)
 
 # The status server: sd_listen_fds for socket activation, JSON lines on the socket.
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)

@@ -13,6 +13,10 @@ if(CMN_HAL_SOURCES)
   add_library(cmn_hal ${CMN_HAL_SOURCES})
   target_link_libraries(cmn_hal PUBLIC cmn_hal_iface cmn_map_io Threads::Threads
                         PRIVATE cmn_warnings)
+  # hal/sim/world_sim.cpp: connected components and the distance transform of the simulated world
+  # (cmn_map_io, which reads the world map, links no OpenCV).
+  target_link_libraries(cmn_hal PRIVATE opencv_core opencv_imgproc)
+  target_include_directories(cmn_hal SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   # hal/usb/: hot-plug and reset through libusb (Debian 12: libusb-1.0-0-dev, built with udev).
   pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
   target_link_libraries(cmn_hal PRIVATE PkgConfig::LIBUSB)

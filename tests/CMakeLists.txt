@@ -50,7 +50,7 @@ if(CMN_BUILD_TESTS)
   file(GLOB CMN_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
   if(CMN_BENCH_SOURCES)
     add_executable(cmn_bench ${CMN_BENCH_SOURCES})
-    target_link_libraries(cmn_bench PRIVATE cmn_daemon cmn_hal cmn_map_io cmn_rgb_model benchmark::benchmark
+    target_link_libraries(cmn_bench PRIVATE cmn_daemon cmn_hal cmn_map_io_cv cmn_rgb_model benchmark::benchmark
                           benchmark::benchmark_main)
     target_compile_definitions(cmn_bench PRIVATE ${CMN_TEST_DEFS})
   endif()

@@ -1,12 +1,12 @@
 file(GLOB CMN_MAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmn-map/*.cpp)
 if(CMN_MAP_SOURCES)
   add_executable(cmn-map ${CMN_MAP_SOURCES})
-  target_link_libraries(cmn-map PRIVATE cmn_map_io cmn_rgb_model opencv_highgui CLI11::CLI11 nlohmann_json::nlohmann_json cmn_warnings)
+  target_link_libraries(cmn-map PRIVATE cmn_map_io_cv cmn_rgb_model opencv_imgcodecs opencv_highgui CLI11::CLI11 nlohmann_json::nlohmann_json cmn_warnings)
 endif()
 
 file(GLOB CMN_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmn-sim/*.cpp)
 add_executable(cmn-sim ${CMN_SIM_SOURCES})
-target_link_libraries(cmn-sim PRIVATE cmn_daemon cmn_hal cmn_map_io CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(cmn-sim PRIVATE cmn_daemon cmn_hal cmn_map_io_cv CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads cmn_warnings)
 
 # cmn-rt-jitter: wake-up latency of rt::PeriodicLoop on this machine (tools/jitter-bench compares

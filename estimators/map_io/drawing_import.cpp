@@ -6,8 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
+#include "estimators/map_io/photo.hpp"
 
 namespace cmn {
 
@@ -388,7 +388,7 @@ CoarseMap import_drawing(const cv::Mat& image, const DrawingImportParams& params
 
 CoarseMap import_drawing_file(const std::filesystem::path& path, const DrawingImportParams& params,
                               DrawingImportStages* stages) {
-  return import_drawing_file(path, read_image(path), params, stages);
+  return import_drawing_file(path, read_photo(path), params, stages);
 }
 
 CoarseMap import_drawing_file(const std::filesystem::path& path, const cv::Mat& image,

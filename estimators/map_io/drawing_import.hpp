@@ -57,10 +57,11 @@ struct DrawingImportStages {
 CoarseMap import_drawing(const cv::Mat& image, const DrawingImportParams& params,
                          DrawingImportStages* stages = nullptr);
 
-// Reads the file (PNG / JPEG / PGM / BMP, with alpha) and runs import_drawing. Throws MapIoError.
+// Reads the file with read_photo (photo.hpp: PNG / JPEG / PGM / BMP, with alpha) and runs
+// import_drawing. Throws MapIoError.
 CoarseMap import_drawing_file(const std::filesystem::path& path, const DrawingImportParams& params,
                               DrawingImportStages* stages = nullptr);
-// The same for an image already read from `path` (read_image), so a caller that had to look at
+// The same for an image already read from `path` (read_photo), so a caller that had to look at
 // it first does not decode it twice.
 CoarseMap import_drawing_file(const std::filesystem::path& path, const cv::Mat& image,
                               const DrawingImportParams& params, DrawingImportStages* stages = nullptr);

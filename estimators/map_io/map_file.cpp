@@ -2,13 +2,12 @@
 
 #include <algorithm>
 #include <cctype>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
 #include "estimators/map_io/atomic_file.hpp"
 #include "estimators/map_io/cmap.hpp"
+#include "estimators/map_io/image.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 #include "estimators/map_io/world_map.hpp"
 
@@ -42,16 +41,20 @@ CoarseMap to_coarse_map(int rows, int cols, std::vector<Cell> cells) {
   return map;
 }
 
-CoarseMap load_image_as_is(const fs::path& path) {
-  const auto classify = [](double grey, bool transparent) {
-    return transparent || grey >= kFreeGreyMin ? Cell::kFree : Cell::kOccupied;
-  };
-  ClassifiedImage image = read_classified_image(
-      path, classify, CoarseMap::kMaxSideCells,
-      "; a coarse map is at most that many cells: downscale it with `cmn-map convert`");
+Cell classify_as_is(double grey, bool transparent) {
+  return transparent || grey >= kFreeGreyMin ? Cell::kFree : Cell::kOccupied;
+}
+
+constexpr const char* kTooLargeHint = "; a coarse map is at most that many cells: downscale it with `cmn-map convert`";
+
+CoarseMap as_coarse_map(ClassifiedImage image, const fs::path& path) {
   CoarseMap map = to_coarse_map(image.height, image.width, std::move(image.cells));
   map.metadata().source = path.filename().string();
   return map;
+}
+
+CoarseMap load_image_as_is(const fs::path& path) {
+  return as_coarse_map(read_classified_image(path, classify_as_is, CoarseMap::kMaxSideCells, kTooLargeHint), path);
 }
 
 CoarseMap load_ros_as_is(const fs::path& path) {
@@ -68,24 +71,43 @@ CoarseMap load_ros_as_is(const fs::path& path) {
   return map;
 }
 
-void save_image(const CoarseMap& map, const fs::path& path) {
-  cv::Mat image(map.rows(), map.cols(), CV_8UC1);
+std::uint8_t saved_value(Cell v) {
+  return v == Cell::kOccupied ? kSavedOccupied : v == Cell::kFree ? kSavedFree : kSavedUnknown;
+}
+
+// Binary PGM, maxval 255, as save_ros_map writes its image.
+std::vector<std::uint8_t> pgm_bytes(const CoarseMap& map) {
+  const std::string header = "P5\n" + std::to_string(map.cols()) + " " + std::to_string(map.rows()) + "\n255\n";
+  std::vector<std::uint8_t> bytes(header.begin(), header.end());
+  bytes.reserve(header.size() + map.cells().size());
   for (int r = 0; r < map.rows(); ++r) {
-    auto* row = image.ptr<std::uint8_t>(r);
-    for (int c = 0; c < map.cols(); ++c) {
-      const Cell v = map.at({r, c});
-      row[c] = v == Cell::kOccupied ? kSavedOccupied : v == Cell::kFree ? kSavedFree : kSavedUnknown;
-    }
+    for (int c = 0; c < map.cols(); ++c) bytes.push_back(saved_value(map.at({r, c})));
   }
-  std::vector<std::uint8_t> bytes;
-  bool encoded = false;
+  return bytes;
+}
+
+std::vector<std::uint8_t> png_bytes(const CoarseMap& map, const fs::path& path) {
+  std::vector<std::uint8_t> grey;
+  grey.reserve(map.cells().size());
+  for (int r = 0; r < map.rows(); ++r) {
+    for (int c = 0; c < map.cols(); ++c) grey.push_back(saved_value(map.at({r, c})));
+  }
   try {
-    encoded = cv::imencode(lower_extension(path), image, bytes);
-  } catch (const cv::Exception& e) {
+    return encode_grey_png(map.cols(), map.rows(), grey);
+  } catch (const std::exception& e) {
     throw MapIoError(path, std::string("cannot encode the image: ") + e.what());
   }
-  if (!encoded) throw MapIoError(path, "cannot encode the image");
-  write_file_atomically(path, bytes);
+}
+
+void save_image(const CoarseMap& map, const fs::path& path) {
+  const std::string ext = lower_extension(path);
+  if (ext == ".jpg" || ext == ".jpeg") {
+    throw MapIoError(path, "JPEG is lossy and would blur cell values; save as .png, .pgm or .cmap");
+  }
+  if (ext == ".bmp") {
+    throw MapIoError(path, "BMP is not written: cmnd reads PNG and PGM/PPM map images; save as .png, .pgm or .cmap");
+  }
+  write_file_atomically(path, ext == ".pgm" ? pgm_bytes(map) : png_bytes(map, path));
 }
 
 }  // namespace
@@ -99,6 +121,10 @@ MapFileKind map_file_kind(const fs::path& path) {
   if (ext == ".yaml" || ext == ".yml") return MapFileKind::kRosYaml;
   throw MapIoError(path, "unknown map file extension '" + path.extension().string() +
                              "' (known: " + kKnownExtensions + ")");
+}
+
+CoarseMap coarse_map_from_image(const Image& image, const fs::path& path) {
+  return as_coarse_map(classify_image(image, path, classify_as_is, CoarseMap::kMaxSideCells, kTooLargeHint), path);
 }
 
 CoarseMap load_coarse_map(const fs::path& path) {
@@ -118,15 +144,9 @@ void save_coarse_map(const CoarseMap& map, const fs::path& path) {
     case MapFileKind::kCmap:
       write_cmap(map, path);
       return;
-    case MapFileKind::kImage: {
-      const std::string ext = lower_extension(path);
-      if (ext == ".jpg" || ext == ".jpeg") {
-        throw MapIoError(path, "JPEG is lossy and would blur cell values; save as .png, .pgm, "
-                               ".bmp or .cmap");
-      }
+    case MapFileKind::kImage:
       save_image(map, path);
       return;
-    }
     case MapFileKind::kRosYaml:
       save_ros_map(map, path, map.metadata().nominal_cell_size_m.value_or(1.0));
       return;

@@ -1,6 +1,7 @@
 #pragma once
-// image.hpp's types for the tools that link OpenCV (cmn-map and cmn-sim draw their pictures with
-// it). Part of cmn_map_io_cv: cmnd reads its maps with image.hpp alone.
+// Photos and scans, for the tools that link OpenCV (cmn-map imports drawn maps from photos; cmn-map
+// and cmn-sim draw their pictures with it). Part of cmn_map_io_cv: cmnd reads its maps with
+// image.hpp alone.
 
 #include <filesystem>
 #include <opencv2/core.hpp>
@@ -8,6 +9,14 @@
 #include "estimators/map_io/image.hpp"
 
 namespace cmn {
+
+// Reads a PNG, JPEG, PGM / PPM / PBM or BMP with cv::IMREAD_UNCHANGED semantics, except that a
+// JPEG is read as 3-channel colour turned upright per its EXIF orientation (a phone stores the
+// sensor's pixels and a tag saying how to turn them). PNG and PGM / PPM go through image.hpp's
+// decoder (to_mat of read_image), the others through OpenCV. Throws MapIoError: no such file,
+// empty, unknown format, truncated, undecodable, or over kMaxImageSidePx a side (checked from the
+// header, before decoding).
+cv::Mat read_photo(const std::filesystem::path& path);
 
 // An Image in OpenCV's layout, as cv::imdecode(IMREAD_UNCHANGED) gives the same file: CV_8U or
 // CV_16U by bit depth; grey stays one channel, RGB becomes BGR, RGBA and grey + alpha become BGRA.

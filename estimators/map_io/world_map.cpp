@@ -7,12 +7,10 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
-#include <opencv2/core.hpp>
 #include <optional>
 #include <system_error>
 
 #include "estimators/map_io/atomic_file.hpp"
-#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 
 namespace cmn {
@@ -208,7 +206,7 @@ Cell classify_thesis(double grey, const RosMapYaml& meta) {
   return (255.0 - grey) / 255.0 < meta.free_thresh ? Cell::kFree : Cell::kOccupied;
 }
 
-cv::Mat decode_image(const fs::path& image_path, const fs::path& referenced_by) {
+Image read_map_image(const fs::path& image_path, const fs::path& referenced_by) {
   try {
     return read_image(image_path);
   } catch (const MapIoError& e) {
@@ -218,40 +216,25 @@ cv::Mat decode_image(const fs::path& image_path, const fs::path& referenced_by) 
   }
 }
 
-void check_image_size(const cv::Mat& image, const fs::path& image_path, int max_side_px,
+void check_image_size(const Image& image, const fs::path& image_path, int max_side_px,
                       const std::string& hint) {
-  if (image.cols < 1 || image.rows < 1) throw MapIoError(image_path, "the map image has 0 size");
-  if (image.cols > max_side_px || image.rows > max_side_px) {
-    throw MapIoError(image_path, "the map image is " + std::to_string(image.cols) + "x" +
-                                     std::to_string(image.rows) + " px, over " +
+  if (image.width < 1 || image.height < 1) throw MapIoError(image_path, "the map image has 0 size");
+  if (image.width > max_side_px || image.height > max_side_px) {
+    throw MapIoError(image_path, "the map image is " + std::to_string(image.width) + "x" +
+                                     std::to_string(image.height) + " px, over " +
                                      std::to_string(max_side_px) + " px a side" + hint);
   }
-  if (image.depth() != CV_8U && image.depth() != CV_16U) {
+  if (image.bit_depth != 8 && image.bit_depth != 16) {
     throw MapIoError(image_path, "unsupported pixel type (only 8- and 16-bit images)");
   }
-  if (image.channels() < 1 || image.channels() > 4) {
-    throw MapIoError(image_path, "unsupported number of channels " + std::to_string(image.channels()));
+  if (image.channels < 1 || image.channels > 4) {
+    throw MapIoError(image_path, "unsupported number of channels " + std::to_string(image.channels));
   }
-}
-
-// grey = mean of the colour channels scaled to 0..255 by `to_8bit`; the last channel of a 2- or
-// 4-channel image is alpha.
-template <typename T>
-void classify_rows(const cv::Mat& image, double to_8bit,
-                   const std::function<Cell(double, bool)>& classify, std::vector<Cell>& out) {
-  const int channels = image.channels();
-  const bool has_alpha = channels == 2 || channels == 4;
-  const int colour_channels = has_alpha ? channels - 1 : channels;
-  for (int r = 0; r < image.rows; ++r) {
-    const T* row = image.ptr<T>(r);
-    for (int c = 0; c < image.cols; ++c) {
-      const T* px = row + static_cast<std::ptrdiff_t>(c) * channels;
-      double sum = 0.0;
-      for (int k = 0; k < colour_channels; ++k) sum += static_cast<double>(px[k]);
-      const double grey = sum / colour_channels * to_8bit;
-      const bool transparent = has_alpha && px[channels - 1] == 0;
-      out.push_back(classify(grey, transparent));
-    }
+  const std::size_t expected = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height) *
+                               static_cast<std::size_t>(image.channels);
+  if (image.samples.size() != expected) {
+    throw MapIoError(image_path, "the image holds " + std::to_string(image.samples.size()) + " samples, not " +
+                                     std::to_string(expected));
   }
 }
 
@@ -357,22 +340,37 @@ RosMapYaml read_ros_map_yaml(const fs::path& yaml_path) {
   }
 }
 
+ClassifiedImage classify_image(const Image& image, const fs::path& image_path,
+                               const std::function<Cell(double, bool)>& classify, int max_side_px,
+                               const std::string& too_large_hint) {
+  check_image_size(image, image_path, max_side_px, too_large_hint);
+  // grey = mean of the colour channels, scaled to 0..255; the last channel of a 2- or 4-channel
+  // image is alpha.
+  const int channels = image.channels;
+  const bool has_alpha = channels == 2 || channels == 4;
+  const int colour_channels = has_alpha ? channels - 1 : channels;
+  const double to_8bit = image.bit_depth == 16 ? 255.0 / 65535.0 : 1.0;
+  ClassifiedImage out;
+  out.width = image.width;
+  out.height = image.height;
+  out.cells.reserve(static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height));
+  for (std::size_t i = 0; i < image.samples.size(); i += static_cast<std::size_t>(channels)) {
+    const std::uint16_t* px = image.samples.data() + i;
+    double sum = 0.0;
+    for (int k = 0; k < colour_channels; ++k) sum += static_cast<double>(px[k]);
+    const double grey = sum / colour_channels * to_8bit;
+    const bool transparent = has_alpha && px[channels - 1] == 0;
+    out.cells.push_back(classify(grey, transparent));
+  }
+  return out;
+}
+
 ClassifiedImage read_classified_image(const fs::path& image_path,
                                       const std::function<Cell(double, bool)>& classify,
                                       int max_side_px, const std::string& too_large_hint,
                                       const fs::path& referenced_by) {
-  const cv::Mat image = decode_image(image_path, referenced_by);
-  check_image_size(image, image_path, max_side_px, too_large_hint);
-  ClassifiedImage out;
-  out.width = image.cols;
-  out.height = image.rows;
-  out.cells.reserve(static_cast<std::size_t>(image.cols) * static_cast<std::size_t>(image.rows));
-  if (image.depth() == CV_8U) {
-    classify_rows<std::uint8_t>(image, 1.0, classify, out.cells);
-  } else {
-    classify_rows<std::uint16_t>(image, 255.0 / 65535.0, classify, out.cells);
-  }
-  return out;
+  return classify_image(read_map_image(image_path, referenced_by), image_path, classify, max_side_px,
+                        too_large_hint);
 }
 
 WorldMap load_world_map(const fs::path& yaml_path) {

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "estimators/coarse_map.hpp"
+#include "estimators/map_io/image.hpp"
 
 namespace cmn {
 
@@ -70,9 +71,10 @@ struct WorldMap {
 // Throws MapIoError naming the YAML, the key and the reason.
 RosMapYaml read_ros_map_yaml(const std::filesystem::path& yaml_path);
 
-// Loads YAML and image (PNG / PGM / JPEG / BMP; 8- or 16-bit; grey, grey + alpha, BGR or BGRA).
-// Throws MapIoError naming the YAML or the image and the reason (missing, unreadable or truncated
-// image, a side of 0 or over kMaxWorldImageSidePx).
+// Loads YAML and image (PNG or PGM / PPM, read_image of image.hpp; 8- or 16-bit; grey, grey +
+// alpha, RGB or RGBA). Throws MapIoError naming the YAML or the image and the reason (missing,
+// unreadable, truncated or corrupt image, a side of 0 or over kMaxWorldImageSidePx, or a format
+// cmnd does not read, such as the JPEG photo beside a thesis-format YAML: cmn-map imports those).
 WorldMap load_world_map(const std::filesystem::path& yaml_path);
 
 // World (x, y) metres to continuous image (col_px, row_px) as an affine map: the origin is the
@@ -80,20 +82,26 @@ WorldMap load_world_map(const std::filesystem::path& yaml_path);
 // the top (WorldMap::pixel_of for one point). derive_coarse_map and make_sketch build on it.
 Eigen::Matrix<double, 2, 3> world_to_pixel(const WorldMap& world);
 
-// The same bound as read_image (image_file.hpp), which decodes every map image.
-inline constexpr int kMaxWorldImageSidePx = 20000;
+// The same bound as read_image (image.hpp), which decodes every map image.
+inline constexpr int kMaxWorldImageSidePx = kMaxImageSidePx;
 
-// Decodes a map image with read_image (image_file.hpp) and classifies each pixel with
-// `classify(grey, transparent)`, where grey is the mean of the colour channels in 0..255 and
-// transparent means alpha == 0. Row-major, row 0 at the top.
-// `referenced_by` (may be empty) names the file that pointed at the image, for the error message.
-// Throws MapIoError naming the image (missing, unreadable, truncated, a side of 0 or over
-// max_side_px; `too_large_hint` is appended to the too-large message).
+// Classifies each pixel of a decoded map image with `classify(grey, transparent)`, where grey is
+// the mean of the colour channels in 0..255 (16-bit samples scaled) and transparent means
+// alpha == 0. Row-major, row 0 at the top. Throws MapIoError naming `image_path` (a side of 0 or
+// over max_side_px; `too_large_hint` is appended to the too-large message).
 struct ClassifiedImage {
   int width = 0;
   int height = 0;
   std::vector<Cell> cells;
 };
+ClassifiedImage classify_image(const Image& image, const std::filesystem::path& image_path,
+                               const std::function<Cell(double grey, bool transparent)>& classify,
+                               int max_side_px = kMaxWorldImageSidePx,
+                               const std::string& too_large_hint = {});
+
+// Reads the image with read_image (image.hpp), then classify_image. `referenced_by` (may be
+// empty) names the file that pointed at the image, for the error message. Throws MapIoError naming
+// the image (missing, unreadable, truncated, corrupt, or as classify_image).
 ClassifiedImage read_classified_image(const std::filesystem::path& image_path,
                                       const std::function<Cell(double grey, bool transparent)>& classify,
                                       int max_side_px = kMaxWorldImageSidePx,

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "estimators/map_io/image.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 
 namespace cmn {
@@ -177,7 +178,7 @@ TEST(MapFileSave, YamlWithoutCellSizeRecordsOneMetre) {
 TEST(MapFileSave, ImagesRoundTripFreeAndOccupied) {
   TempDir dir;
   const CoarseMap map = random_map(17, 29, false, 9);
-  for (const std::string name : {"m.png", "m.pgm", "m.bmp", "M.PNG"}) {
+  for (const std::string name : {"m.png", "m.pgm", "M.PNG"}) {
     SCOPED_TRACE(name);
     save_coarse_map(map, dir / name);
     EXPECT_EQ(load_coarse_map(dir / name).cells(), map.cells());
@@ -198,11 +199,60 @@ TEST(MapFileSave, ImageValuesAndUnknownReadsBackAsFree) {
   EXPECT_EQ(load_coarse_map(dir / "m.png").at({0, 2}), Cell::kFree);
 }
 
-TEST(MapFileSave, JpegIsRefused) {
+TEST(MapFileSave, PgmIsBinaryGreyWithTheSameValues) {
+  TempDir dir;
+  CoarseMap map(1, 3);
+  map.set({0, 0}, Cell::kOccupied);
+  map.set({0, 2}, Cell::kUnknown);
+  save_coarse_map(map, dir / "m.pgm");
+  const cv::Mat grey = cv::imread((dir / "m.pgm").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(grey.type(), CV_8UC1);
+  EXPECT_EQ(grey.at<std::uint8_t>(0, 0), 0);
+  EXPECT_EQ(grey.at<std::uint8_t>(0, 1), 255);
+  EXPECT_EQ(grey.at<std::uint8_t>(0, 2), 128);
+}
+
+TEST(MapFileSave, JpegAndBmpAreRefused) {
   TempDir dir;
   EXPECT_THAT(error_of([&] { save_coarse_map(CoarseMap(2, 2), dir / "m.jpg"); }),
               AllOf(HasSubstr("m.jpg"), HasSubstr("lossy")));
+  // cmnd would not read a BMP back.
+  EXPECT_THAT(error_of([&] { save_coarse_map(CoarseMap(2, 2), dir / "m.bmp"); }),
+              AllOf(HasSubstr("m.bmp"), HasSubstr("BMP is not written"), HasSubstr(".png")));
   EXPECT_TRUE(dir.entries().empty());
+}
+
+// cmnd reads PNG and PGM / PPM only; a photo format behind an image extension is refused by name.
+TEST(MapFileImage, JpegAndBmpAreRefusedByNameOnLoading) {
+  TempDir dir;
+  std::vector<std::uint8_t> bytes;
+  ASSERT_TRUE(cv::imencode(".jpg", cv::Mat(8, 8, CV_8UC3, cv::Scalar(255, 255, 255)), bytes));
+  std::ofstream(dir / "m.jpg", std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                                      static_cast<std::streamsize>(bytes.size()));
+  EXPECT_THAT(error_of([&] { load_coarse_map(dir / "m.jpg"); }),
+              AllOf(HasSubstr("m.jpg"), HasSubstr("a JPEG"), HasSubstr("cmn-map")));
+  ASSERT_TRUE(cv::imencode(".bmp", cv::Mat(8, 8, CV_8UC1, cv::Scalar(255)), bytes));
+  std::ofstream(dir / "m.bmp", std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                                      static_cast<std::streamsize>(bytes.size()));
+  EXPECT_THAT(error_of([&] { load_coarse_map(dir / "m.bmp"); }),
+              AllOf(HasSubstr("m.bmp"), HasSubstr("a BMP"), HasSubstr("cmn-map")));
+}
+
+// What cmn-map convert does with a small photo it decoded with OpenCV: the same cells as loading
+// the file.
+TEST(MapFileImage, DecodedImageIsClassifiedAsTheFileWouldBe) {
+  TempDir dir;
+  const CoarseMap map = random_map(9, 14, false, 3);
+  save_coarse_map(map, dir / "m.png");
+  const CoarseMap from_image = coarse_map_from_image(read_image(dir / "m.png"), dir / "m.png");
+  EXPECT_EQ(from_image, load_coarse_map(dir / "m.png"));
+  EXPECT_EQ(from_image.metadata().source, "m.png");
+  Image wide;
+  wide.width = CoarseMap::kMaxSideCells + 1;
+  wide.height = 1;
+  wide.samples.assign(static_cast<std::size_t>(wide.width), 255);
+  EXPECT_THAT(error_of([&] { coarse_map_from_image(wide, "wide.bmp"); }),
+              AllOf(HasSubstr("wide.bmp"), HasSubstr("4001x1"), HasSubstr("cmn-map convert")));
 }
 
 TEST(MapFileSave, MissingFolderLeavesNothing) {

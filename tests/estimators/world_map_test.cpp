@@ -15,6 +15,7 @@
 
 #include "estimators/map_io/atomic_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
+#include "tests/support/png_builder.hpp"
 
 namespace cmn {
 namespace {
@@ -35,7 +36,8 @@ void write_pgm(const fs::path& path, int width, int height, const std::vector<st
   out.write(reinterpret_cast<const char*>(px.data()), static_cast<std::streamsize>(px.size()));
 }
 
-void write_png(const fs::path& path, const cv::Mat& image) {
+// Test images are written by OpenCV, an encoder independent of the decoder under test.
+void imwrite_png(const fs::path& path, const cv::Mat& image) {
   ASSERT_TRUE(cv::imwrite(path.string(), image));
 }
 
@@ -69,9 +71,7 @@ struct SharedMapExpectation {
 };
 
 // Computed once by an independent decoder (a stdlib-only Python script that parses the PGM bytes,
-// inflates the PNGs with zlib and applies the SOURCES.md rules). The photo's numbers cannot be
-// computed without a JPEG decoder: its size is from the JPEG SOF header, its fractions are this
-// loader's, kept as a regression value with a loose tolerance (JPEG decoders differ slightly).
+// inflates the PNGs with zlib and applies the SOURCES.md rules).
 const std::map<std::string, SharedMapExpectation>& shared_map_table() {
   static const std::map<std::string, SharedMapExpectation> table = {
       {"aws_bookstore/map.yaml", {384, 384, 0.419677734, 0.033596463, 0.546725803, 1e-6}},
@@ -79,7 +79,6 @@ const std::map<std::string, SharedMapExpectation>& shared_map_table() {
       {"brsu_c069_lab/map.yaml", {576, 544, 0.139645246, 0.012941049, 0.847413705, 1e-6}},
       {"cmn_building1/building1.yaml", {945, 945, 0.955583550, 0.044416450, 0.0, 1e-6}},
       {"cmn_building2/building2.yaml", {366, 366, 0.830429395, 0.169570605, 0.0, 1e-6}},
-      {"cmn_exp120_handdrawn/hand_drawn_map.yaml", {4032, 3024, 0.0, 0.0, 0.0, 0.01}},
       {"mit_building31/building_31.yaml", {693, 648, 0.959914400, 0.039087970, 0.000997631, 1e-6}},
       {"mit_stata_basement/stata_basement.yaml", {1730, 1300, 0.137962650, 0.008174300, 0.853863050, 1e-6}},
       {"nav2_depot/depot.yaml", {604, 307, 0.967928252, 0.032071748, 0.0, 1e-6}},
@@ -97,9 +96,9 @@ const std::map<std::string, SharedMapExpectation>& shared_map_table() {
   return table;
 }
 
-constexpr double kHandDrawnFree = 0.5183;  // this loader, 2026-12; see the table comment
-
 constexpr const char* kDefaultsFile = "cmn_exp120_coarse/default.yaml";
+// A thesis-format YAML whose image is a phone photo (JPEG): cmnd does not read photos.
+constexpr const char* kPhotoMap = "cmn_exp120_handdrawn/hand_drawn_map.yaml";
 
 std::vector<std::string> shared_yamls(const fs::path& root) {
   std::vector<std::string> names;
@@ -119,7 +118,7 @@ TEST(WorldMapShared, EveryYamlLoadsWithTheIndependentlyComputedStatistics) {
   std::size_t loaded = 0;
   for (const std::string& name : shared_yamls(root)) {
     SCOPED_TRACE(name);
-    if (name == kDefaultsFile) continue;
+    if (name == kDefaultsFile || name == kPhotoMap) continue;
     const auto it = table.find(name);
     ASSERT_NE(it, table.end()) << "a shared map without an expected row: add it to the table";
     const SharedMapExpectation& want = it->second;
@@ -127,15 +126,9 @@ TEST(WorldMapShared, EveryYamlLoadsWithTheIndependentlyComputedStatistics) {
     EXPECT_EQ(world.width, want.width);
     EXPECT_EQ(world.height, want.height);
     ASSERT_EQ(world.cells.size(), static_cast<std::size_t>(want.width) * static_cast<std::size_t>(want.height));
-    if (name.starts_with("cmn_exp120_handdrawn/")) {
-      // Thesis format has no unknown; the sketch is mostly paper (free) with marker strokes.
-      EXPECT_EQ(world.fraction(Cell::kUnknown), 0.0);
-      EXPECT_NEAR(world.fraction(Cell::kFree), kHandDrawnFree, want.tolerance);
-    } else {
-      EXPECT_NEAR(world.fraction(Cell::kFree), want.free, want.tolerance);
-      EXPECT_NEAR(world.fraction(Cell::kOccupied), want.occupied, want.tolerance);
-      EXPECT_NEAR(world.fraction(Cell::kUnknown), want.unknown, want.tolerance);
-    }
+    EXPECT_NEAR(world.fraction(Cell::kFree), want.free, want.tolerance);
+    EXPECT_NEAR(world.fraction(Cell::kOccupied), want.occupied, want.tolerance);
+    EXPECT_NEAR(world.fraction(Cell::kUnknown), want.unknown, want.tolerance);
     EXPECT_EQ(world.meta.thesis_format, name.starts_with("cmn_"));
     ++loaded;
   }
@@ -150,6 +143,18 @@ TEST(WorldMapShared, DefaultsFileIsRejectedWithNoImage) {
     FAIL() << "a defaults file has no image and must not load";
   } catch (const MapIoError& e) {
     EXPECT_THAT(e.what(), AllOf(HasSubstr("default.yaml"), HasSubstr("no image")));
+  }
+}
+
+TEST(WorldMapShared, ThePhotoBehindAThesisYamlIsRefusedByName) {
+  const fs::path root = CMN_SHARED_MAPS;
+  if (!fs::is_directory(root)) GTEST_SKIP() << "no shared maps at " << root;
+  try {
+    load_world_map(root / kPhotoMap);
+    FAIL() << "a JPEG map image must be refused";
+  } catch (const MapIoError& e) {
+    EXPECT_THAT(e.what(), AllOf(HasSubstr("hand_drawn_map.JPG"), HasSubstr("hand_drawn_map.yaml"),
+                                HasSubstr("a JPEG"), HasSubstr("cmn-map")));
   }
 }
 
@@ -224,10 +229,24 @@ TEST(RosMapSemantics, ColourIsTheMeanOfRgbAndTransparentIsUnknown) {
   bgra.at<cv::Vec4b>(0, 3) = {0, 0, 0, 255};        // opaque black: occupied
   bgra.at<cv::Vec4b>(0, 4) = {0, 255, 0, 255};      // green: mean 85 occupied (luma 150 would be unknown)
   bgra.at<cv::Vec4b>(0, 5) = {255, 255, 0, 128};    // mean 170, half transparent: unknown
-  write_png(dir / "rgba.png", bgra);
+  imwrite_png(dir / "rgba.png", bgra);
   write_text(dir / "rgba.yaml", ros_yaml("rgba.png"));
   const WorldMap world = load_world_map(dir / "rgba.yaml");
   EXPECT_EQ(world.cells, (std::vector<Cell>{F, U, U, O, O, U}));
+}
+
+// A grey PNG may mark one grey value transparent (tRNS) instead of carrying an alpha channel;
+// those pixels are unknown like any transparent one.
+TEST(RosMapSemantics, TheTransparentGreyOfAPngIsUnknown) {
+  TempDir dir;
+  cmn::testing::PngSpec spec;
+  spec.width = 3;
+  spec.height = 1;
+  spec.samples = {254, 7, 0};
+  spec.trns = {0, 7};  // grey 7 is transparent
+  write_text(dir / "k.png", cmn::testing::build_png(spec));
+  write_text(dir / "k.yaml", ros_yaml("k.png"));
+  EXPECT_EQ(load_world_map(dir / "k.yaml").cells, (std::vector<Cell>{F, U, O}));
 }
 
 TEST(RosMapSemantics, SixteenBitImagesAreScaled) {
@@ -237,7 +256,7 @@ TEST(RosMapSemantics, SixteenBitImagesAreScaled) {
   grey16.at<std::uint16_t>(0, 1) = 205 * 257;
   grey16.at<std::uint16_t>(0, 2) = 206 * 257;
   grey16.at<std::uint16_t>(0, 3) = 65535;
-  write_png(dir / "g16.png", grey16);
+  imwrite_png(dir / "g16.png", grey16);
   write_text(dir / "g16.yaml", ros_yaml("g16.png"));
   EXPECT_EQ(load_world_map(dir / "g16.yaml").cells, (std::vector<Cell>{O, U, F, F}));
 }

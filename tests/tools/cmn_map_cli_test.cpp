@@ -140,9 +140,28 @@ TEST_F(CmnMapCli, SmallImagesAreCoarseMapsAlready) {
   EXPECT_EQ(m, load_coarse_map(kMaps / "exp120_v1.png").with_unknown_as(UnknownPolicy::kKeep));
 }
 
+// cmnd reads PNG and PGM only, but cmn-map imports a small drawing saved as BMP (or a JPEG) as it
+// imports a PNG: one pixel per cell, or --as-is.
+TEST_F(CmnMapCli, SmallBmpAndJpegDrawingsAreCoarseMapsToo) {
+  const CoarseMap png = load_coarse_map(kMaps / "exp120_v1.png");
+  const cv::Mat drawing = cv::imread((kMaps / "exp120_v1.png").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_TRUE(cv::imwrite(work("v1.bmp").string(), drawing));
+  for (const std::string flags : {"", "--as-is "}) {
+    SCOPED_TRACE(flags);
+    const Result r = run("convert " + flags + work("v1.bmp").string() + " " + work("v1.cmap").string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    const CoarseMap m = read_cmap(work("v1.cmap"));
+    EXPECT_EQ(m.cells(), png.cells());
+    EXPECT_EQ(m.metadata().source, "v1.bmp");
+  }
+  // info reads maps as cmnd does, and says where to go with a BMP.
+  const std::vector<std::string> before = work_files();
+  expect_bad_input(run("info " + work("v1.bmp").string()), "v1.bmp", "imported with cmn-map", before);
+}
+
 TEST_F(CmnMapCli, ConvertsBetweenEveryFormat) {
   ASSERT_EQ(run("convert " + (kMaps / "exp120_v1.png").string() + " " + work("a.cmap").string()).code, 0);
-  for (const std::string ext : {".png", ".pgm", ".bmp", ".yaml"}) {
+  for (const std::string ext : {".png", ".pgm", ".yaml"}) {
     ASSERT_EQ(run("convert " + work("a.cmap").string() + " " + work("b" + ext).string()).code, 0) << ext;
     ASSERT_EQ(run("convert " + work("b" + ext).string() + " " + work("c.cmap").string()).code, 0) << ext;
     const CoarseMap a = read_cmap(work("a.cmap")), c = read_cmap(work("c.cmap"));
@@ -233,6 +252,8 @@ TEST_F(CmnMapCli, BadInputIsOneLineAndExitTwo) {
                    "o.txt", "extension", before);
   expect_bad_input(run("preview " + (dir_ / "good.cmap").string() + " " + work("o.jpg").string()),
                    "o.jpg", ".png", before);
+  expect_bad_input(run("convert " + (dir_ / "good.cmap").string() + " " + work("o.bmp").string()),
+                   "o.bmp", "BMP is not written", before);
   // tune with no display.
   expect_bad_input(run("tune " + (kMaps / "hand_drawn_exp120.jpg").string()), "tune", "display", before);
 }

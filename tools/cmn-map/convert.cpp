@@ -6,9 +6,9 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
+#include "estimators/map_io/photo.hpp"
 #include "estimators/map_io/registration.hpp"
 #include "estimators/map_io/render.hpp"
 #include "estimators/map_io/world_map.hpp"
@@ -41,22 +41,24 @@ void write_stages(const std::filesystem::path& dir, const DrawingImportStages& s
     for (const auto& p : st.paper_corners) quad.emplace_back(cv::Point2d(p) * f);
     cv::polylines(grey, quad, true, cv::Scalar(0, 0, 255), 3);
   }
-  write_png(dir / "1-input.png", grey);
-  write_png(dir / "2-rectified.png", fit(st.rectified));
+  write_png(dir / "1-input.png", from_mat(grey));
+  write_png(dir / "2-rectified.png", from_mat(fit(st.rectified)));
   cv::Mat ink_on_white;
   cv::bitwise_not(fit(st.ink), ink_on_white);  // as drawn: ink dark on white
-  write_png(dir / "3-ink.png", ink_on_white);
-  write_png(dir / "4-coarse.png", render_preview(map));
+  write_png(dir / "3-ink.png", from_mat(ink_on_white));
+  write_png(dir / "4-coarse.png", from_mat(render_preview(map)));
 }
 
+// Photos and scans are read with OpenCV (JPEG, BMP, ... besides the PNG and PGM that cmnd reads);
+// one taken as-is is classified as load_coarse_map classifies an image file.
 CoarseMap convert_image(const ConvertOptions& o) {
-  if (o.as_is) return load_coarse_map(o.in);
-  const cv::Mat image = read_image(o.in);
+  const cv::Mat image = read_photo(o.in);
+  if (o.as_is) return coarse_map_from_image(to_image(image), o.in);
   if (!o.granularity_given && std::max(image.cols, image.rows) <= kAsIsMaxSidePx) {
     std::cerr << "cmn-map: note: " << o.in.string() << " is " << image.cols << "x" << image.rows
               << " px, taken as a coarse map one pixel per cell (give --cells-across to run "
                  "the drawing pipeline)\n";
-    return load_coarse_map(o.in);  // a small image: reading it again costs nothing
+    return coarse_map_from_image(to_image(image), o.in);
   }
   DrawingImportStages st;
   CoarseMap map = import_drawing_file(o.in, image, o.drawing, &st);

@@ -3,8 +3,8 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
+#include "estimators/map_io/photo.hpp"
 #include "estimators/map_io/render.hpp"
 #include "tools/cmn-map/commands.hpp"
 
@@ -76,7 +76,7 @@ int run_preview(const PreviewOptions& o) {
   p.cell_px = o.cell_px;
   p.grid = o.grid;
   p.labels = o.labels;
-  write_png(o.out, render_preview(map, p));
+  write_png(o.out, from_mat(render_preview(map, p)));
   std::cerr << "cmn-map: wrote " << o.out.string() << ": " << summary_line(map) << "\n";
   return 0;
 }

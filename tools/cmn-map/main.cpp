@@ -17,7 +17,7 @@ using namespace cmn::tools;
 constexpr const char* kFooter =
     "Inputs: photos or scans of a drawing (.png .jpg .jpeg .pgm .bmp, alpha = free), ROS map_server "
     "maps (.yaml), the thesis's coarse maps (small images, one pixel per cell), .cmap.\n"
-    "Outputs: .cmap (docs/cmap-format.md), .png / .pgm / .bmp, .yaml (ROS YAML + PGM).";
+    "Outputs: .cmap (docs/cmap-format.md), .png / .pgm, .yaml (ROS YAML + PGM).";
 
 void add_drawing_options(CLI::App& cmd, DrawingImportParams& p, bool* granularity_given) {
   auto* across = cmd.add_option("--cells-across", p.cells_across,
@@ -79,7 +79,7 @@ void add_sketch_options(CLI::App& cmd, SketchOptions& o, bool& moderate, SketchG
     return opt;
   };
   cmd.add_option("WORLD", o.world, "ROS map_server YAML of the ground-truth world")->required();
-  cmd.add_option("OUT", o.out, "output coarse map (.cmap, .png, .pgm, .bmp, .yaml)")->required();
+  cmd.add_option("OUT", o.out, "output coarse map (.cmap, .png, .pgm, .yaml)")->required();
   cmd.add_option("--reg", o.reg, "output registration (default: OUT with .reg.yaml)");
   cmd.add_option("--preview", o.preview, "also write a .png of the sketch beside the derived map");
   cmd.add_option("--cell-size-m", p.cell_size_m, "undistorted true metres per cell")
@@ -164,7 +164,7 @@ int dispatch(int argc, char** argv) {
   ConvertOptions conv;
   auto* convert = app.add_subcommand("convert", "convert a drawing, photo or map to a coarse map");
   convert->add_option("IN", conv.in, "input file")->required();
-  convert->add_option("OUT", conv.out, "output file (.cmap, .png, .pgm, .bmp, .yaml)")->required();
+  convert->add_option("OUT", conv.out, "output file (.cmap, .png, .pgm, .yaml)")->required();
   add_drawing_options(*convert, conv.drawing, &conv.granularity_given);
   convert->add_flag("--as-is", conv.as_is, "an image that already is a coarse map: one px per cell");
   convert->add_option_function<double>(
@@ -178,7 +178,7 @@ int dispatch(int argc, char** argv) {
   auto* derive = app.add_subcommand(
       "derive", "coarse map of a ROS world map at a cell size, plus OUT's .reg.yaml");
   derive->add_option("WORLD", der.world, "ROS map_server YAML")->required();
-  derive->add_option("OUT", der.out, "output coarse map (.cmap, .png, .pgm, .bmp, .yaml)")->required();
+  derive->add_option("OUT", der.out, "output coarse map (.cmap, .png, .pgm, .yaml)")->required();
   derive->add_option("--cell-size-m", der.params.cell_size_m, "cell size in metres")
       ->required()
       ->check(CLI::PositiveNumber);

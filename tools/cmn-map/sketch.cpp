@@ -7,9 +7,9 @@
 #include <opencv2/core.hpp>
 #include <sstream>
 
-#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
+#include "estimators/map_io/photo.hpp"
 #include "estimators/map_io/render.hpp"
 #include "tools/cmn-map/commands.hpp"
 
@@ -87,7 +87,7 @@ int run_sketch(const SketchOptions& o) {
       dp.cell_size_m = p.cell_size_m;
       dp.occupied_fraction = p.occupied_fraction;
       dp.crop_to_known = p.crop_to_known;
-      write_png(o.preview, side_by_side(sketch.map, derive_coarse_map(world, dp).map));
+      write_png(o.preview, from_mat(side_by_side(sketch.map, derive_coarse_map(world, dp).map)));
     }
   } catch (...) {
     remove_quietly(o.out);  // a sketch without its registration is not what was asked for

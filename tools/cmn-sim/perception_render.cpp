@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "estimators/depth_occupancy.hpp"
-#include "estimators/map_io/image_file.hpp"
+#include "estimators/map_io/photo.hpp"
 #include "estimators/occupancy_fusion.hpp"
 #include "estimators/scan_occupancy.hpp"
 #include "hal/sim/depth_camera_sim.hpp"
@@ -81,7 +81,7 @@ void write_perception_render(const std::filesystem::path& png, const Scenario& s
                 lidar.side_m(), static_cast<unsigned long long>(seed));
   cv::copyMakeBorder(row, row, 0, 26, 0, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
   cv::putText(row, legend, {6, row.rows - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
-  write_png(png, row);
+  write_png(png, from_mat(row));
 }
 
 }  // namespace cmn::sim

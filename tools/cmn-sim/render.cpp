@@ -5,8 +5,8 @@
 #include <Eigen/LU>
 #include <opencv2/imgproc.hpp>
 
-#include "estimators/map_io/image_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
+#include "estimators/map_io/photo.hpp"
 
 namespace cmn::sim {
 
@@ -189,7 +189,7 @@ void write_render(const std::filesystem::path& png, const Scenario& sc, const Tr
                 result.success() ? "success" : (result.declared_arrival ? "false arrival" : "not arrived"));
   cv::copyMakeBorder(strip, strip, 0, 28, 0, 0, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
   cv::putText(strip, legend, {10, strip.rows - 9}, cv::FONT_HERSHEY_SIMPLEX, 0.5, kInk, 1, cv::LINE_AA);
-  write_png(png, strip);
+  write_png(png, from_mat(strip));
 }
 
 }  // namespace cmn::sim
