@@ -9,6 +9,7 @@
 #include "estimators/map_io/map_file.hpp"
 #include "estimators/map_io/map_io_error.hpp"
 #include "estimators/map_io/photo.hpp"
+#include "estimators/map_io/render.hpp"
 #include "estimators/map_io/registration.hpp"
 #include "estimators/map_io/world_map.hpp"
 #include "tools/cmn-map/commands.hpp"
