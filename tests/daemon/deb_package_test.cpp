@@ -95,7 +95,7 @@ TEST_F(SystemdPackage, ContentsAndAnInstalledConfigThatLoads) {
   int moved = 0;
   for (std::size_t at; (at = yaml.find(installed)) != std::string::npos; ++moved)
     yaml.replace(at, installed.size(), ": " + (root / "usr/share/cmn/maps").string() + "/");
-  EXPECT_EQ(moved, 2);
+  EXPECT_EQ(moved, 3) << "world, registration and coarse map";
   const DaemonConfig c = parse_config(yaml, root / "etc" / "cmn" / "cmnd.yaml");
   EXPECT_EQ(c.hal.kind, HalKind::kSim);
 }
