@@ -142,15 +142,17 @@ void DeviceLink::wake() noexcept {
 }
 
 void DeviceLink::drop(const std::string& why) noexcept {
-  if (connected_.load()) {
-    session_.disconnect();
-    session_fd_ = -1;
-    connected_.store(false, std::memory_order_release);
-    losses_.fetch_add(1, std::memory_order_relaxed);
-  }
+  // The reason before the state: whoever sees the link disconnected reads why, not the fault of
+  // its last connect (tools/test-arm64 caught that window under qemu).
   try {
     set_fault(why + "; reconnecting");
   } catch (...) {
+  }
+  if (connected_.load()) {
+    session_.disconnect();
+    session_fd_ = -1;
+    losses_.fetch_add(1, std::memory_order_relaxed);
+    connected_.store(false, std::memory_order_release);
   }
   backoff_s_ = backoff_s_ == 0.0 ? timing_.reconnect_min_s : std::min(backoff_s_ * 2.0, timing_.reconnect_max_s);
   next_attempt_ns_ = monotonic_now_ns() + ns_of(backoff_s_);
