@@ -21,6 +21,12 @@ if(CMN_WERROR)
   target_compile_options(cmn_warnings INTERFACE -Werror)
 endif()
 
+# No fused multiply-add unless the source asks for one: GCC contracts a*b+c by default where the
+# CPU has FMA (every arm64 board; x86-64 only with -mfma), and the rounding it saves moves the
+# filters' results. With it off, an arm64 build computes what the amd64 tests and cmn-sim figures
+# measured (tools/test-arm64).
+add_compile_options(-ffp-contract=off)
+
 if(CMN_BUILD_FUZZ)
   # Coverage feedback from the libraries under test, not only from the fuzz targets' own files.
   add_compile_options(-fsanitize=fuzzer-no-link)
