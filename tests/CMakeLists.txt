@@ -72,7 +72,7 @@ if(CMN_BUILD_TESTS)
   add_test(NAME CmnMapTune.WindowSavesAndQuits
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/tune_gui_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
                    ${PROJECT_SOURCE_DIR})
-  set_tests_properties(CmnMapTune.WindowSavesAndQuits PROPERTIES TIMEOUT 120)
+  set_tests_properties(CmnMapTune.WindowSavesAndQuits PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
 
 # ---- hal/usb (issue 10): umockdev for the USB tests, libusb for their error codes ----------------

@@ -63,6 +63,10 @@ if [ "$preset" = arm64-release ]; then
     DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" chroot "$sysroot" apt-get install -y -qq --no-install-recommends \
       "${missing[@]}" >&2
   fi
+  # Programs run under qemu-aarch64 -L sysroot see the sysroot's file for any path it has: its
+  # /dev/ptmx (a device node of no devpts here) would make every pseudo-terminal fail with ENODEV
+  # (the device emulators' ptys); without it, qemu opens this machine's.
+  "${sudo_cmd[@]}" rm -f "$sysroot/dev/ptmx"
   # The cross linker follows the root's symlinks on this machine: an absolute one (libz.so, the
   # BLAS / LAPACK alternatives) would point out of the root, so they are made relative.
   root_abs=$(realpath "$sysroot")

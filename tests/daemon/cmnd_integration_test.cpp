@@ -18,6 +18,7 @@
 #include <sstream>
 #include <thread>
 
+#include "tests/support/emulation.hpp"
 #include "tests/support/onnx_models.hpp"
 #include "tests/support/line_client.hpp"
 #include "tests/support/notify_socket.hpp"
@@ -191,6 +192,10 @@ TEST(CmndIntegration, ReachesAGoalOnTheSimulatorAndStopsOnSigterm) {
 // navigation.mode continuous: the particle filter and path tracking drive the same simulated
 // robot with timed twists; status carries the pose with its covariance.
 TEST(CmndIntegration, ContinuousModeReachesAGoalOnTwists) {
+  // 20 000 particles a twist period of 40 ms wall-clock (0.2 s at x5): under qemu the filter's
+  // updates overrun it, the simulated robot drives on stale estimates, and a relocalization
+  // outlasts the worker's 5 s hang guard. The discrete drive above runs under emulation.
+  CMN_SKIP_UNDER_EMULATION("the particle filter cannot keep x5 simulated time under qemu-user");
   testing::TempDir dir("cmnd-cont");
   write(dir / "sim.yaml", sim_config(dir.path(), kTimeScale, 7, true) +
                               "navigation:\n  mode: continuous\n  continuous:\n    max_particles: 20000\n");

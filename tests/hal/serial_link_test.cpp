@@ -21,6 +21,7 @@
 #include "hal/emulators/pty_endpoint.hpp"
 #include "hal/io/device_link.hpp"
 #include "hal/serial/serial_port.hpp"
+#include "tests/support/emulation.hpp"
 #include "tests/support/walled_room.hpp"
 
 namespace cmn::hal {
@@ -75,6 +76,9 @@ TEST(SerialPort, CarriesBytesBothWaysOverAPtyThroughItsSymlink) {
 }
 
 TEST(SerialPort, OpensAt256000AndAt1000000Baud) {
+  // Rates without a Bnnn constant go through TCSETS2, which qemu-user 7.2 (Debian 12) does not
+  // translate: ENOSYS there, while an arm64 kernel has it.
+  CMN_SKIP_UNDER_EMULATION("qemu-user does not translate the TCSETS2 ioctl (custom baud rates)");
   emu::PtyEndpoint pty;
   EXPECT_NO_THROW(SerialPort::open(pty.device_path(), 256000));
   EXPECT_NO_THROW(SerialPort::open(pty.device_path(), 1000000));

@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <string>
 
+#include "tests/support/emulation.hpp"
 #include "tests/support/run_binary.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -114,9 +115,16 @@ inline bool under_umockdev_preload() {
 
 // In the umockdev child: returns true, run the test body. Otherwise runs this very test in a
 // child under umockdev-wrapper, checks that it ran and passed (its output is in the failure
-// message), and returns false: the caller returns at once.
+// message), and returns false: the caller returns at once. Under qemu-user it skips the test:
+// there the preload loads, and redirects plain file access, but the testbed's uevent sender
+// finds none of its devices ("uevent_sender_send: No such device") and libusb in the child sees
+// no USB device, so these tests would test the emulator.
 inline bool rerun_under_umockdev() {
   if (under_umockdev_preload()) return true;
+  if (!emulator_name().empty()) {
+    [] { GTEST_SKIP() << "under emulation (" << emulator_name() << "): umockdev's uevents and usbdevfs do not reach libusb under qemu-user"; }();
+    return false;
+  }
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   const std::string name = std::string(info->test_suite_name()) + "." + info->name();
   const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();

@@ -2,6 +2,13 @@
 # cmn-map tune in a real window on a virtual X display: the window appears with the photo and its
 # coarse map, [s] saves the map, [q] quits with exit 0.   tune_gui_test.sh BIN_DIR SOURCE_DIR
 set -euo pipefail
+if [ -n "${CMN_UNDER_EMULATION:-}" ]; then
+  # Exit 77 is ctest's "skipped" here (SKIP_RETURN_CODE); the reason goes where test-arm64 looks.
+  echo "tune_gui_test.sh: Skipped"
+  echo "under emulation ($CMN_UNDER_EMULATION): Qt under qemu-user finds no xcb platform plugin, the window cannot open"
+  echo "[  SKIPPED ] CmnMapTune.WindowSavesAndQuits"
+  exit 77
+fi
 bin="$1/cmn-map"
 photo="$2/configs/maps/hand_drawn_exp120.jpg"
 work=$(mktemp -d)
