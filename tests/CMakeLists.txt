@@ -48,7 +48,7 @@ if(CMN_BUILD_TESTS)
   target_link_libraries(cmn_hal_iface_check PRIVATE cmn_hal_iface cmn_warnings)
 
   file(GLOB CMN_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
-  if(CMN_BENCH_SOURCES)
+  if(CMN_BENCH_SOURCES AND CMN_BUILD_BENCH)
     add_executable(cmn_bench ${CMN_BENCH_SOURCES})
     target_link_libraries(cmn_bench PRIVATE cmn_daemon cmn_hal cmn_map_io_cv cmn_rgb_model benchmark::benchmark
                           benchmark::benchmark_main)
