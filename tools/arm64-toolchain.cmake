@@ -26,5 +26,8 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE ONLY)
 set(ENV{PKG_CONFIG_SYSROOT_DIR} ${CMN_SYSROOT})
 set(ENV{PKG_CONFIG_LIBDIR} ${CMN_SYSROOT}/usr/lib/aarch64-linux-gnu/pkgconfig:${CMN_SYSROOT}/usr/share/pkgconfig)
 set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64-static -L ${CMN_SYSROOT})
+# Debian's multiarch library folder, /usr/lib/aarch64-linux-gnu, as GNUInstallDirs picks natively
+# (it does not when cross-compiling): the RGB plugin's place (estimators/CMakeLists.txt).
+set(CMAKE_INSTALL_LIBDIR lib/${CMAKE_LIBRARY_ARCHITECTURE} CACHE PATH "object code libraries (Debian multiarch)")
 # The package's architecture is the target's, not dpkg's on this machine.
 set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64 CACHE STRING "")

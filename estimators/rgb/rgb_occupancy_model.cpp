@@ -80,7 +80,8 @@ std::filesystem::path find_rgb_plugin(std::string& looked_in) {
   std::vector<std::filesystem::path> candidates;
   if (const std::filesystem::path own = own_directory(); !own.empty())
     candidates.push_back(own.parent_path() / "lib" / "cmn" / kRgbPluginFile);  // the build tree, or a prefix
-  candidates.push_back(std::filesystem::path(CMN_PLUGIN_INSTALL_DIR) / kRgbPluginFile);
+  const std::filesystem::path installed = std::filesystem::path(CMN_PLUGIN_INSTALL_DIR) / kRgbPluginFile;
+  if (candidates.empty() || candidates.front() != installed) candidates.push_back(installed);
   looked_in.clear();
   for (const std::filesystem::path& p : candidates) {
     std::error_code ec;
